@@ -1,0 +1,101 @@
+"""Exception hierarchy with stable codes.
+
+Every error teemesh raises on bad input derives from :class:`TeemeshError`
+and carries a stable ``code`` (``TM-...``), a message and an optional hint.
+"""
+
+from __future__ import annotations
+
+
+class TeemeshError(Exception):
+    """Base class of all teemesh errors.
+
+    Attributes
+    ----------
+    code : str
+        Stable identifier, e.g. ``"TM-IO"``.
+    hint : str or None
+        One line telling the user what to do about it.
+    """
+
+    code = "TM-ERROR"
+
+    def __init__(self, message: str, *, hint: str | None = None):
+        super().__init__(message)
+        self.message = message
+        self.hint = hint
+
+    def __str__(self) -> str:
+        text = f"error[{self.code}]: {self.message}"
+        if self.hint:
+            text += f"\n  hint: {self.hint}"
+        return text
+
+
+class MeshIOError(TeemeshError):
+    """A mesh file cannot be read or written.
+
+    Attributes
+    ----------
+    path : str or None
+    line : int or None
+        1-based line number of the offending line, when known.
+    """
+
+    code = "TM-IO"
+
+    def __init__(self, message: str, *, path: str | None = None,
+                 line: int | None = None, hint: str | None = None):
+        where = path or "<mesh>"
+        if line is not None:
+            where = f"{where}:{line}"
+        super().__init__(f"{where}: {message}", hint=hint)
+        self.path = path
+        self.line = line
+
+
+class InvalidMeshError(TeemeshError):
+    """Connectivity violates a structural requirement.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`teemesh.mesh.VIOLATION_KINDS`.
+    where : dict
+        JSON-serialisable location (face, edge, vertex or loop ids).
+    """
+
+    code = "TM-MESH"
+
+    def __init__(self, kind: str, message: str, *, where: dict | None = None,
+                 hint: str | None = None):
+        super().__init__(f"{kind}: {message}", hint=hint)
+        self.kind = kind
+        self.detail = message
+        self.where = dict(where or {})
+
+
+class NotDiskError(TeemeshError):
+    """A face set handed to :func:`teemesh.mesh.extrude` is not a disk."""
+
+    code = "TM-DISK"
+
+    def __init__(self, reason: str, message: str, *, where: dict | None = None,
+                 hint: str | None = None):
+        super().__init__(f"{reason}: {message}", hint=hint)
+        self.reason = reason
+        self.detail = message
+        self.where = dict(where or {})
+
+
+class CollapseError(TeemeshError):
+    """A face loop cannot be collapsed without breaking manifoldness."""
+
+    code = "TM-COLLAPSE"
+
+    def __init__(self, reason: str, message: str, *, where: dict | None = None,
+                 hint: str | None = None):
+        super().__init__(f"{reason}: {message}", hint=hint)
+        self.reason = reason
+        self.detail = message
+        self.where = dict(where or {})

@@ -1,0 +1,258 @@
+"""Extrusion of a disk-shaped base patch and its inverse, the face-loop collapse."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CollapseError, InvalidMeshError, NotDiskError
+from .halfedge import QuadMesh, _components
+from .loops import FaceLoop
+
+__all__ = ["ExtrusionResult", "CollapseResult", "patch_boundary", "extrude", "collapse"]
+
+
+@dataclass(frozen=True)
+class ExtrusionResult:
+    """What :func:`extrude` returns.
+
+    Attributes
+    ----------
+    mesh : QuadMesh
+        The new mesh: ``n + L`` vertices, ``m + L`` faces.
+    loop : FaceLoop
+        The new face loop (faces ``m .. m+L-1``), ``rail_a`` = the old patch
+        boundary (outer rail), ``rail_b`` = its copy (cap rail).
+    cap_faces : (p,) int64
+        The base patch faces, same ids, now the cap of the extrusion.
+    """
+
+    mesh: QuadMesh
+    loop: FaceLoop
+    cap_faces: np.ndarray
+
+    @property
+    def outer_rail(self) -> np.ndarray:
+        return self.loop.rail_a
+
+    @property
+    def cap_rail(self) -> np.ndarray:
+        """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
+        return self.loop.rail_b
+
+
+@dataclass(frozen=True)
+class CollapseResult:
+    """What :func:`collapse` returns.
+
+    Attributes
+    ----------
+    mesh : QuadMesh
+    vertex_map : (n,) int64
+        New id of each old vertex (removed rail vertices map to the rail
+        vertex they were merged into).
+    face_map : (m,) int64
+        New id of each old face, ``-1`` for the loop's faces.
+    """
+
+    mesh: QuadMesh
+    vertex_map: np.ndarray
+    face_map: np.ndarray
+
+
+def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
+    """Check that ``faces`` is a disk and return its boundary cycle.
+
+    Parameters
+    ----------
+    mesh : QuadMesh (closed)
+    faces : (p,) int
+        Distinct face ids.
+
+    Returns
+    -------
+    faces : (p,) int64
+        Sorted face ids.
+    boundary : (L,) int64
+        Boundary halfedges (inside the patch) in counter-clockwise order,
+        starting at the lowest halfedge id.
+
+    Raises
+    ------
+    NotDiskError
+        ``reason`` one of ``empty``, ``bad_face``, ``duplicate_face``,
+        ``whole_mesh``, ``disconnected``, ``pinched``, ``holes``, ``not_disk``.
+    """
+    faces = np.asarray(faces)
+    if faces.ndim != 1 or faces.size == 0:
+        raise NotDiskError("empty", "the base patch has no faces")
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise NotDiskError("bad_face", f"face ids must be integers, got {faces.dtype}")
+    faces = faces.astype(np.int64)
+    m = mesh.n_faces
+    if faces.min() < 0 or faces.max() >= m:
+        bad = int(faces[(faces < 0) | (faces >= m)][0])
+        raise NotDiskError("bad_face", f"face {bad} does not exist (the mesh has {m} faces)", where={"face": bad})
+    sorted_faces = np.unique(faces)
+    if len(sorted_faces) != len(faces):
+        raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
+    faces = sorted_faces
+    inside = np.zeros(m, dtype=bool)
+    inside[faces] = True
+    he = (4 * faces[:, None] + np.arange(4)).ravel()
+    across = mesh.twin[he] // 4
+    bnd = he[~inside[across]]
+    if len(bnd) == 0:
+        raise NotDiskError("whole_mesh", "the base patch has no boundary (it is a whole closed component)",
+                           hint="leave at least one face outside the base patch")
+    interior = he[inside[across]]
+    local = np.full(m, -1, dtype=np.int64)
+    local[faces] = np.arange(len(faces))
+    ncomp, label = _components(len(faces), local[interior // 4], local[across[inside[across]]])
+    if ncomp > 1:
+        raise NotDiskError("disconnected", f"the base patch has {ncomp} edge-connected components",
+                           where={"faces": [int(faces[np.flatnonzero(label == c)[0]]) for c in range(ncomp)]})
+    tails = mesh.tail(bnd)
+    uniq, counts = np.unique(tails, return_counts=True)
+    if (counts > 1).any():
+        v = int(uniq[counts > 1][0])
+        raise NotDiskError("pinched", f"the base patch boundary passes through vertex {v} more than once",
+                           where={"vertex": v})
+    succ = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    succ[tails] = np.arange(len(bnd))
+    nxt = succ[mesh.head(bnd)]
+    order = [0]
+    i = int(nxt[0])
+    while i != 0:
+        order.append(i)
+        i = int(nxt[i])
+    if len(order) != len(bnd):
+        raise NotDiskError("holes", "the base patch boundary has more than one cycle (the patch has holes)",
+                           where={"boundary_edges": len(bnd), "first_cycle": len(order)})
+    n_vert = len(np.unique(mesh.F[faces]))
+    n_edge = (len(interior) // 2) + len(bnd)
+    chi = n_vert - n_edge + len(faces)
+    if chi != 1:
+        raise NotDiskError("not_disk", f"the base patch has Euler characteristic {chi}, a disk has 1",
+                           where={"euler_characteristic": int(chi)})
+    return faces, bnd[np.asarray(order)]
+
+
+def _cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Unit area-weighted normal of quads ``F (p, 4)``, from the diagonals."""
+    d1 = V[F[:, 2]] - V[F[:, 0]]
+    d2 = V[F[:, 3]] - V[F[:, 1]]
+    n = np.cross(d1, d2).sum(axis=0)
+    norm = np.linalg.norm(n)
+    return n / norm if norm > 0 else np.zeros(3)
+
+
+def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:
+    """Extrude the base patch ``faces``: cut it free and join it back with one face loop.
+
+    The boundary vertices ``v[k]`` of the patch get copies ``c[k] = n + k``
+    (the cap rail); patch faces keep their ids but use the copies; loop face
+    ``m + k`` is ``(v[k], v[k+1], c[k+1], c[k])``. All other ids are kept, so
+    :func:`collapse` gives back the input exactly.
+
+    Parameters
+    ----------
+    mesh : QuadMesh (closed)
+    faces : (p,) int
+        A face set with disk topology (see :func:`patch_boundary`).
+    offset : float
+        Distance to move the cap (patch vertices and copies) along the
+        patch's mean normal. ``0`` inserts a flat loop.
+
+    Returns
+    -------
+    ExtrusionResult
+
+    Raises
+    ------
+    NotDiskError
+    """
+    faces, bnd = patch_boundary(mesh, faces)
+    n, m = mesh.n_vertices, mesh.n_faces
+    L = len(bnd)
+    v = mesh.tail(bnd)
+    c = n + np.arange(L, dtype=np.int64)
+    vmap = np.arange(n, dtype=np.int64)
+    vmap[v] = c
+    F = mesh.F.copy()
+    F[faces] = vmap[mesh.F[faces]]
+    nxt = np.roll(np.arange(L), -1)
+    loop_F = np.stack([v, v[nxt], c[nxt], c], axis=1)
+    V = np.vstack([mesh.V, mesh.V[v]])
+    if offset:
+        cap = np.unique(F[faces])
+        V[cap] += offset * _cap_normal(mesh.V, mesh.F[faces])
+    new = QuadMesh(V, np.vstack([F, loop_F]))
+    loop_faces = m + np.arange(L, dtype=np.int64)
+    # Face k = (a[k], a[k+1], b[k+1], b[k]) is left by the halfedge a[k+1] -> b[k+1] (index 1).
+    loop = FaceLoop(-1, loop_faces, v, c, 4 * loop_faces + 1)
+    return ExtrusionResult(new, loop, faces)
+
+
+def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResult:
+    """Remove a face loop and stitch its rails together.
+
+    Parameters
+    ----------
+    mesh : QuadMesh (closed)
+    loop : FaceLoop
+        From :meth:`FaceLoops.loop` or :attr:`ExtrusionResult.loop`.
+    keep : {"a", "b"}
+        Which rail survives; the other rail's vertices are merged into it and
+        removed. Surviving vertices and faces keep their relative order
+        (stable compaction), which is the canonical renumbering that makes
+        ``collapse(extrude(M, P).mesh, loop)`` equal to ``M``.
+
+    Returns
+    -------
+    CollapseResult
+
+    Raises
+    ------
+    CollapseError
+        ``reason`` one of ``bad_loop``, ``no_sides``, ``self_intersecting``,
+        ``rail_repeats_vertex``, ``rails_touch``, or the mesh violation
+        (``non_manifold_edge``, ``non_manifold_vertex``, ``degenerate_face`` ...)
+        the stitched mesh would have.
+    """
+    if keep not in ("a", "b"):
+        raise ValueError(f"keep must be 'a' or 'b', got {keep!r}")
+    kept, gone = (loop.rail_a, loop.rail_b) if keep == "a" else (loop.rail_b, loop.rail_a)
+    n, m = mesh.n_vertices, mesh.n_faces
+    where = {"loop": loop.id, "loop_faces": loop.faces.tolist()}
+    faces = np.asarray(loop.faces)
+    if len(faces) < 1 or faces.min() < 0 or faces.max() >= m:
+        raise CollapseError("bad_loop", "the loop refers to faces the mesh does not have", where=where)
+    if len(np.unique(faces)) == m:
+        raise CollapseError("no_sides", f"loop {loop.id} covers the whole mesh; nothing would be left", where=where)
+    if len(np.unique(faces)) != len(faces):
+        raise CollapseError("self_intersecting", f"loop {loop.id} passes through a face twice", where=where)
+    for name, rail in (("a", loop.rail_a), ("b", loop.rail_b)):
+        if len(np.unique(rail)) != len(rail):
+            raise CollapseError("rail_repeats_vertex", f"rail {name} of loop {loop.id} visits a vertex twice",
+                                where=where, hint="the loop touches itself at a vertex")
+    if np.intersect1d(kept, gone).size:
+        v = int(np.intersect1d(kept, gone)[0])
+        raise CollapseError("rails_touch", f"both rails of loop {loop.id} pass through vertex {v}",
+                            where={**where, "vertex": v})
+    merge = np.arange(n, dtype=np.int64)
+    merge[gone] = kept
+    alive = np.ones(n, dtype=bool)
+    alive[gone] = False
+    new_id = np.cumsum(alive) - 1
+    vertex_map = new_id[merge]
+    keep_face = np.ones(m, dtype=bool)
+    keep_face[faces] = False
+    face_map = np.where(keep_face, np.cumsum(keep_face) - 1, -1)
+    try:
+        new = QuadMesh(mesh.V[alive], vertex_map[mesh.F[keep_face]])
+    except InvalidMeshError as e:
+        raise CollapseError(e.kind, f"collapsing loop {loop.id} would break the mesh: {e.detail}",
+                            where={**where, **e.where}) from None
+    return CollapseResult(new, vertex_map, face_map)

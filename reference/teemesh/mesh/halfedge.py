@@ -1,0 +1,276 @@
+"""Quad mesh with flat halfedge arrays.
+
+Halfedge ``h = 4*f + i`` runs from ``F[f, i]`` to ``F[f, (i + 1) % 4]``, so
+``next``, ``prev``, ``face`` and ``opposite`` (the other sleeper-side
+halfedge of the same quad) are index arithmetic; only ``twin`` is stored.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import InvalidMeshError
+
+__all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he"]
+
+
+def next_he(h: np.ndarray) -> np.ndarray:
+    """Next halfedge in the same quad. ``h`` : non-negative int array."""
+    return (h & ~3) | ((h + 1) & 3)
+
+
+def prev_he(h: np.ndarray) -> np.ndarray:
+    """Previous halfedge in the same quad."""
+    return (h & ~3) | ((h + 3) & 3)
+
+
+def opposite_he(h: np.ndarray) -> np.ndarray:
+    """Halfedge on the opposite side of the same quad (``i -> i + 2``)."""
+    return h ^ 2
+
+
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``."""
+    g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n)).tocsr()
+    return connected_components(g, directed=False)
+
+
+def _cycle_components(succ: np.ndarray) -> tuple[int, np.ndarray]:
+    """Components of a graph in which node ``i`` points to every ``succ[i, :]``.
+
+    ``succ : (n, k) int`` (or ``(n,)``). Precondition: the graph is symmetric
+    (``j`` in ``succ[i]`` iff ``i`` in ``succ[j]``) or a permutation, so that its
+    strong components are its components; then the CSR matrix is built
+    directly (fixed row length) and never transposed.
+    """
+    succ = succ.reshape(len(succ), -1).copy()
+    n, k = succ.shape
+    # scipy's strong-components search does not terminate on a row that lists
+    # a column twice (non-canonical CSR); a repeat becomes a harmless self-loop.
+    me = np.arange(n)
+    for j in range(1, k):
+        dup = (succ[:, j, None] == succ[:, :j]).any(axis=1)
+        succ[dup, j] = me[dup]
+    g = csr_matrix((np.ones(n * k), succ.ravel(), np.arange(0, n * k + 1, k)), shape=(n, n))
+    return connected_components(g, directed=True, connection="strong")
+
+
+class QuadMesh:
+    """An edge-manifold, consistently oriented quad mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float64
+        Vertex positions.
+    F : (m, 4) int
+        Quad corners, counter-clockwise seen from outside. Rows padded with
+        ``-1`` (as returned by :func:`teemesh.mesh.io.read_mesh` for mixed
+        polygons) are reported as ``not_quad``.
+    closed : bool
+        Require every edge to have two faces (default). With ``False``
+        boundary halfedges get ``twin == -1``.
+
+    Raises
+    ------
+    InvalidMeshError
+        With ``kind`` one of ``bad_array``, ``not_quad``, ``bad_index``,
+        ``degenerate_face``, ``isolated_vertex``, ``non_manifold_edge``,
+        ``inconsistent_orientation``, ``open_boundary``,
+        ``non_manifold_vertex``, and ``where`` naming the face, edge or vertex.
+
+    Attributes
+    ----------
+    V : (n, 3) float64
+    F : (m, 4) int64
+    twin : (4m,) int64
+        Opposite halfedge across the edge; ``-1`` on a boundary.
+    he_edge : (4m,) int64
+        Undirected edge id of each halfedge.
+    edges : (e, 2) int64
+        Edge endpoints, ``edges[k, 0] < edges[k, 1]``.
+    """
+
+    def __init__(self, V, F, *, closed: bool = True):
+        V = np.asarray(V)
+        F = np.asarray(F)
+        if V.ndim != 2 or V.shape[1] != 3 or not np.issubdtype(V.dtype, np.number):
+            raise InvalidMeshError("bad_array", f"V must be an (n, 3) float array, got shape {V.shape}")
+        if F.ndim != 2 or (F.size and not np.issubdtype(F.dtype, np.integer)):
+            raise InvalidMeshError("bad_array", f"F must be an (m, 4) int array, got shape {F.shape} ({F.dtype})")
+        V = np.ascontiguousarray(V, dtype=np.float64)
+        if not np.isfinite(V).all():
+            bad = int(np.flatnonzero(~np.isfinite(V).all(axis=1))[0])
+            raise InvalidMeshError("bad_array", f"vertex {bad} has a non-finite coordinate", where={"vertex": bad})
+        F = np.ascontiguousarray(F, dtype=np.int64)
+        n, m = len(V), len(F)
+        if m == 0:
+            raise InvalidMeshError("bad_array", "the mesh has no faces")
+        if F.shape[1] != 4 or (F < 0).any():
+            degree = (F >= 0).sum(axis=1)
+            bad = int(np.flatnonzero(degree != 4)[0]) if (degree != 4).any() else 0
+            raise InvalidMeshError("not_quad", f"face {bad} has {int(degree[bad])} vertices, expected 4",
+                                   where={"face": bad, "degree": int(degree[bad])},
+                                   hint="teemesh works on pure quad meshes")
+        if (F >= n).any():
+            bad = int(np.flatnonzero((F >= n).any(axis=1))[0])
+            raise InvalidMeshError("bad_index", f"face {bad} refers to vertex {int(F[bad].max())}, but there are {n} vertices",
+                                   where={"face": bad})
+        S = np.sort(F, axis=1)
+        dup = (S[:, 1:] == S[:, :-1]).any(axis=1)
+        if dup.any():
+            bad = int(np.flatnonzero(dup)[0])
+            raise InvalidMeshError("degenerate_face", f"face {bad} repeats a vertex: {F[bad].tolist()}",
+                                   where={"face": bad, "vertices": F[bad].tolist()})
+        used = np.zeros(n, dtype=bool)
+        used[F.ravel()] = True
+        if not used.all():
+            bad = int(np.flatnonzero(~used)[0])
+            raise InvalidMeshError("isolated_vertex", f"vertex {bad} belongs to no face", where={"vertex": bad},
+                                   hint="remove unreferenced vertices")
+        self.V, self.F, self.closed = V, F, closed
+        self._build_twins(n, m)
+        self._check_vertex_fans(n)
+
+    # -- construction -------------------------------------------------------
+    def _build_twins(self, n: int, m: int) -> None:
+        if not (self.closed and self._build_twins_closed(n, m)):
+            self._build_twins_sorted(n, m)
+
+    def _build_twins_closed(self, n: int, m: int) -> bool:
+        """Fast path for a valid closed mesh: CSR counting sort, no comparison sort.
+
+        Returns ``False`` (leaving nothing set) when the mesh is not a closed,
+        consistently oriented, edge-manifold mesh; the general path then
+        finds and reports the fault.
+        """
+        h = np.arange(4 * m, dtype=np.int64)
+        A = csr_matrix((h, (self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel())), shape=(n, n))
+        if A.nnz != 4 * m:                       # a directed edge used twice
+            return False
+        B = A.T.tocsr()
+        A.sort_indices()
+        B.sort_indices()
+        if not (np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)):
+            return False                         # some edge has a single direction: open
+        twin = np.empty(4 * m, dtype=np.int64)
+        twin[A.data] = B.data
+        row = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
+        upper = row < A.indices                   # one halfedge per edge, in (lo, hi) order
+        he_edge = np.empty(4 * m, dtype=np.int64)
+        ids = np.arange(2 * m, dtype=np.int64)
+        he_edge[A.data[upper]] = ids
+        he_edge[B.data[upper]] = ids
+        self.twin, self.he_edge = twin, he_edge
+        self.edges = np.stack([row[upper], A.indices[upper].astype(np.int64)], axis=1)
+        return True
+
+    def _build_twins_sorted(self, n: int, m: int) -> None:
+        tail = self.F.ravel()
+        head = self.F[:, [1, 2, 3, 0]].ravel()
+        lo, hi = np.minimum(tail, head), np.maximum(tail, head)
+        key = lo * n + hi
+        order = np.argsort(key)
+        sk = key[order]
+        is_start = np.empty(len(sk), dtype=bool)
+        is_start[0] = True
+        np.not_equal(sk[1:], sk[:-1], out=is_start[1:])
+        start = np.flatnonzero(is_start)
+        count = np.diff(np.r_[start, len(sk)])
+
+        def edge_where(run: int) -> dict:
+            h = order[start[run]:start[run] + count[run]]
+            return {"edge": [int(lo[h[0]]), int(hi[h[0]])], "faces": sorted(int(x) for x in h // 4)}
+
+        if (count > 2).any():
+            run = int(np.flatnonzero(count > 2)[0])
+            w = edge_where(run)
+            raise InvalidMeshError("non_manifold_edge", f"edge {w['edge']} is shared by {int(count[run])} faces {w['faces']}",
+                                   where=w)
+        pair = np.flatnonzero(count == 2)
+        h0, h1 = order[start[pair]], order[start[pair] + 1]
+        same = tail[h0] == tail[h1]
+        if same.any():
+            run = int(pair[np.flatnonzero(same)[0]])
+            w = edge_where(run)
+            raise InvalidMeshError("inconsistent_orientation",
+                                   f"edge {w['edge']} is traversed in the same direction by faces {w['faces']}",
+                                   where=w, hint="orient all faces consistently (counter-clockwise seen from outside)")
+        if self.closed and (count == 1).any():
+            run = int(np.flatnonzero(count == 1)[0])
+            w = edge_where(run)
+            raise InvalidMeshError("open_boundary", f"edge {w['edge']} has only one face ({w['faces'][0]})", where=w,
+                                   hint="a closed mesh is required")
+        twin = np.full(4 * m, -1, dtype=np.int64)
+        twin[h0], twin[h1] = h1, h0
+        he_edge = np.empty(4 * m, dtype=np.int64)
+        he_edge[order] = np.cumsum(is_start) - 1
+        self.twin = twin
+        self.he_edge = he_edge
+        first = order[start]
+        self.edges = np.stack([lo[first], hi[first]], axis=1)
+
+    def _check_vertex_fans(self, n: int) -> None:
+        """Each vertex's faces must form one fan (disk, or half-disk on a boundary)."""
+        if self.closed:
+            # next outgoing halfedge around the same vertex: a permutation
+            ncomp, label = _cycle_components(next_he(self.twin))
+        else:
+            h = np.flatnonzero(self.twin >= 0)
+            ncomp, label = _components(4 * len(self.F), h, next_he(self.twin[h]))
+        tail = self.F.ravel()
+        pairs = np.unique(np.stack([tail, label], axis=1), axis=0) if ncomp != n else None
+        if pairs is not None:
+            fans = np.bincount(pairs[:, 0], minlength=n)
+            bad = int(np.flatnonzero(fans > 1)[0])
+            raise InvalidMeshError("non_manifold_vertex",
+                                   f"the faces around vertex {bad} form {int(fans[bad])} separate fans",
+                                   where={"vertex": bad, "faces": sorted(int(x) for x in np.flatnonzero((self.F == bad).any(axis=1)))})
+
+    # -- queries ------------------------------------------------------------
+    @property
+    def n_vertices(self) -> int:
+        return len(self.V)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.F)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    @property
+    def euler_characteristic(self) -> int:
+        return self.n_vertices - self.n_edges + self.n_faces
+
+    def tail(self, h: np.ndarray) -> np.ndarray:
+        """Start vertex of halfedges ``h``."""
+        return self.F.ravel()[h]
+
+    def head(self, h: np.ndarray) -> np.ndarray:
+        """End vertex of halfedges ``h``."""
+        return self.F.ravel()[next_he(h)]
+
+    def face_components(self) -> tuple[int, np.ndarray]:
+        """Edge-connected components of faces: ``(count, (m,) int32 labels)``."""
+        adj = self.face_adjacency()
+        return _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
+
+    def face_adjacency(self) -> np.ndarray:
+        """``(m, 4) int64``: the face across each halfedge, ``-1`` on a boundary."""
+        adj = np.where(self.twin >= 0, self.twin // 4, -1)
+        return adj.reshape(-1, 4)
+
+    def copy_with(self, V=None) -> "QuadMesh":
+        """Same connectivity, new positions ``V (n, 3)`` (no re-validation)."""
+        other = object.__new__(QuadMesh)
+        other.__dict__.update(self.__dict__)
+        other.V = self.V.copy() if V is None else np.ascontiguousarray(V, dtype=np.float64)
+        if other.V.shape != self.V.shape:
+            raise InvalidMeshError("bad_array", f"V must have shape {self.V.shape}, got {other.V.shape}")
+        return other
+
+    def __repr__(self) -> str:
+        return f"QuadMesh(vertices={self.n_vertices}, edges={self.n_edges}, faces={self.n_faces})"

@@ -1,0 +1,101 @@
+"""Fixture meshes and random FEQ meshes grown by extrusion."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import NotDiskError
+from .extrude import ExtrusionResult, extrude, patch_boundary
+from .halfedge import QuadMesh
+
+__all__ = ["cube", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
+
+
+def cube(size: float = 1.0) -> QuadMesh:
+    """Axis-aligned cube ``[0, size]^3``: 8 vertices, 6 outward quads."""
+    V = size * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                         [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], dtype=np.float64)
+    F = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4],
+                  [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]], dtype=np.int64)
+    return QuadMesh(V, F)
+
+
+def grid_patch_faces(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """A flat ``k x k`` quad grid on ``[0, 1]^2`` (z = 0), counter-clockwise.
+
+    Returns
+    -------
+    V : ((k+1)^2, 3) float64
+    F : (k^2, 4) int64
+    """
+    t = np.linspace(0.0, 1.0, k + 1)
+    x, y = np.meshgrid(t, t, indexing="xy")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="xy")
+    v0 = (j * (k + 1) + i).ravel()
+    F = np.stack([v0, v0 + 1, v0 + k + 2, v0 + k + 1], axis=1).astype(np.int64)
+    return V, F
+
+
+def random_disk_patch(mesh: QuadMesh, rng: np.random.Generator, max_faces: int = 6,
+                      tries: int = 20) -> np.ndarray:
+    """A random edge-connected disk of at most ``max_faces`` faces.
+
+    Grows from a random face by adding random edge neighbours, keeping the
+    largest grown set that is a disk (a single face always is).
+
+    Returns
+    -------
+    faces : (p,) int64, sorted
+    """
+    adj = mesh.face_adjacency()
+    m = mesh.n_faces
+    best = np.array([rng.integers(m)], dtype=np.int64)
+    target = int(rng.integers(1, max_faces + 1))
+    for _ in range(tries):
+        if len(best) >= target:
+            break
+        cand = np.setdiff1d(adj[best].ravel(), best)
+        if len(cand) == 0:
+            break
+        trial = np.union1d(best, rng.choice(cand, size=1))
+        if len(trial) >= m:
+            break
+        try:
+            patch_boundary(mesh, trial)
+        except NotDiskError:
+            continue
+        best = trial
+    return best
+
+
+@dataclass(frozen=True)
+class GrowthRecord:
+    """A mesh grown from the cube and the extrusions that built it, in order."""
+
+    mesh: QuadMesh
+    steps: tuple[ExtrusionResult, ...]
+
+
+def grow(n_extrusions: int, seed: int, *, max_patch: int = 6, offset: float = 0.3) -> GrowthRecord:
+    """Grow a random mesh from :func:`cube` by ``n_extrusions`` random extrusions.
+
+    Each cap is moved by ``offset`` times the square root of the patch's face
+    count along the patch normal (a ``0`` offset keeps loops flat).
+    """
+    rng = np.random.default_rng(seed)
+    mesh = cube()
+    steps = []
+    for _ in range(n_extrusions):
+        faces = random_disk_patch(mesh, rng, max_patch)
+        res = extrude(mesh, faces, offset=offset * np.sqrt(len(faces)) * _edge_scale(mesh, faces))
+        steps.append(res)
+        mesh = res.mesh
+    return GrowthRecord(mesh, tuple(steps))
+
+
+def _edge_scale(mesh: QuadMesh, faces: np.ndarray) -> float:
+    Q = mesh.V[mesh.F[faces]]
+    return float(np.linalg.norm(Q - np.roll(Q, 1, axis=1), axis=2).mean())
