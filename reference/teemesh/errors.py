@@ -99,3 +99,20 @@ class CollapseError(TeemeshError):
         self.reason = reason
         self.detail = message
         self.where = dict(where or {})
+
+
+class SelectionError(TeemeshError):
+    """A selection loop does not pick a disk of faces from a patch.
+
+    ``reason`` is one of ``empty``, ``disconnected``, ``holes``, ``pinched``,
+    ``not_disk``, ``bad_loop``.
+    """
+
+    code = "TM-SELECT"
+
+    def __init__(self, reason: str, message: str, *, where: dict | None = None,
+                 hint: str | None = None):
+        super().__init__(f"{reason}: {message}", hint=hint)
+        self.reason = reason
+        self.detail = message
+        self.where = dict(where or {})

@@ -66,7 +66,7 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    mesh : QuadMesh (closed)
+    mesh : QuadMesh (closed, or open: its own boundary edges bound the patch too)
     faces : (p,) int
         Distinct face ids.
 
@@ -101,15 +101,17 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
     inside = np.zeros(m, dtype=bool)
     inside[faces] = True
     he = (4 * faces[:, None] + np.arange(4)).ravel()
-    across = mesh.twin[he] // 4
-    bnd = he[~inside[across]]
+    tw = mesh.twin[he]
+    across = np.where(tw >= 0, tw // 4, 0)
+    inner = (tw >= 0) & inside[across]          # an open mesh's own boundary counts as outside
+    bnd = he[~inner]
     if len(bnd) == 0:
         raise NotDiskError("whole_mesh", "the base patch has no boundary (it is a whole closed component)",
                            hint="leave at least one face outside the base patch")
-    interior = he[inside[across]]
+    interior = he[inner]
     local = np.full(m, -1, dtype=np.int64)
     local[faces] = np.arange(len(faces))
-    ncomp, label = _components(len(faces), local[interior // 4], local[across[inside[across]]])
+    ncomp, label = _components(len(faces), local[interior // 4], local[across[inner]])
     if ncomp > 1:
         raise NotDiskError("disconnected", f"the base patch has {ncomp} edge-connected components",
                            where={"faces": [int(faces[np.flatnonzero(label == c)[0]]) for c in range(ncomp)]})

@@ -1,0 +1,2 @@
+"""Geometry of extrusions: Laplacians, harmonic maps, the generic extrusion,
+face selection, extrusion records. Functions take and return arrays."""

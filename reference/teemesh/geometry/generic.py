@@ -1,0 +1,109 @@
+"""The generic extrusion: a fixed disk mesh with stable vertex ids.
+
+It stands in for the harmonic map of any extended base patch (the unit disk),
+so that a closed curve in (u, v) becomes a sequence of vertex ids. Closed form
+(TEE 1.0, SPEC.md section "Generic extrusion"):
+
+- ``RINGS = 32`` rings; id 0 is the centre ``(0, 0)``;
+- ring ``k = 1..RINGS`` has ``8k`` vertices at radius ``k / RINGS`` and angles
+  ``2*pi*j / (8k)``, ``j = 0..8k-1`` (counter-clockwise from ``(1, 0)``);
+- vertex ``(k, j)`` has id ``1 + 4k(k-1) + j``; there are
+  ``1 + 4 RINGS (RINGS + 1) = 4225`` ids.
+
+The vertices of ring ``RINGS - 1`` and ``RINGS`` bound the outermost annulus,
+which plays the part of the face loop attached to the boundary.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["RINGS", "N_IDS", "generic_points", "generic_triangles", "ids_to_points", "quantize_loop"]
+
+RINGS = 32
+N_IDS = 1 + 4 * RINGS * (RINGS + 1)
+
+
+@lru_cache(maxsize=None)
+def _points() -> np.ndarray:
+    pts = [np.zeros((1, 2))]
+    for k in range(1, RINGS + 1):
+        a = 2.0 * np.pi * np.arange(8 * k) / (8 * k)
+        pts.append((k / RINGS) * np.stack([np.cos(a), np.sin(a)], axis=1))
+    P = np.vstack(pts)
+    P.setflags(write=False)
+    return P
+
+
+@lru_cache(maxsize=None)
+def _tree() -> cKDTree:
+    return cKDTree(_points())
+
+
+def generic_points() -> np.ndarray:
+    """``(N_IDS, 2) float64`` (u, v) of every id (read-only)."""
+    return _points()
+
+
+def generic_triangles() -> np.ndarray:
+    """``(t, 3) int64`` counter-clockwise triangles of the generic disk (for pictures).
+
+    Between rings ``k`` and ``k+1`` (``8k`` and ``8k+8`` vertices) the
+    triangulation merges the two angle-sorted rings.
+    """
+    tris = [[0, 1 + j, 1 + (j + 1) % 8] for j in range(8)]
+    for k in range(1, RINGS):
+        inner = 1 + 4 * k * (k - 1) + np.arange(8 * k)
+        outer = 1 + 4 * (k + 1) * k + np.arange(8 * (k + 1))
+        ai = np.arange(8 * k) / (8 * k)
+        ao = np.arange(8 * (k + 1)) / (8 * (k + 1))
+        i = o = 0
+        while i < 8 * k or o < 8 * (k + 1):
+            ni = ai[i + 1] if i + 1 < 8 * k else 1.0
+            no = ao[o + 1] if o + 1 < 8 * (k + 1) else 1.0
+            if o < 8 * (k + 1) and (no <= ni or i >= 8 * k):
+                tris.append([inner[i % (8 * k)], outer[o], outer[(o + 1) % (8 * (k + 1))]])
+                o += 1
+            else:
+                tris.append([inner[i], outer[o % (8 * (k + 1))], inner[(i + 1) % (8 * k)]])
+                i += 1
+    return np.asarray(tris, dtype=np.int64)
+
+
+def ids_to_points(ids) -> np.ndarray:
+    """``(L,) int`` ids to ``(L, 2) float64`` (u, v). Raises ``IndexError`` for unknown ids."""
+    ids = np.asarray(ids, dtype=np.int64)
+    if ids.size and (ids.min() < 0 or ids.max() >= N_IDS):
+        raise IndexError(f"generic-extrusion ids are 0..{N_IDS - 1}")
+    return _points()[ids]
+
+
+def quantize_loop(uv) -> np.ndarray:
+    """Snap a closed (u, v) polyline to generic-extrusion ids.
+
+    Each point goes to its nearest id (ties: the lower id); consecutive repeats
+    are dropped, including a last id equal to the first, so the result is a
+    closed loop written without repeating its start.
+
+    Parameters
+    ----------
+    uv : (L, 2) float, points inside or near the unit disk, in order.
+
+    Returns
+    -------
+    ids : (l,) int64, ``l <= L``.
+    """
+    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+    if len(uv) == 0:
+        return np.zeros(0, dtype=np.int64)
+    d, nn = _tree().query(uv, k=2)
+    nn = np.asarray(nn, dtype=np.int64)
+    ids = np.where(d[:, 0] == d[:, 1], nn.min(axis=1), nn[:, 0])
+    keep = np.r_[True, ids[1:] != ids[:-1]]
+    ids = ids[keep]
+    while len(ids) > 1 and ids[-1] == ids[0]:
+        ids = ids[:-1]
+    return ids
