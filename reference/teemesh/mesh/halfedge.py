@@ -45,15 +45,19 @@ def _cycle_components(succ: np.ndarray) -> tuple[int, np.ndarray]:
     strong components are its components; then the CSR matrix is built
     directly (fixed row length) and never transposed.
     """
-    succ = succ.reshape(len(succ), -1).copy()
+    succ = succ.reshape(len(succ), -1)
     n, k = succ.shape
     # scipy's strong-components search does not terminate on a row that lists
     # a column twice (non-canonical CSR); a repeat becomes a harmless self-loop.
-    me = np.arange(n)
-    for j in range(1, k):
-        dup = (succ[:, j, None] == succ[:, :j]).any(axis=1)
-        succ[dup, j] = me[dup]
-    g = csr_matrix((np.ones(n * k), succ.ravel(), np.arange(0, n * k + 1, k)), shape=(n, n))
+    dups = [(succ[:, j, None] == succ[:, :j]).any(axis=1) for j in range(1, k)]
+    if any(d.any() for d in dups):
+        succ = succ.copy()
+        me = np.arange(n)
+        for j, dup in enumerate(dups, start=1):
+            succ[dup, j] = me[dup]
+    itype = np.int32 if n * k < 2**31 else np.int64
+    g = csr_matrix((np.ones(n * k), succ.ravel().astype(itype), np.arange(0, n * k + 1, k, dtype=itype)),
+                   shape=(n, n))
     return connected_components(g, directed=True, connection="strong")
 
 
@@ -117,8 +121,9 @@ class QuadMesh:
             bad = int(np.flatnonzero((F >= n).any(axis=1))[0])
             raise InvalidMeshError("bad_index", f"face {bad} refers to vertex {int(F[bad].max())}, but there are {n} vertices",
                                    where={"face": bad})
-        S = np.sort(F, axis=1)
-        dup = (S[:, 1:] == S[:, :-1]).any(axis=1)
+        dup = np.zeros(m, dtype=bool)
+        for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            dup |= F[:, i] == F[:, j]
         if dup.any():
             bad = int(np.flatnonzero(dup)[0])
             raise InvalidMeshError("degenerate_face", f"face {bad} repeats a vertex: {F[bad].tolist()}",
@@ -131,7 +136,16 @@ class QuadMesh:
                                    hint="remove unreferenced vertices")
         self.V, self.F, self.closed = V, F, closed
         self._build_twins(n, m)
-        self._check_vertex_fans(n)
+        self._face_components = None
+        if closed:
+            # Splitting every non-manifold vertex into its fans gives closed surfaces,
+            # each with Euler characteristic <= 2, and one more vertex per extra fan;
+            # so chi == 2 * components proves there is no non-manifold vertex.
+            ncomp, _ = self.face_components()
+            if self.euler_characteristic != 2 * ncomp:
+                self._check_vertex_fans(n)
+        else:
+            self._check_vertex_fans(n)
 
     # -- construction -------------------------------------------------------
     def _build_twins(self, n: int, m: int) -> None:
@@ -254,9 +268,11 @@ class QuadMesh:
         return self.F.ravel()[next_he(h)]
 
     def face_components(self) -> tuple[int, np.ndarray]:
-        """Edge-connected components of faces: ``(count, (m,) int32 labels)``."""
-        adj = self.face_adjacency()
-        return _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
+        """Edge-connected components of faces: ``(count, (m,) int32 labels)`` (cached)."""
+        if self._face_components is None:
+            adj = self.face_adjacency()
+            self._face_components = _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
+        return self._face_components
 
     def face_adjacency(self) -> np.ndarray:
         """``(m, 4) int64``: the face across each halfedge, ``-1`` on a boundary."""

@@ -150,14 +150,15 @@ def face_loops(mesh: QuadMesh) -> FaceLoops:
     m = mesh.n_faces
     # Pass 2f+d meets the passes across its sleeper halfedges 4f+d and 4f+d+2 (symmetric).
     t = mesh.twin.reshape(m, 4)
-    across = 2 * (t // 4) + (t & 1)
-    _, label = _cycle_components(np.stack([across[:, [0, 1]], across[:, [2, 3]]], axis=2).reshape(2 * m, 2))
+    across = ((t >> 2) << 1) | (t & 1)        # pass of the face across each halfedge
+    _, label = _cycle_components(np.stack([across[:, :2], across[:, 2:]], axis=2).reshape(2 * m, 2))
     # Renumber loops by their first pass so ids do not depend on the graph library.
-    first = np.full(label.max() + 1, 2 * m, dtype=np.int64)
+    k = int(label.max()) + 1
+    first = np.full(k, 2 * m, dtype=np.int64)
     np.minimum.at(first, label, np.arange(2 * m))
-    rank = np.empty_like(first)
-    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
-    pass_loop = rank[label].astype(np.int64)
+    rank = np.empty(k, dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(k)
+    pass_loop = rank[label]
     return FaceLoops(mesh, pass_loop, np.bincount(pass_loop).astype(np.int64))
 
 
