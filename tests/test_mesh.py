@@ -240,7 +240,7 @@ def test_extrude_rejects_pinched_patch():
 
 # -- properties over random meshes grown by extrusion ------------------------------
 
-@settings(max_examples=60)
+@settings(max_examples=150)
 @given(grown)
 def test_grown_meshes_are_feq(rec):
     mesh = rec.mesh
@@ -257,7 +257,7 @@ def test_grown_meshes_are_feq(rec):
     assert (seen == 2).all()                     # every face on exactly two loop passes
 
 
-@settings(max_examples=60)
+@settings(max_examples=150)
 @given(grown, st.integers(0, 2**31 - 1), st.integers(1, 12), st.sampled_from([0.0, 0.25]))
 def test_collapse_inverts_extrude(rec, seed, size, offset):
     mesh = rec.mesh
@@ -281,7 +281,7 @@ def test_collapse_inverts_extrude(rec, seed, size, offset):
         assert np.array_equal(back.V[untouched], mesh.V[untouched])
 
 
-@settings(max_examples=40)
+@settings(max_examples=100)
 @given(st.integers(0, 2**31 - 1), st.integers(1, 14), st.sampled_from([0.0, 0.3]))
 def test_collapsing_all_extrusions_in_reverse_returns_the_cube(seed, n, offset):
     rec = grow(n, seed, offset=offset)
@@ -381,3 +381,48 @@ def test_catmull_clark_keeps_feq(rec, levels):
     report = check_feq(s.V, s.F)
     assert report.feq, report.violation
     assert len(report.loops) == 2**levels * len(face_loops(rec.mesh))
+
+
+# -- I/O of grown meshes, and bad arguments to the operations -----------------------
+
+@settings(max_examples=25)
+@given(grown, st.sampled_from([".obj", ".off", ".ply"]), st.integers(0, 1))
+def test_grown_meshes_round_trip_bit_exactly(tmp_path_factory, rec, ext, levels):
+    from teemesh.mesh.io import read_mesh, write_mesh
+    mesh = catmull_clark(rec.mesh, levels)
+    path = tmp_path_factory.mktemp("io") / f"m{ext}"
+    write_mesh(path, mesh.V, mesh.F)
+    V, F = read_mesh(path)
+    assert V.dtype == np.float64 and F.dtype == np.int64
+    assert np.array_equal(V.view(np.uint64), mesh.V.view(np.uint64)) and np.array_equal(F, mesh.F)
+    first = path.read_bytes()
+    write_mesh(path, V, F, overwrite=True)
+    assert path.read_bytes() == first
+
+
+@pytest.mark.parametrize("faces,reason", [
+    (np.array([0.5, 1.0]), "bad_face"),
+    (np.array([[0, 1]]), "empty"),
+    (np.array([-1]), "bad_face"),
+])
+def test_extrude_bad_arguments_raise_not_disk(faces, reason):
+    with pytest.raises(NotDiskError) as e:
+        extrude(cube(), faces)
+    assert e.value.reason == reason
+
+
+def test_collapse_bad_loop_raises_collapse_error():
+    c = cube()
+    lp = face_loops(c).loop(0)
+    bogus = lp.__class__(lp.id, lp.faces + 100, lp.rail_a, lp.rail_b, lp.halfedges)
+    with pytest.raises(CollapseError) as e:
+        collapse(c, bogus)
+    assert e.value.reason == "bad_loop"
+    repeat = lp.__class__(lp.id, lp.faces, np.array([0, 0, 4, 5]), lp.rail_b, lp.halfedges)
+    with pytest.raises(CollapseError) as e:
+        collapse(c, repeat)
+    assert e.value.reason == "rail_repeats_vertex"
+    touch = lp.__class__(lp.id, lp.faces, lp.rail_a, lp.rail_a[::-1].copy(), lp.halfedges)
+    with pytest.raises(CollapseError) as e:
+        collapse(c, touch)
+    assert e.value.reason == "rails_touch"

@@ -1,0 +1,109 @@
+"""Base patches as arrays: extraction, smoothing, boundary frames.
+
+A patch is a disk of quads given by local arrays ``V (n, 3)``, ``F (m, 4)``
+and its boundary cycle ``boundary (b,)`` (counter-clockwise seen from the
+outward normal, i.e. the direction of the faces' own orientation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.linalg import splu
+
+__all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
+
+
+def submesh(V: np.ndarray, F: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local copy of the faces ``faces`` of ``(V, F)``.
+
+    Returns
+    -------
+    Vp : (k, 3) float64
+    Fp : (p, 4) int64
+        Local ids into ``Vp``.
+    ids : (k,) int64
+        Global id of each local vertex (sorted ascending).
+    """
+    Fsel = F[np.asarray(faces, dtype=np.int64)]
+    ids, local = np.unique(Fsel, return_inverse=True)
+    return V[ids].copy(), local.reshape(Fsel.shape).astype(np.int64), ids
+
+
+def _quad_graph_laplacian(F: np.ndarray, n: int):
+    """Uniform (graph) Laplacian over the quads' edges: degree on the diagonal, -1 per edge."""
+    a = F.ravel()
+    b = F[:, [1, 2, 3, 0]].ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    key = np.unique(lo * n + hi)
+    i, j = key // n, key % n
+    W = coo_matrix((np.ones(len(key)), (i, j)), shape=(n, n)).tocsr()
+    W = W + W.T
+    deg = np.asarray(W.sum(axis=1)).ravel()
+    return (coo_matrix((deg, (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+
+
+def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    """Laplacian smoothing of a patch's interior to convergence.
+
+    Solves the uniform (graph) Laplace equation over the quad edges for the
+    interior positions with the boundary fixed: every interior vertex ends at
+    the mean of its edge neighbours. One factorisation, three right-hand sides.
+
+    Returns
+    -------
+    Vs : (n, 3) float64, boundary rows equal to ``V[boundary]``.
+    """
+    n = len(V)
+    Vs = np.array(V, dtype=np.float64)
+    interior = np.setdiff1d(np.arange(n), boundary)
+    if len(interior) == 0:
+        return Vs
+    L = _quad_graph_laplacian(F, n)
+    A = L[interior][:, interior].tocsc()
+    rhs = -(L[interior][:, boundary] @ Vs[boundary])
+    Vs[interior] = splu(A, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+    return Vs
+
+
+def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:
+    """Size of a patch: its boundary perimeter over ``2 pi`` (a circle's radius)."""
+    P = V[boundary]
+    return float(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1).sum() / (2.0 * np.pi))
+
+
+def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    """Orthonormal frames at the boundary vertices of a patch.
+
+    Columns ``(t, n, b)``: ``t`` the boundary tangent ``(x[j+1] - x[j-1])``
+    normalised; ``n`` the area-weighted vertex normal of the patch's quads
+    (cross product of the diagonals), made orthogonal to ``t``; ``b = n x t``,
+    pointing into the patch. A degenerate normal falls back to the patch's mean
+    normal, then to any vector orthogonal to ``t``.
+
+    Returns
+    -------
+    R : (b, 3, 3) float64, ``R[j] @ c`` maps frame coordinates to space.
+    """
+    P = V[boundary]
+    t = np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+    fn = np.cross(V[F[:, 2]] - V[F[:, 0]], V[F[:, 3]] - V[F[:, 1]])
+    vn = np.zeros_like(V)
+    for i in range(4):
+        np.add.at(vn, F[:, i], fn)
+    nrm = vn[boundary]
+    mean = fn.sum(axis=0)
+    nrm = nrm - (nrm * t).sum(axis=1, keepdims=True) * t
+    length = np.linalg.norm(nrm, axis=1)
+    weak = length <= 1e-12 * max(np.abs(nrm).max(), 1e-300)
+    if weak.any():
+        alt = mean - (t[weak] @ mean)[:, None] * t[weak]
+        pick = np.where(np.abs(t[weak, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+        bad = np.linalg.norm(alt, axis=1) <= 1e-12
+        alt[bad] = np.cross(t[weak][bad], pick[bad])
+        nrm[weak] = alt
+        length = np.linalg.norm(nrm, axis=1)
+    nrm /= length[:, None]
+    b = np.cross(nrm, t)
+    return np.stack([t, nrm, b], axis=2)
