@@ -5,12 +5,12 @@ from .extrude import CollapseResult, ExtrusionResult, collapse, extrude, patch_b
 from .feq import VIOLATION_KINDS, FEQReport, Violation, check_feq, require_feq
 from .halfedge import QuadMesh
 from .loops import FaceLoop, FaceLoops, face_loops, loop_sides
-from .shapes import cube, grow
+from .shapes import cube, grow, pillow
 from .subdivide import catmull_clark
 
 __all__ = [
     "QuadMesh", "FaceLoop", "FaceLoops", "face_loops", "loop_sides",
     "VIOLATION_KINDS", "Violation", "FEQReport", "check_feq", "require_feq",
     "ExtrusionResult", "CollapseResult", "extrude", "collapse", "patch_boundary",
-    "catmull_clark", "cube", "grow",
+    "catmull_clark", "cube", "grow", "pillow",
 ]

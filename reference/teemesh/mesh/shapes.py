@@ -10,7 +10,7 @@ from ..errors import NotDiskError
 from .extrude import ExtrusionResult, extrude, patch_boundary
 from .halfedge import QuadMesh
 
-__all__ = ["cube", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
+__all__ = ["cube", "pillow", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
 
 
 def cube(size: float = 1.0) -> QuadMesh:
@@ -20,6 +20,18 @@ def cube(size: float = 1.0) -> QuadMesh:
     F = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4],
                   [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]], dtype=np.int64)
     return QuadMesh(V, F)
+
+
+def pillow(size: float = 1.0) -> QuadMesh:
+    """The 2-face pillow: two quads glued along their whole boundary.
+
+    The smallest closed quad mesh (4 vertices, 4 edges, 2 faces, Euler
+    characteristic 2); flat, on the square ``[0, size]^2`` at ``z = 0``. It is
+    not FEQ (its loops are self-adjacent) but extruding either face gives a
+    cube-like FEQ mesh, so it is the root that whole-mesh decomposition ends at.
+    """
+    V = size * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
+    return QuadMesh(V, np.array([[0, 1, 2, 3], [3, 2, 1, 0]], dtype=np.int64))
 
 
 def grid_patch_faces(k: int) -> tuple[np.ndarray, np.ndarray]:

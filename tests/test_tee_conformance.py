@@ -1,0 +1,120 @@
+"""The conformance suite and its runner (SPEC.md section 8)."""
+
+import json
+import os
+import shlex
+import sys
+from pathlib import Path
+
+import pytest
+
+from teemesh.tee import CODES
+from teemesh.tee.conformance import default_suite, load_suite, main, reference_impl, regenerate
+
+ROOT = Path(__file__).resolve().parents[1]
+SUITE = ROOT / "conformance" / "tee-1.0"
+CASES = load_suite(SUITE)
+
+
+def test_default_suite_is_the_repository_suite():
+    assert default_suite() == SUITE
+
+
+def test_suite_size_and_coverage():
+    valid = [c for c in CASES if c.valid]
+    invalid = [c for c in CASES if not c.valid]
+    assert len(valid) >= 30 and len(invalid) >= 60
+    expected = {json.loads(c.expected.read_text())["error"] for c in invalid}
+    # every code a checker can report; TEE-E084 and the executor class need geometry
+    assert expected == {c for c, i in CODES.items() if i.cls != "executor"} - {"TEE-E084"}
+    # every token and header form appears in some valid case
+    text = " ".join(c.path.read_bytes().decode("utf-8") for c in valid)
+    for form in ["%TEE 1.0", "%codebook sha256:", "%seed cube", "%seed pillow", "%seed mesh sha256:",
+                 " faces ", " ref ", " Re", "gp P0", " sv ", "E0", "\r\n", "#", "\t"]:
+        assert form in text, form
+
+
+def test_case_names_and_layout():
+    for c in CASES:
+        kind, category, name = c.name.split("/")
+        assert (kind == "valid") == c.valid and category == c.category
+        assert c.path == SUITE / f"{c.name}.tee" and c.expected == SUITE / f"{c.name}.json"
+        exp = json.loads(c.expected.read_text())
+        assert set(exp) == ({"valid", "extrusions", "remembered"} if c.valid else {"error"})
+
+
+def test_manifest_and_expected_outputs_are_in_sync():
+    assert regenerate(SUITE, write=False) == []
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if not c.valid], ids=lambda c: c.name)
+def test_reference_reports_exactly_the_named_fault(case):
+    # one fault, one code (TEE-E085 comes with the errors it caps)
+    _, out, _ = reference_impl(case.path, case.options)
+    want = json.loads(case.expected.read_text())["error"]
+    assert out["valid"] is False
+    assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) == {want}
+
+
+def test_runner_with_the_reference(capsys):
+    code = main(["--impl", "reference"])
+    out = capsys.readouterr().out.splitlines()
+    assert code == 0
+    assert out[-1] == f"{len(CASES)} passed, 0 failed"
+    assert len(out) == len(CASES) + 1 and all(line.startswith("PASS ") for line in out[:-1])
+
+
+def test_runner_filter(capsys):
+    assert main(["--impl", "reference", "--filter", "invalid/limit/*"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[-1] == "5 passed, 0 failed"
+    assert main(["--impl", "reference", "--filter", "bow-tie"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["PASS invalid/semantic/bow-tie", "1 passed, 0 failed"]
+
+
+def test_runner_reports_failures(capsys, tmp_path):
+    # a broken implementation: says everything is valid
+    fake = tmp_path / "fake.py"
+    fake.write_text("import json\nprint(json.dumps({'valid': True, 'codes': [], 'extrusions': 0, 'remembered': [0]}))\n")
+    cmd = f"{shlex.quote(sys.executable)} {shlex.quote(str(fake))}"
+    code = main(["--impl", cmd, "--filter", "header/seed-"])
+    out = capsys.readouterr().out.splitlines()
+    assert code == 1
+    assert "FAIL invalid/header/seed-cube-extra-argument: accepted an invalid file (expected TEE-E027)" in out
+    assert "FAIL valid/header/seed-mesh: extrusions: expected 1, got 0" in out
+    passed, failed = (int(x.split()[0]) for x in out[-1].split(", "))
+    assert out[-1] == f"{passed} passed, {failed} failed" and failed > 0
+
+
+def test_runner_protocol_violations(capsys, tmp_path):
+    cases = {
+        "silent.py": "pass\n",
+        "badexit.py": "import json, sys\nprint(json.dumps({'valid': False, 'codes': ['TEE-E020']}))\nsys.exit(0)\n",
+    }
+    for name, body in cases.items():
+        (tmp_path / name).write_text(body)
+        assert main(["--impl", f"{shlex.quote(sys.executable)} {tmp_path / name}", "--filter", "empty-file"]) == 1
+    out = capsys.readouterr().out
+    assert "no JSON object on stdout (exit 0)" in out
+    assert "exit status 0 does not match valid=False" in out
+    assert main(["--impl", str(tmp_path / "does-not-exist"), "--filter", "empty-file"]) == 1
+    assert "cannot run" in capsys.readouterr().out
+
+
+def test_runner_usage_and_suite_errors(capsys, tmp_path):
+    assert main([]) == 2
+    assert main(["--impl", "reference", "--suite", str(tmp_path)]) == 2
+    (tmp_path / "manifest.json").write_text('{"cases": [{"name": "x"}]}')
+    assert main(["--impl", "reference", "--suite", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "manifest.json" in err and "malformed case" in err
+
+
+def test_runner_drives_the_protocol_command(capsys, monkeypatch):
+    # the command-line protocol end to end, on a sample of categories (one subprocess per case)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT / "reference") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cmd = f"{shlex.quote(sys.executable)} -m teemesh.tee.conformance_impl"
+    code = main(["--impl", cmd, "--filter", "*/*/c[or]*"])     # 17 cases, one with options
+    out = capsys.readouterr().out.splitlines()
+    n = int(out[-1].split()[0])
+    assert code == 0 and n >= 10 and out[-1] == f"{n} passed, 0 failed"
