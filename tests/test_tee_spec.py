@@ -35,8 +35,8 @@ def test_title_and_sections():
                                "Generic extrusion", "Geometry and numerics", "Selection rule",
                                "Seeds' geometry", "Codebook file format", "Executor errors"], start=1):
         section(f"{n} {title}")
-    for title in ["10 Geometry and numerics", "11 Selection rule", "13 Codebook file format", "14 Executor errors"]:
-        assert "*To be specified:*" in section(title)
+    for title in ["10 Geometry and numerics", "11 Selection rule", "12 Seeds' geometry", "13 Codebook file format"]:
+        assert "To be specified" not in section(title)
 
 
 def test_error_table_equals_codes():

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NotDiskError
-from .extrude import ExtrusionResult, extrude, patch_boundary
+from .extrude import ExtrusionResult, _cap_normal, extrude, patch_boundary
 from .halfedge import QuadMesh
 
 __all__ = ["cube", "pillow", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
@@ -102,6 +102,8 @@ def grow(n_extrusions: int, seed: int, *, max_patch: int = 6, offset: float = 0.
     steps = []
     for _ in range(n_extrusions):
         faces = random_disk_patch(mesh, rng, max_patch)
+        if offset and not _cap_normal(mesh.V, mesh.F[faces]).any():
+            faces = faces[:1]                 # a patch whose normals cancel would make coincident vertices
         res = extrude(mesh, faces, offset=offset * np.sqrt(len(faces)) * _edge_scale(mesh, faces))
         steps.append(res)
         mesh = res.mesh

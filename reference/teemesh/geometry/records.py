@@ -1,0 +1,429 @@
+"""Recorded extrusions: what decomposition stores for each face loop, and how
+a record is applied to a new base patch (the paper's "The Extrusion operation").
+
+Recording a loop whose cap side is the base patch:
+
+1. the extended base patch (cap faces, then loop faces) and its positions are kept;
+2. the loop is collapsed; the base patch interior is smoothed to convergence
+   (:func:`~teemesh.geometry.patches.smooth_interior`);
+3. the smoothed base patch is mapped harmonically onto the unit disk, the
+   reference vertex at ``(1, 0)``; each quad adds its centre, so the domain has
+   ``n + m`` vertices and ``4m`` triangles;
+4. each domain vertex stores its displacement from the smoothed base patch to
+   the cap, divided by the patch scale ``s`` (boundary perimeter / 2 pi);
+5. the boundary frames ``R_j`` (columns tangent, normal, inward) and their
+   angles ``theta_j`` in the disk are stored.
+
+Applying a record to a patch ``P'`` with reference vertex ``r'``: smooth,
+map, and compute its frames ``R'_j'`` at angles ``theta'_j'``; the record's
+frame field at an angle is the linear blend of its two neighbouring frames,
+``R~(theta)``; the frame transfer ``M = mean_j' R'_j' R~(theta'_j')^T``
+averages, over the new boundary vertices, the map from each record frame to
+the new frame there; each new cap vertex moves to
+``smoothed + s' * M @ d~(u, v)``, where ``d~`` interpolates the displacements
+barycentrically in the record's disk. On the patch a record was made from,
+``M`` is the identity and the original cap comes back.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import InvalidMeshError, NotDiskError, TeemeshError
+from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
+from ..mesh.halfedge import QuadMesh
+from ..mesh.loops import FaceLoop, loop_sides
+from .harmonic import parametrize_patch
+from .patches import boundary_frames, patch_scale, smooth_interior, submesh
+
+__all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
+           "locate", "records_checksum", "save_records", "load_records", "records_to_json", "records_from_json"]
+
+RECORD_FORMAT = "teemesh.extrusion-record/1"
+
+
+class RecordError(TeemeshError):
+    """A record cannot be made, applied, written or read."""
+
+    code = "TM-RECORD"
+
+
+@dataclass(frozen=True, eq=False)
+class ExtrusionRecord:
+    """One recorded extrusion (plain arrays).
+
+    Attributes
+    ----------
+    uv : (N, 2) float64
+        Disk domain: base-patch vertices, then face centres.
+    triangles : (T, 3) int64
+        Counter-clockwise triangles over ``uv`` (``T = 4m``).
+    displacement : (N, 3) float64
+        Cap minus smoothed base position, divided by ``scale``.
+    frames : (B, 3, 3) float64
+        Boundary frames of the smoothed base patch, columns ``(t, n, b)``.
+    angles : (B,) float64
+        Angles of the boundary vertices in the disk, ``angles[0] == 0``, increasing.
+    scale : float
+        Boundary perimeter / 2 pi of the base patch.
+    extended_V : (k, 3) float64
+    extended_F : (p, 4) int64
+        The extended base patch as it was (cap faces, then loop faces).
+    """
+
+    uv: np.ndarray
+    triangles: np.ndarray
+    displacement: np.ndarray
+    frames: np.ndarray
+    angles: np.ndarray
+    scale: float
+    extended_V: np.ndarray
+    extended_F: np.ndarray
+
+    def validate(self) -> None:
+        """Raise :class:`RecordError` unless the arrays are consistent."""
+        N = len(self.uv)
+        checks = [
+            (self.uv.ndim == 2 and self.uv.shape[1] == 2, "uv must be (N, 2)"),
+            (self.triangles.ndim == 2 and self.triangles.shape[1] == 3, "triangles must be (T, 3)"),
+            (self.displacement.shape == (N, 3), "displacement must be (N, 3)"),
+            (self.frames.ndim == 3 and self.frames.shape[1:] == (3, 3), "frames must be (B, 3, 3)"),
+            (self.angles.shape == (len(self.frames),) and len(self.angles) >= 3, "angles must be (B,), B >= 3"),
+            (self.extended_F.ndim == 2 and self.extended_F.shape[1] == 4, "extended_F must be (p, 4)"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise RecordError(msg)
+        arrays = (self.uv, self.displacement, self.frames, self.angles, self.extended_V)
+        if not all(np.isfinite(a).all() for a in arrays) or not np.isfinite(self.scale) or self.scale <= 0:
+            raise RecordError("record has non-finite values or a non-positive scale")
+        if len(self.triangles) and (self.triangles.min() < 0 or self.triangles.max() >= N):
+            raise RecordError("triangles refer to domain vertices that do not exist")
+        if len(self.extended_F) and (self.extended_F.min() < 0 or self.extended_F.max() >= len(self.extended_V)):
+            raise RecordError("extended_F refers to vertices that do not exist")
+        if self.angles[0] != 0.0 or (np.diff(self.angles) <= 0).any() or self.angles[-1] >= 2 * np.pi:
+            raise RecordError("angles must start at 0 and increase below 2 pi")
+        if np.abs(np.linalg.norm(self.uv, axis=1).max() - 1.0) > 1e-9:
+            raise RecordError("uv must lie in the unit disk with the boundary on the circle")
+        eye = np.einsum("bij,bik->bjk", self.frames, self.frames)
+        if np.abs(eye - np.eye(3)).max() > 1e-9:
+            raise RecordError("frames must be orthonormal")
+
+
+def _rotate_to(boundary: np.ndarray, ref: int) -> np.ndarray:
+    hit = np.flatnonzero(boundary == ref)
+    if len(hit) != 1:
+        raise NotDiskError("bad_reference", f"reference vertex {ref} is not on the base patch boundary",
+                           where={"vertex": int(ref)})
+    return np.roll(boundary, -int(hit[0]))
+
+
+def _boundary_angles(uv: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    a = np.mod(np.arctan2(uv[boundary, 1], uv[boundary, 0]), 2 * np.pi)
+    a[0] = 0.0
+    return a
+
+
+def _local_patch(mesh: QuadMesh, faces, ref_vertex: int):
+    """Base patch as local arrays with its boundary (local ids) starting at the reference."""
+    faces, bnd = patch_boundary(mesh, faces)
+    Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
+    local = np.searchsorted(ids, mesh.tail(bnd))
+    ref_local = np.searchsorted(ids, ref_vertex)
+    if ref_local >= len(ids) or ids[ref_local] != ref_vertex:
+        raise NotDiskError("bad_reference", f"reference vertex {ref_vertex} is not in the base patch",
+                           where={"vertex": int(ref_vertex)})
+    return faces, Vp, Fp, ids, _rotate_to(local, ref_local), int(ref_local)
+
+
+def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref_vertex: int | None = None):
+    """Record the extrusion that made ``loop`` and collapse it.
+
+    Parameters
+    ----------
+    mesh : QuadMesh (closed)
+    loop : FaceLoop
+    cap_side : {"a", "b"}
+        The side of the loop whose faces are the extrusion's cap; the rail on
+        that side is removed by the collapse.
+    ref_vertex : int, optional
+        Reference vertex: a vertex of the rail that survives (default its first).
+
+    Returns
+    -------
+    record : ExtrusionRecord
+    collapsed : CollapseResult
+    base_faces : (p,) int64
+        The base patch in ``collapsed.mesh``.
+    ref : int
+        The reference vertex's id in ``collapsed.mesh``.
+    """
+    if cap_side not in ("a", "b"):
+        raise ValueError("cap_side must be 'a' or 'b'")
+    side_a, side_b = loop_sides(mesh, loop)
+    cap_faces = side_b if cap_side == "b" else side_a
+    keep = "a" if cap_side == "b" else "b"
+    kept_rail = loop.rail_a if keep == "a" else loop.rail_b
+    if ref_vertex is None:
+        ref_vertex = int(kept_rail[0])
+    if ref_vertex not in set(kept_rail.tolist()):
+        raise NotDiskError("bad_reference", f"reference vertex {ref_vertex} is not on the surviving rail",
+                           where={"vertex": int(ref_vertex), "loop": loop.id})
+    ext_faces = np.concatenate([cap_faces, loop.faces])
+    ext_V, ext_F, _ = submesh(mesh.V, mesh.F, ext_faces)
+
+    col = collapse(mesh, loop, keep=keep)
+    new = col.mesh
+    base_faces = col.face_map[cap_faces]
+    ref_new = int(col.vertex_map[ref_vertex])
+    _, Vp, Fp, ids, bnd, ref_local = _local_patch(new, base_faces, ref_new)
+
+    # the cap vertex behind each base-patch vertex (a rail copy for boundary vertices)
+    cap_of = np.full(new.n_vertices, -1, dtype=np.int64)
+    others = np.setdiff1d(np.arange(mesh.n_vertices), kept_rail)
+    cap_of[col.vertex_map[others]] = others
+    cap_V = mesh.V[cap_of[ids]]
+    cap_centres = mesh.V[mesh.F[cap_faces]].mean(axis=1)
+
+    Vs = smooth_interior(Vp, Fp, bnd)
+    pm = parametrize_patch(Vs, Fp, ref=ref_local)
+    s = patch_scale(Vs, pm.boundary)
+    d = np.vstack([cap_V - Vs, cap_centres - Vs[Fp].mean(axis=1)]) / s
+    rec = ExtrusionRecord(
+        uv=np.vstack([pm.uv, pm.uv_centres]),
+        triangles=np.asarray(pm.triangles, dtype=np.int64),
+        displacement=d,
+        frames=boundary_frames(Vs, Fp, pm.boundary),
+        angles=_boundary_angles(pm.uv, pm.boundary),
+        scale=s,
+        extended_V=ext_V,
+        extended_F=ext_F,
+    )
+    return rec, col, base_faces, ref_new
+
+
+def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric coordinates of ``points`` in a triangulated disk domain.
+
+    A point inside several triangles (on an edge) takes the lowest-numbered
+    one; a point inside none (between the inscribed polygon and the circle)
+    takes the triangle whose smallest barycentric coordinate is largest, with
+    the coordinates clamped to ``>= 0`` and renormalised.
+
+    Returns
+    -------
+    tri : (q,) int64
+    bary : (q, 3) float64
+    """
+    points = np.asarray(points, dtype=np.float64)
+    A, B, C = (uv[triangles[:, i]] for i in range(3))
+    det = (B[:, 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (C[:, 0] - A[:, 0]) * (B[:, 1] - A[:, 1])
+
+    def bary(t, p):
+        a, b, c, dt = A[t], B[t], C[t], det[t]
+        l1 = ((p[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1])) / dt
+        l2 = ((b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])) / dt
+        return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
+
+    k = min(16, len(triangles))
+    _, cand = cKDTree((A + B + C) / 3.0).query(points, k=k)
+    cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
+    lam = bary(cand, points[:, None, :])
+    score = lam.min(axis=2)
+    eps = -1e-12
+    inside = score >= eps
+    found = inside.any(axis=1)
+    first = np.argmax(inside, axis=1)
+    best = np.where(found, first, np.argmax(score, axis=1))
+    tri = cand[np.arange(len(points)), best]
+    out = lam[np.arange(len(points)), best]
+    miss = np.flatnonzero(~found)
+    for lo in range(0, len(miss), 256):           # brute force over all triangles, in chunks
+        q = miss[lo:lo + 256]
+        lam_all = bary(np.arange(len(triangles))[None, :], points[q][:, None, :])
+        sc = lam_all.min(axis=2)
+        ok = sc >= eps
+        t = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(sc, axis=1))
+        tri[q] = t
+        out[q] = lam_all[np.arange(len(q)), t]
+    out = np.clip(out, 0.0, None)
+    out /= out.sum(axis=1, keepdims=True)
+    return tri.astype(np.int64), out
+
+
+def _blend_frames(record: ExtrusionRecord, theta: np.ndarray) -> np.ndarray:
+    """Record frame field at angles ``theta (q,)``: ``(q, 3, 3)`` linear blends."""
+    a = np.r_[record.angles, 2 * np.pi]
+    j = np.clip(np.searchsorted(a, theta, side="right") - 1, 0, len(record.angles) - 1)
+    t = (theta - a[j]) / (a[j + 1] - a[j])
+    R = record.frames
+    return (1 - t)[:, None, None] * R[j] + t[:, None, None] * R[(j + 1) % len(R)]
+
+
+def apply_extrusion(mesh: QuadMesh, faces, record: ExtrusionRecord, ref_vertex: int) -> ExtrusionResult:
+    """Apply a record to the base patch ``faces`` of ``mesh`` (the paper's reverse procedure).
+
+    Parameters
+    ----------
+    mesh : QuadMesh (closed)
+    faces : (p,) int, a disk
+    record : ExtrusionRecord
+    ref_vertex : int
+        A boundary vertex of the patch; it maps to ``(1, 0)``.
+
+    Returns
+    -------
+    ExtrusionResult
+        As :func:`teemesh.mesh.extrude`, with the cap placed by the record.
+    """
+    faces, Vp, Fp, ids, bnd, ref_local = _local_patch(mesh, faces, ref_vertex)
+    Vs = smooth_interior(Vp, Fp, bnd)
+    pm = parametrize_patch(Vs, Fp, ref=ref_local)
+    frames = boundary_frames(Vs, Fp, pm.boundary)
+    theta = _boundary_angles(pm.uv, pm.boundary)
+    M = np.einsum("qij,qkj->ik", frames, _blend_frames(record, theta)) / len(theta)
+    tri, lam = locate(record.uv, record.triangles, pm.uv)
+    d = np.einsum("qk,qkc->qc", lam, record.displacement[record.triangles[tri]])
+    placed = Vs + patch_scale(Vs, pm.boundary) * (d @ M.T)
+
+    res = extrude(mesh, faces)
+    target = ids.copy()
+    copy_of = np.full(res.mesh.n_vertices, -1, dtype=np.int64)
+    copy_of[res.outer_rail] = res.cap_rail
+    on_rail = copy_of[ids] >= 0
+    target[on_rail] = copy_of[ids[on_rail]]
+    V = res.mesh.V.copy()
+    V[target] = placed
+    if not np.isfinite(V).all():
+        raise InvalidMeshError("bad_array", "applying the record produced non-finite positions")
+    return ExtrusionResult(res.mesh.copy_with(V), res.loop, res.cap_faces)
+
+
+# -- on-disk form -------------------------------------------------------------------
+
+_FIELDS = ("uv", "triangles", "displacement", "frames", "angles", "extended_V", "extended_F")
+
+
+def records_checksum(records: list[ExtrusionRecord]) -> str:
+    """``sha256:<hex>`` of the records' content (independent of the file's bytes).
+
+    Hashes, record by record and field by field in :data:`_FIELDS` order, the
+    shape and the little-endian float64 / int64 bytes of each array, then the
+    scale; TEE headers reference a codebook by this value.
+    """
+    import hashlib
+
+    h = hashlib.sha256(RECORD_FORMAT.encode())
+    for r in records:
+        for f in _FIELDS:
+            a = np.ascontiguousarray(getattr(r, f))
+            a = a.astype("<i8" if np.issubdtype(a.dtype, np.integer) else "<f8")
+            h.update(repr(a.shape).encode())
+            h.update(a.tobytes())
+        h.update(np.float64(r.scale).astype("<f8").tobytes())
+    return "sha256:" + h.hexdigest()
+
+
+def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = None) -> None:
+    """Write records to one NPZ (ragged arrays concatenated, with offsets).
+
+    Keys: ``format`` (JSON header with ``format``, ``count``, ``checksum`` and
+    ``meta``), ``scale (K,)``, and for each field ``<field>`` plus
+    ``<field>_offsets (K+1,)``. No pickled objects; the zip entries carry a
+    fixed timestamp, so the same records give the same bytes; written atomically.
+    """
+    import io
+    import os
+    import tempfile
+    import zipfile
+    from pathlib import Path
+
+    head = {"format": RECORD_FORMAT, "count": len(records), "checksum": records_checksum(records),
+            "meta": meta or {}}
+    arrays = {"format": np.array(json.dumps(head, sort_keys=True)),
+              "scale": np.array([r.scale for r in records], dtype=np.float64)}
+    for f in _FIELDS:
+        parts = [getattr(r, f) for r in records]
+        arrays[f + "_offsets"] = np.r_[0, np.cumsum([len(p) for p in parts])].astype(np.int64)
+        arrays[f] = np.concatenate(parts) if parts else np.zeros((0,))
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", suffix=".npz.tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+                for name, arr in arrays.items():
+                    buf = io.BytesIO()
+                    np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
+                    info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+                    info.compress_type = zipfile.ZIP_DEFLATED
+                    zf.writestr(info, buf.getvalue())
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_records(path) -> tuple[list[ExtrusionRecord], dict]:
+    """Read and validate an NPZ written by :func:`save_records`.
+
+    Returns ``(records, meta)``. Raises :class:`RecordError` on any problem.
+    """
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            head = json.loads(str(z["format"]))
+            if head.get("format") != RECORD_FORMAT:
+                raise RecordError(f"{path}: not a {RECORD_FORMAT} file (found {head.get('format')!r})")
+            data = {k: z[k] for k in z.files}
+    except RecordError:
+        raise
+    except Exception as e:                         # zip, key or JSON errors of a broken file
+        raise RecordError(f"{path}: cannot read records: {e}") from None
+    count = int(head["count"])
+    out = []
+    for i in range(count):
+        kw = {}
+        for f in _FIELDS:
+            off = data[f + "_offsets"]
+            kw[f] = data[f][off[i]:off[i + 1]]
+        rec = ExtrusionRecord(scale=float(data["scale"][i]), **kw)
+        rec.validate()
+        out.append(rec)
+    if "checksum" in head and records_checksum(out) != head["checksum"]:
+        raise RecordError(f"{path}: checksum mismatch: the file is corrupt or was edited")
+    return out, head.get("meta", {})
+
+
+def records_to_json(records: list[ExtrusionRecord]) -> str:
+    """The same content as JSON text (floats written with full precision)."""
+    return json.dumps({"format": RECORD_FORMAT,
+                       "records": [{"scale": r.scale, **{f: getattr(r, f).tolist() for f in _FIELDS}}
+                                   for r in records]})
+
+
+def records_from_json(text: str) -> list[ExtrusionRecord]:
+    """Parse :func:`records_to_json` output and validate each record."""
+    try:
+        doc = json.loads(text)
+        if doc.get("format") != RECORD_FORMAT:
+            raise RecordError(f"not a {RECORD_FORMAT} document")
+        shapes = {"uv": (-1, 2), "triangles": (-1, 3), "displacement": (-1, 3), "frames": (-1, 3, 3),
+                  "angles": (-1,), "extended_V": (-1, 3), "extended_F": (-1, 4)}
+        ints = {"triangles", "extended_F"}
+        recs = [ExtrusionRecord(scale=float(r["scale"]),
+                                **{f: np.asarray(r[f], dtype=np.int64 if f in ints else np.float64).reshape(shapes[f])
+                                   for f in _FIELDS})
+                for r in doc["records"]]
+    except RecordError:
+        raise
+    except (ValueError, KeyError, TypeError, AttributeError) as e:
+        raise RecordError(f"bad record JSON: {e}") from None
+    for r in recs:
+        r.validate()
+    return recs
