@@ -12,7 +12,8 @@ Codes are grouped by class (SPEC.md section 7):
 - ``grammar``  ``TEE-E040``..``TEE-E059``: the order of body tokens;
 - ``semantic`` ``TEE-E060``..``TEE-E079``: static semantics of a well-formed body;
 - ``limit``    ``TEE-E080``..``TEE-E089``: limits against hostile input;
-- ``TEE-E090``..``TEE-E099`` are reserved for the executor (geometry).
+- ``executor`` ``TEE-E090``..``TEE-E099``: faults found while building
+  (:mod:`teemesh.tee.execute`, ``tee-check --build``).
 
 ``syntax`` tells whether a code is a syntax error, i.e. whether the grammar
 ``grammar/tee.lark`` rejects every file that has it.
@@ -44,8 +45,8 @@ class CodeInfo:
     name : str
         Short kebab-case name, stable like the code.
     cls : str
-        ``lexical``, ``header``, ``grammar``, ``semantic`` or ``limit``
-        (``executor`` for ``TEE-E090``..``TEE-E099``, defined with the executor).
+        ``lexical``, ``header``, ``grammar``, ``semantic``, ``limit`` or
+        ``executor`` (``TEE-E090``..``TEE-E099``, reported while building).
     syntax : bool
         True if the grammar rejects every file with this error.
     trigger : str
@@ -118,6 +119,17 @@ CODES: dict[str, CodeInfo] = {
     "TEE-E083": _c("loop-too-long", "limit", False, "an sv loop with more than max_loop_ids ids"),
     "TEE-E084": _c("too-many-faces", "limit", False, "building would make more than max_output_faces faces (executor)"),
     "TEE-E085": _c("too-many-diagnostics", "limit", False, "more than max_diagnostics diagnostics; the rest are not reported"),
+    # executor (found while building; a file with one of these passes the checker)
+    "TEE-E090": _c("selection-not-disk", "executor", False,
+                   "a gp P<n> sv loop that encloses no face centre, or the centres of faces that are not a disk, of the extended base patch of extrusion n"),
+    "TEE-E091": _c("union-not-disk", "executor", False, "the union of the faces a step's selections pick is not a disk of the mesh"),
+    "TEE-E092": _c("degenerate-patch", "executor", False,
+                   "a codebook record cannot be applied to the base patch, or an extrusion cannot be remembered (degenerate geometry)"),
+    "TEE-E093": _c("codebook-unreadable", "executor", False,
+                   "the codebook file cannot be read, or its records are malformed (tools exit with status 2)"),
+    "TEE-E094": _c("bad-seed", "executor", False,
+                   "%seed mesh without its base mesh or with another checksum, start faces that are not a disk, or a reference vertex not on the start patch boundary"),
+    "TEE-E095": _c("result-not-feq", "executor", False, "the built mesh is not a closed FEQ quad mesh"),
 }
 
 SYNTAX_CODES = frozenset(code for code, info in CODES.items() if info.syntax)
