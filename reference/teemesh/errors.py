@@ -105,7 +105,8 @@ class SelectionError(TeemeshError):
     """A selection loop does not pick a disk of faces from a patch.
 
     ``reason`` is one of ``empty``, ``disconnected``, ``holes``, ``pinched``,
-    ``not_disk``, ``bad_loop``.
+    ``not_disk``, ``bad_loop``, ``not_recoverable`` (a face set whose recorded
+    boundary would not select it back).
     """
 
     code = "TM-SELECT"

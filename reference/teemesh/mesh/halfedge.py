@@ -137,6 +137,7 @@ class QuadMesh:
         self.V, self.F, self.closed = V, F, closed
         self._build_twins(n, m)
         self._face_components = None
+        self._pass_loops = None
         if closed:
             # Splitting every non-manifold vertex into its fans gives closed surfaces,
             # each with Euler characteristic <= 2, and one more vertex per extra fan;
@@ -268,11 +269,40 @@ class QuadMesh:
         return self.F.ravel()[next_he(h)]
 
     def face_components(self) -> tuple[int, np.ndarray]:
-        """Edge-connected components of faces: ``(count, (m,) int32 labels)`` (cached)."""
+        """Edge-connected components of faces: ``(count, (m,) int32 labels)`` (cached).
+
+        On a closed mesh two faces across an edge share the loop that crosses
+        it, so the components come from the small graph joining the two loops
+        of each face.
+        """
         if self._face_components is None:
-            adj = self.face_adjacency()
-            self._face_components = _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
+            if self.closed:
+                fl = self.pass_loops().reshape(-1, 2)
+                ncomp, comp = _components(int(fl.max()) + 1, fl[:, 0], fl[:, 1])
+                self._face_components = (ncomp, comp[fl[:, 0]])
+            else:
+                adj = self.face_adjacency()
+                self._face_components = _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
         return self._face_components
+
+    def pass_loops(self) -> np.ndarray:
+        """``(2m,) int64``: the face loop of each pass ``2f + d`` (closed meshes; cached).
+
+        Pass ``2f + d`` crosses face ``f`` through its halfedges ``4f + d`` and
+        ``4f + d + 2``. Loops are numbered in the order of their first pass.
+        """
+        if self._pass_loops is None:
+            m = self.n_faces
+            t = self.twin.reshape(m, 4)
+            across = ((t >> 2) << 1) | (t & 1)        # the pass across each halfedge
+            _, label = _cycle_components(np.stack([across[:, :2], across[:, 2:]], axis=2).reshape(2 * m, 2))
+            k = int(label.max()) + 1
+            first = np.full(k, 2 * m, dtype=np.int64)
+            np.minimum.at(first, label, np.arange(2 * m))
+            rank = np.empty(k, dtype=np.int64)
+            rank[np.argsort(first)] = np.arange(k)
+            self._pass_loops = rank[label]
+        return self._pass_loops
 
     def face_adjacency(self) -> np.ndarray:
         """``(m, 4) int64``: the face across each halfedge, ``-1`` on a boundary."""

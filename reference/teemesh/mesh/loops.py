@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidMeshError
-from .halfedge import QuadMesh, _components, _cycle_components, next_he, opposite_he, prev_he
+from .halfedge import QuadMesh, _components, next_he, opposite_he, prev_he
 
 __all__ = ["FaceLoop", "FaceLoops", "face_loops", "loop_sides"]
 
@@ -147,18 +147,7 @@ def face_loops(mesh: QuadMesh) -> FaceLoops:
     if (mesh.twin < 0).any():
         raise InvalidMeshError("open_boundary", "face loops need a closed mesh",
                                where={"halfedge": int(np.flatnonzero(mesh.twin < 0)[0])})
-    m = mesh.n_faces
-    # Pass 2f+d meets the passes across its sleeper halfedges 4f+d and 4f+d+2 (symmetric).
-    t = mesh.twin.reshape(m, 4)
-    across = ((t >> 2) << 1) | (t & 1)        # pass of the face across each halfedge
-    _, label = _cycle_components(np.stack([across[:, :2], across[:, 2:]], axis=2).reshape(2 * m, 2))
-    # Renumber loops by their first pass so ids do not depend on the graph library.
-    k = int(label.max()) + 1
-    first = np.full(k, 2 * m, dtype=np.int64)
-    np.minimum.at(first, label, np.arange(2 * m))
-    rank = np.empty(k, dtype=np.int64)
-    rank[np.argsort(first)] = np.arange(k)
-    pass_loop = rank[label]
+    pass_loop = mesh.pass_loops()
     return FaceLoops(mesh, pass_loop, np.bincount(pass_loop).astype(np.int64))
 
 

@@ -1,0 +1,225 @@
+"""The TEE executor: run a checked program on the geometry layer (SPEC.md section 9).
+
+State: the mesh, the current base patch with its reference vertex, and the
+remembered extrusions. Extrusion 0 is the seed: its extended base patch is
+the seed mesh minus the start patch (a disk on a genus-0 seed), mapped with
+the start reference vertex at ``(1, 0)``. Each step
+
+1. takes its base patch: the seed's start patch (first step), the previous
+   cap (continuation; the reference vertex is the cap copy of the previous
+   one, so the orientation is kept), or the union of the faces its selections
+   pick (:func:`teemesh.geometry.selection.select_faces` in each remembered
+   map); a selected patch's reference vertex is the boundary vertex, among
+   those of the first selection's remembered patch, whose (u, v) there is
+   nearest the first id of the first loop (ties: the lowest vertex id);
+2. applies codebook record ``k`` (:func:`teemesh.geometry.records.apply_extrusion`);
+3. when remembered, stores the extended base patch (cap and loop faces) with
+   its harmonic map, the reference vertex at ``(1, 0)``.
+
+Face ids never change after they are made (extrusion only appends), so a
+remembered patch stays valid. Every failure is a :class:`BuildError` whose
+diagnostic points at the step's ``E<k>`` token (or the selection).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import TeemeshError
+from ..geometry.generic import ids_to_points
+from ..geometry.harmonic import parametrize_patch
+from ..geometry.patches import submesh
+from ..geometry.records import ExtrusionRecord, apply_extrusion
+from ..geometry.selection import select_faces
+from ..mesh.extrude import ExtrusionResult, patch_boundary
+from ..mesh.halfedge import QuadMesh
+from ..mesh.shapes import cube, pillow
+from .diagnostics import Diagnostic, Pos
+from .limits import DEFAULT_LIMITS, Limits
+from .nodes import Program
+from .plan import plan
+
+__all__ = ["BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum", "build"]
+
+
+class BuildError(TeemeshError):
+    """A program that checks but cannot be built; ``diagnostic`` says where and why."""
+
+    code = "TEE-BUILD"
+
+    def __init__(self, diagnostic: Diagnostic):
+        super().__init__(f"{diagnostic.line}:{diagnostic.col}: error[{diagnostic.code}]: {diagnostic.message}",
+                         hint=diagnostic.hint)
+        self.diagnostic = diagnostic
+
+
+def _fail(code: str, message: str, pos: Pos | None, hint: str | None = None) -> BuildError:
+    line, col = (pos.line, pos.col) if pos is not None else (1, 1)
+    return BuildError(Diagnostic(code, message, line, col, hint))
+
+
+@dataclass(frozen=True)
+class Seed:
+    """Where a program starts: a closed genus-0 mesh, a start patch and its reference vertex."""
+
+    mesh: QuadMesh
+    faces: tuple[int, ...]
+    ref: int
+
+
+def builtin_seed(kind: str) -> Seed:
+    """``cube``: :func:`teemesh.mesh.cube`, start face 1 (the top), reference vertex 4;
+    ``pillow``: :func:`teemesh.mesh.pillow`, start face 0, reference vertex 0."""
+    if kind == "cube":
+        return Seed(cube(), (1,), 4)
+    if kind == "pillow":
+        return Seed(pillow(), (0,), 0)
+    raise ValueError(f"no built-in seed {kind!r}")
+
+
+def mesh_checksum(mesh: QuadMesh) -> str:
+    """``sha256:<hex>`` of ``b"teemesh-mesh/1 <n> <m>\\n"``, then ``V`` as
+    little-endian float64 and ``F`` as little-endian int64, row-major."""
+    h = hashlib.sha256(f"teemesh-mesh/1 {mesh.n_vertices} {mesh.n_faces}\n".encode())
+    h.update(np.ascontiguousarray(mesh.V, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(mesh.F, dtype="<i8").tobytes())
+    return "sha256:" + h.hexdigest()
+
+
+@dataclass(frozen=True)
+class Remembered:
+    """A remembered extended base patch and its harmonic map.
+
+    Attributes
+    ----------
+    faces : (q,) int64
+        Global face ids, sorted (the rows of ``F``).
+    ids : (k,) int64
+        Global vertex id of each local vertex.
+    F : (q, 4) int64
+        Local quads.
+    uv : (k, 2) float64
+    uv_centres : (q, 2) float64
+    """
+
+    faces: np.ndarray
+    ids: np.ndarray
+    F: np.ndarray
+    uv: np.ndarray
+    uv_centres: np.ndarray
+
+
+def _remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
+    faces = np.sort(np.asarray(faces, dtype=np.int64))
+    Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
+    pm = parametrize_patch(Vp, Fp, ref=int(np.searchsorted(ids, ref)))
+    return Remembered(faces, ids, Fp, np.asarray(pm.uv), np.asarray(pm.uv_centres))
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """The built mesh and, in order, every extrusion that made it."""
+
+    mesh: QuadMesh
+    steps: tuple[ExtrusionResult, ...]
+
+
+def _select(mesh: QuadMesh, memory: dict, selections, pos) -> tuple[np.ndarray, int]:
+    """Union of the selected faces, and the reference vertex by the nearest-start rule."""
+    chosen = []
+    for sel in selections:
+        rem = memory[sel.pref]
+        try:
+            local = select_faces(rem.uv, rem.F, ids_to_points(sel.ids), uv_centres=rem.uv_centres)
+        except TeemeshError as e:
+            raise _fail("TEE-E090", f"gp P{sel.pref} sv ...: {e.message}", sel.pos or pos,
+                        "the loop must enclose the centres of a disk of faces of that extrusion") from None
+        chosen.append(rem.faces[local])
+    faces = np.unique(np.concatenate(chosen))
+    try:
+        faces, bnd = patch_boundary(mesh, faces)
+    except TeemeshError as e:
+        raise _fail("TEE-E091", f"the selected faces are not a disk: {e.message}", pos) from None
+    first = memory[selections[0].pref]
+    boundary = np.unique(mesh.tail(bnd))
+    known = np.isin(boundary, first.ids)
+    cand = boundary[known]
+    if len(cand) == 0:
+        raise _fail("TEE-E091", "no boundary vertex of the selected patch lies in the first selection's patch", pos)
+    start = ids_to_points(selections[0].ids[:1])[0]
+    d = np.linalg.norm(first.uv[np.searchsorted(first.ids, cand)] - start, axis=1)
+    return faces, int(cand[np.flatnonzero(d == d.min())[0]])
+
+
+def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
+          limits: Limits = DEFAULT_LIMITS) -> BuildResult:
+    """Run a program that passed :func:`teemesh.tee.check`.
+
+    Parameters
+    ----------
+    program : Program
+    codebook : list of ExtrusionRecord
+        Record ``k`` is applied by ``E<k>``.
+    seed : Seed, optional
+        Required for ``%seed mesh`` (its checksum must match); the built-in
+        seeds are used otherwise.
+    limits : Limits
+        ``max_output_faces`` is enforced here (``TEE-E084``).
+
+    Returns
+    -------
+    BuildResult
+        Always a closed, edge- and vertex-manifold quad mesh.
+
+    Raises
+    ------
+    BuildError
+    """
+    head = program.header
+    if head.seed.kind == "mesh":
+        if seed is None:
+            raise _fail("TEE-E094", "%seed mesh needs the base mesh", head.seed.pos, "pass --seed MESH")
+        if mesh_checksum(seed.mesh) != f"sha256:{head.seed.sha256}":
+            raise _fail("TEE-E094", "the base mesh's checksum differs from %seed mesh", head.seed.pos)
+        seed = Seed(seed.mesh, tuple(head.seed.faces), int(head.seed.ref))
+    elif seed is None:
+        seed = builtin_seed(head.seed.kind)
+    mesh = seed.mesh
+    try:
+        start, bnd = patch_boundary(mesh, np.asarray(seed.faces, dtype=np.int64))
+        if seed.ref not in set(mesh.tail(bnd).tolist()):
+            raise _fail("TEE-E094", f"the reference vertex {seed.ref} is not on the start patch boundary",
+                        head.seed.pos)
+        rest = np.setdiff1d(np.arange(mesh.n_faces), start)
+        memory = {0: _remember(mesh, rest, seed.ref)}
+    except TeemeshError as e:
+        if isinstance(e, BuildError):
+            raise
+        raise _fail("TEE-E094", f"bad seed: {e.message}", head.seed.pos) from None
+    patch, ref = start, seed.ref
+    done = []
+    for step in plan(program):
+        if step.extrusion >= len(codebook):
+            raise _fail("TEE-E060", f"E{step.extrusion}: the codebook has {len(codebook)} records", step.pos)
+        if step.base == "selection":
+            patch, ref = _select(mesh, memory, step.selections, step.pos)
+        try:
+            res = apply_extrusion(mesh, patch, codebook[step.extrusion], ref)
+        except TeemeshError as e:
+            raise _fail("TEE-E092", f"E{step.extrusion} cannot be applied: {e.message}", step.pos) from None
+        if res.mesh.n_faces > limits.max_output_faces:
+            raise _fail("TEE-E084", f"the mesh would have {res.mesh.n_faces} faces "
+                        f"(max_output_faces = {limits.max_output_faces})", step.pos)
+        mesh = res.mesh
+        done.append(res)
+        if step.remember:
+            try:
+                memory[step.number] = _remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref)
+            except TeemeshError as e:
+                raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
+        patch = res.cap_faces
+        ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref)[0]])
+    return BuildResult(mesh, tuple(done))
