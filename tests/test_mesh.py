@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from meshes import (cube_arrays, pillow, quad_pyramid, quadrangulate, three_quads_on_an_edge,
+from meshes import (cube_arrays, pillow, quad_pyramid, three_quads_on_an_edge,
                     torus, two_cubes)
 from teemesh.errors import CollapseError, InvalidMeshError, NotDiskError
 from teemesh.mesh import (VIOLATION_KINDS, QuadMesh, catmull_clark, check_feq, collapse, cube,

@@ -6,7 +6,7 @@ import pytest
 from teemesh.geometry.generic import quantize_loop
 from teemesh.geometry.records import record_extrusion
 from teemesh.geometry.selection import selection_boundary_uv
-from teemesh.mesh import check_feq, cube, extrude, pillow
+from teemesh.mesh import check_feq, cube, extrude
 from teemesh.tee import check
 from teemesh.tee.execute import BuildError, Seed, _remember, build, mesh_checksum
 from teemesh.tee.limits import Limits
