@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from teemesh.tee import CODES
-from teemesh.tee.conformance import default_suite, load_suite, main, reference_impl, regenerate
+from teemesh.tee.conformance import default_suite, load_suite, main, reference_build, reference_impl, regenerate
 
 ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "conformance" / "tee-1.0"
@@ -23,10 +23,14 @@ def test_default_suite_is_the_repository_suite():
 def test_suite_size_and_coverage():
     valid = [c for c in CASES if c.valid]
     invalid = [c for c in CASES if not c.valid]
-    assert len(valid) >= 30 and len(invalid) >= 60
+    assert len(valid) >= 60 and len(invalid) >= 60
+    build = [c for c in CASES if c.mode == "build"]
+    assert sum(c.valid for c in build) >= 25 and sum(not c.valid for c in build) >= 6
     expected = {json.loads(c.expected.read_text())["error"] for c in invalid}
-    # every code a checker can report; TEE-E084 and the executor class need geometry
-    assert expected == {c for c, i in CODES.items() if i.cls != "executor"} - {"TEE-E084"}
+    # every code; an unusable codebook (TEE-E093) is exit status 2, not a case
+    assert expected == set(CODES) - {"TEE-E093"}
+    executor = {json.loads(c.expected.read_text())["error"] for c in build if not c.valid}
+    assert executor >= {c for c, i in CODES.items() if i.cls == "executor"} - {"TEE-E093"} | {"TEE-E060", "TEE-E084"}
     # every token and header form appears in some valid case
     text = " ".join(c.path.read_bytes().decode("utf-8") for c in valid)
     for form in ["%TEE 1.0", "%codebook sha256:", "%seed cube", "%seed pillow", "%seed mesh sha256:",
@@ -38,7 +42,14 @@ def test_case_names_and_layout():
     for c in CASES:
         kind, category, name = c.name.split("/")
         assert (kind == "valid") == c.valid and category == c.category
-        assert c.path == SUITE / f"{c.name}.tee" and c.expected == SUITE / f"{c.name}.json"
+        assert (c.mode == "build") == (category == "geometry")
+        suffix = ".obj" if c.mode == "build" and c.valid else ".json"
+        assert c.path == SUITE / f"{c.name}.tee" and c.expected == SUITE / f"{c.name}{suffix}"
+        if c.mode == "build":
+            assert c.codebook.parent == SUITE / "data" and c.codebook.suffix == ".json"
+            assert c.seed is None or (c.seed.parent == SUITE / "data" and c.seed.suffix == ".obj")
+            if c.valid:
+                continue
         exp = json.loads(c.expected.read_text())
         assert set(exp) == ({"valid", "extrusions", "remembered"} if c.valid else {"error"})
 
@@ -48,9 +59,13 @@ def test_manifest_and_expected_outputs_are_in_sync():
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if not c.valid], ids=lambda c: c.name)
-def test_reference_reports_exactly_the_named_fault(case):
+def test_reference_reports_exactly_the_named_fault(case, tmp_path):
     # one fault, one code (TEE-E085 comes with the errors it caps)
-    _, out, _ = reference_impl(case.path, case.options)
+    if case.mode == "build":
+        status, out, _ = reference_build(case.path, case.codebook, case.seed, case.options, tmp_path / "out.obj")
+        assert status == 1 and not (tmp_path / "out.obj").exists()
+    else:
+        _, out, _ = reference_impl(case.path, case.options)
     want = json.loads(case.expected.read_text())["error"]
     assert out["valid"] is False
     assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) == {want}
@@ -114,7 +129,7 @@ def test_runner_drives_the_protocol_command(capsys, monkeypatch):
     # the command-line protocol end to end, on a sample of categories (one subprocess per case)
     monkeypatch.setenv("PYTHONPATH", str(ROOT / "reference") + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = f"{shlex.quote(sys.executable)} -m teemesh.tee.conformance_impl"
-    code = main(["--impl", cmd, "--filter", "*/*/c[or]*"])     # 17 cases, one with options
+    code = main(["--impl", cmd, "--filter", "*/*/c[or]*", "--mode", "check"])     # 17 cases, one with options
     out = capsys.readouterr().out.splitlines()
     n = int(out[-1].split()[0])
     assert code == 0 and n >= 10 and out[-1] == f"{n} passed, 0 failed"

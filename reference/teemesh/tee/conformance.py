@@ -2,20 +2,25 @@
 
 ::
 
-    tee-conformance --impl CMD [--suite DIR] [--filter PATTERN] [--timeout S]
+    tee-conformance --impl CMD [--suite DIR] [--filter PATTERN] [--mode MODE] [--timeout S]
 
 ``--impl reference`` runs this package in-process; any other ``CMD`` is
 split like a shell word list and run as ``CMD check FILE [options]`` per
-case (the protocol of :mod:`teemesh.tee.conformance_impl`). Prints one
-``PASS name`` or ``FAIL name: reason`` line per case and, last, exactly
-``N passed, M failed``. Exit status 0 iff nothing failed; 2 for bad usage
-or an unreadable suite.
+check case and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
+[options]`` per build case (the protocol of
+:mod:`teemesh.tee.conformance_impl`). Prints one ``PASS name`` or ``FAIL
+name: reason`` line per case and, last, exactly ``N passed, M failed``.
+Exit status 0 iff nothing failed; 2 for bad usage or an unreadable suite.
 
 The suite (``conformance/tee-1.0``) is ``manifest.json`` plus
 ``valid/<category>/<case>.tee`` with ``<case>.json`` (the expected
 ``{"valid": true, "extrusions": N, "remembered": [...]}``) and
 ``invalid/<category>/<case>.tee`` with ``<case>.json`` (``{"error":
-"TEE-E0xx"}``, the code the case is named after).
+"TEE-E0xx"}``, the code the case is named after). Build cases (category
+``geometry``, manifest ``"mode": "build"`` with ``"codebook"`` and optionally
+``"seed"``) expect ``valid/geometry/<case>.obj``, the mesh the reference
+builds, compared with :func:`compare_meshes`; ``conformance/make_build_cases.py``
+makes them.
 """
 
 from __future__ import annotations
@@ -26,21 +31,26 @@ import json
 import shlex
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .checker import _Parser, _silence_stdout
-from .conformance_impl import protocol_result
+from .checker import InputError, _Parser, _silence_stdout, load_codebook, load_seed_mesh
+from .conformance_impl import protocol_build, protocol_result
 from .diagnostics import CODES
 from .limits import Limits
 
-__all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "command_impl",
-           "run_case", "run_suite", "regenerate", "main"]
+__all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "reference_build",
+           "command_impl", "compare_meshes", "run_case", "run_suite", "regenerate", "main",
+           "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
 
 MANIFEST = "manifest.json"
-MODES = ("check",)              # "build" is reserved for geometric cases
+MODES = ("check", "build")
+BUILD_CATEGORY = "geometry"     # the cases of this category are build cases
+VERTEX_TOLERANCE = 1e-9         # times the expected mesh's bounding-box diagonal (SPEC.md 8.2)
 _OPTIONS = {"codebook_size", *Limits.__dataclass_fields__}
+_BUILD_OPTIONS = set(Limits.__dataclass_fields__)
 
 
 class SuiteError(Exception):
@@ -60,9 +70,13 @@ class Case:
         The ``.tee`` input and its ``.json`` expected output.
     valid : bool
     options : dict
-        ``codebook_size`` and :class:`Limits` fields to check with.
+        ``codebook_size`` and :class:`Limits` fields to check with
+        (build cases: :class:`Limits` fields only).
     mode : str
-        ``"check"`` (``"build"`` reserved).
+        ``"check"`` or ``"build"``.
+    codebook, seed : Path or None
+        Build cases: the codebook file and, optionally, the base mesh of
+        ``%seed mesh``. A valid build case's ``expected`` is an ``.obj``.
     """
 
     name: str
@@ -72,6 +86,8 @@ class Case:
     valid: bool
     options: dict = field(default_factory=dict)
     mode: str = "check"
+    codebook: Path | None = None
+    seed: Path | None = None
 
 
 def default_suite() -> Path:
@@ -98,16 +114,22 @@ def load_suite(suite: Path) -> list[Case]:
     for e in entries:
         try:
             case = Case(e["name"], e["category"], suite / e["path"], suite / e["expected"], bool(e["valid"]),
-                        dict(e.get("options", {})), e.get("mode", "check"))
+                        dict(e.get("options", {})), e.get("mode", "check"),
+                        suite / e["codebook"] if e.get("codebook") is not None else None,
+                        suite / e["seed"] if e.get("seed") is not None else None)
         except (KeyError, TypeError) as exc:
             raise SuiteError(f"{suite / MANIFEST}: malformed case {e!r}: {exc}") from None
         if case.mode not in MODES:
             raise SuiteError(f"{case.name}: mode {case.mode!r} is not supported by this runner")
-        unknown = set(case.options) - _OPTIONS
+        unknown = set(case.options) - (_BUILD_OPTIONS if case.mode == "build" else _OPTIONS)
         if unknown:
             raise SuiteError(f"{case.name}: unknown options {sorted(unknown)}")
-        for p in (case.path, case.expected):
-            if not p.is_file():
+        if case.mode == "build" and case.codebook is None:
+            raise SuiteError(f"{case.name}: a build case needs a 'codebook'")
+        if case.mode == "check" and (case.codebook is not None or case.seed is not None):
+            raise SuiteError(f"{case.name}: 'codebook' and 'seed' are for build cases")
+        for p in (case.path, case.expected, case.codebook, case.seed):
+            if p is not None and not p.is_file():
                 raise SuiteError(f"{case.name}: missing file {p}")
         cases.append(case)
     return cases
@@ -125,31 +147,177 @@ def reference_impl(path: Path, options: dict) -> tuple[int, dict | None, str]:
     return (0 if out["valid"] else 1), out, ""
 
 
-def command_impl(cmd: str, timeout: float = 30.0) -> Callable:
-    """An implementation run as ``CMD check FILE --option value ...``."""
-    argv0 = shlex.split(cmd)
+_CODEBOOKS: dict = {}
 
-    def run(path: Path, options: dict):
-        argv = [*argv0, "check", str(path)]
-        for k, v in sorted(options.items()):
-            argv += ["--" + k.replace("_", "-"), str(v)]
+
+def _codebook(path: Path):
+    """:func:`load_codebook`, cached by path, size and modification time."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _CODEBOOKS:
+        if len(_CODEBOOKS) > 8:
+            _CODEBOOKS.clear()
+        _CODEBOOKS[key] = load_codebook(path)
+    return _CODEBOOKS[key]
+
+
+def reference_build(path: Path, codebook: Path, seed: Path | None, options: dict,
+                    out: Path) -> tuple[int, dict | None, str]:
+    """This package's ``build`` mode, in-process: ``(exit status, protocol object, stderr)``.
+
+    Writes the mesh to ``out`` when the status is 0.
+    """
+    from ..errors import TeemeshError
+    from ..mesh.io import write_mesh
+
+    limits = _limits(options)
+    try:
+        data = path.read_bytes()[: limits.max_file_bytes + 1]
+        cb = _codebook(codebook)
+        seed_mesh = load_seed_mesh(seed) if seed is not None else None
+    except OSError as exc:
+        return 2, None, f"cannot read: {exc}"
+    except InputError as exc:
+        return 2, None, exc.message
+    result, mesh = protocol_build(data, cb, seed_mesh, limits=limits)
+    if mesh is not None:
         try:
-            proc = subprocess.run(argv, capture_output=True, timeout=timeout)
+            write_mesh(out, mesh.V, mesh.F, overwrite=True)
+        except TeemeshError as exc:
+            return 2, None, exc.message
+    return (0 if result["valid"] else 1), result, ""
+
+
+def _options_argv(options: dict) -> list[str]:
+    argv = []
+    for k, v in sorted(options.items()):
+        argv += ["--" + k.replace("_", "-"), str(v)]
+    return argv
+
+
+class CommandImpl:
+    """An implementation run as a command: ``CMD check FILE --option value ...``
+    (calling the object) and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
+    --option value ...`` (:meth:`build`)."""
+
+    def __init__(self, cmd: str, timeout: float = 30.0):
+        self.cmd = cmd
+        self.argv0 = shlex.split(cmd)
+        self.timeout = timeout
+
+    def _run(self, argv: list[str]):
+        try:
+            proc = subprocess.run([*self.argv0, *argv], capture_output=True, timeout=self.timeout)
         except subprocess.TimeoutExpired:
-            return None, None, f"timed out after {timeout:g} s"
+            return None, None, f"timed out after {self.timeout:g} s"
         except OSError as exc:
-            return None, None, f"cannot run {argv0[0] if argv0 else cmd!r}: {exc}"
+            return None, None, f"cannot run {self.argv0[0] if self.argv0 else self.cmd!r}: {exc}"
         try:
             out = json.loads(proc.stdout.decode("utf-8"))
         except (UnicodeDecodeError, ValueError):
             out = None
         return proc.returncode, out, proc.stderr.decode("utf-8", "replace").strip()
 
-    return run
+    def __call__(self, path: Path, options: dict):
+        return self._run(["check", str(path), *_options_argv(options)])
+
+    def build(self, path: Path, codebook: Path, seed: Path | None, options: dict, out: Path):
+        argv = ["build", str(path), "--codebook", str(codebook)]
+        if seed is not None:
+            argv += ["--seed", str(seed)]
+        return self._run([*argv, "--out", str(out), *_options_argv(options)])
+
+
+def command_impl(cmd: str, timeout: float = 30.0) -> CommandImpl:
+    """An implementation run as ``CMD check FILE ...`` / ``CMD build FILE ...``."""
+    return CommandImpl(cmd, timeout)
+
+
+def compare_meshes(got: Path, expected: Path, tolerance: float = VERTEX_TOLERANCE) -> str | None:
+    """Why the OBJ ``got`` is not the expected mesh, or None if it is.
+
+    The face arrays must be equal (same faces, same order, same corners);
+    each vertex may be at most ``tolerance`` times the bounding-box diagonal
+    of the expected mesh from its expected position (Euclidean distance).
+    """
+    import numpy as np
+
+    from ..errors import TeemeshError
+    from ..mesh.io import read_mesh
+
+    try:
+        Ve, Fe = read_mesh(expected)
+    except TeemeshError as exc:
+        return f"unreadable expected mesh: {exc.message}"
+    try:
+        Vg, Fg = read_mesh(got)
+    except TeemeshError as exc:
+        return f"unreadable output mesh: {exc.message}"
+    if Fg.shape != Fe.shape or not np.array_equal(Fg, Fe):
+        if len(Fg) != len(Fe):
+            return f"faces: expected {len(Fe)}, got {len(Fg)}"
+        bad = int(np.flatnonzero((Fg != Fe).any(axis=1))[0]) if Fg.shape == Fe.shape else 0
+        return f"face {bad}: expected {Fe[bad].tolist()}, got {Fg[bad].tolist()}"
+    if Vg.shape != Ve.shape:
+        return f"vertices: expected {len(Ve)}, got {len(Vg)}"
+    diag = float(np.linalg.norm(Ve.max(axis=0) - Ve.min(axis=0))) if len(Ve) else 0.0
+    dist = np.linalg.norm(Vg - Ve, axis=1)
+    if not (dist <= tolerance * diag).all():
+        v = int(np.argmax(np.where(np.isfinite(dist), dist, np.inf)))
+        return (f"vertex {v}: {Vg[v].tolist()} is {dist[v]:.3g} from the expected {Ve[v].tolist()} "
+                f"(tolerance {tolerance:g} x diagonal {diag:.6g})")
+    return None
+
+
+def _build_impl(impl):
+    if impl is reference_impl:
+        return reference_build
+    return getattr(impl, "build", None)
+
+
+def _run_build_case(case: Case, impl) -> tuple[bool, str]:
+    build = _build_impl(impl)
+    if build is None:
+        return False, "the implementation has no build mode"
+    if case.valid:
+        expected = None
+    else:
+        try:
+            expected = json.loads(case.expected.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            return False, f"unreadable expected output: {exc}"
+    with tempfile.TemporaryDirectory(prefix="tee-conformance-") as tmp:
+        obj = Path(tmp) / "out.obj"
+        status, out, err = build(case.path, case.codebook, case.seed, case.options, obj)
+        tail = f"; {err[:200]}" if err else ""
+        if case.valid:
+            if status != 0:
+                codes = out.get("codes") if isinstance(out, dict) else None
+                return False, f"build failed (exit {status}{', codes ' + str(codes) if codes else ''}{tail})"
+            if isinstance(out, dict) and out.get("valid") is False:
+                return False, "exit status 0 but the JSON object says valid=false"
+            if not obj.is_file():
+                return False, "exit status 0 but no OBJ was written"
+            why = compare_meshes(obj, case.expected)
+            return (why is None), (why or "")
+        code = expected.get("error")
+        if status == 0:
+            return False, f"built an invalid file (expected {code})"
+        if not isinstance(out, dict):
+            return False, f"no JSON object on stdout (exit {status}{tail})"
+        if out.get("valid") is not False or not isinstance(out.get("codes"), list):
+            return False, "protocol object lacks 'valid': false or 'codes' (list)"
+        if status != 1:
+            return False, f"exit status {status} (expected 1 for an invalid file)"
+        if code not in out["codes"]:
+            return False, f"expected {code}, got {out['codes']}"
+        return True, ""
 
 
 def run_case(case: Case, impl: Callable) -> tuple[bool, str]:
     """Run one case; ``(passed, reason)``."""
+    if case.mode == "build":
+        return _run_build_case(case, impl)
     try:
         expected = json.loads(case.expected.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
@@ -176,7 +344,9 @@ def run_case(case: Case, impl: Callable) -> tuple[bool, str]:
     return True, ""
 
 
-def _selected(cases: list[Case], pattern: str | None) -> list[Case]:
+def _selected(cases: list[Case], pattern: str | None, mode: str | None = None) -> list[Case]:
+    if mode:
+        cases = [c for c in cases if c.mode == mode]
     if not pattern:
         return cases
     if not any(ch in pattern for ch in "*?["):
@@ -204,9 +374,12 @@ def run_suite(cases: list[Case], impl: Callable, out=None) -> tuple[int, int]:
 def regenerate(suite: Path, *, write: bool = False) -> list[str]:
     """Rebuild the manifest from the tree and valid cases' expected outputs.
 
-    The expected output of a valid case is what the reference reports; an
-    invalid case's ``{"error": ...}`` is authored and never rewritten, only
-    checked. Options of existing manifest entries are kept.
+    The expected output of a valid check case is what the reference reports;
+    an invalid case's ``{"error": ...}`` is authored and never rewritten, only
+    checked. Options of existing manifest entries are kept, and so are a build
+    case's ``codebook`` and ``seed``. Build cases (category ``geometry``) are
+    only checked: their ``.obj`` files are written by
+    ``conformance/make_build_cases.py``.
 
     Parameters
     ----------
@@ -234,13 +407,27 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
             problems.append(f"{rel}: not under valid/ or invalid/")
             continue
         name = str(rel.with_suffix("")).replace("\\", "/")
+        valid = kind == "valid"
+        mode = "build" if category == BUILD_CATEGORY else "check"
+        suffix = ".obj" if mode == "build" and valid else ".json"
         entry = {"name": name, "category": category, "path": str(rel).replace("\\", "/"),
-                 "expected": str(rel.with_suffix(".json")).replace("\\", "/"), "valid": kind == "valid"}
-        options = old.get(name, {}).get("options")
+                 "expected": str(rel.with_suffix(suffix)).replace("\\", "/"), "valid": valid}
+        was = old.get(name, {})
+        options = was.get("options")
         if options:
             entry["options"] = options
+        if mode == "build":
+            entry["mode"] = "build"
+            for key in ("codebook", "seed"):
+                if was.get(key) is not None:
+                    entry[key] = was[key]
         entries.append(entry)
-        case = Case(name, category, tee, tee.with_suffix(".json"), kind == "valid", dict(options or {}))
+        case = Case(name, category, tee, tee.with_suffix(suffix), valid, dict(options or {}), mode,
+                    suite / entry["codebook"] if "codebook" in entry else None,
+                    suite / entry["seed"] if "seed" in entry else None)
+        if mode == "build":
+            problems += _check_build_case(case)
+            continue
         _, out, _ = reference_impl(tee, case.options)
         if case.valid:
             want = {"valid": True, "extrusions": out["extrusions"], "remembered": out["remembered"]}
@@ -253,15 +440,7 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
                 else:
                     problems.append(f"{name}: expected output differs from the reference's")
         else:
-            try:
-                code = json.loads(case.expected.read_text(encoding="utf-8"))["error"]
-            except (OSError, ValueError, KeyError, TypeError):
-                problems.append(f"{name}: needs {rel.with_suffix('.json')} with {{\"error\": \"TEE-E0xx\"}}")
-                continue
-            if code not in CODES:
-                problems.append(f"{name}: unknown code {code}")
-            elif code not in out["codes"]:
-                problems.append(f"{name}: the reference reports {out['codes']}, not {code}")
+            problems += _check_invalid_code(case, out["codes"])
     manifest = json.dumps({"spec": "TEE 1.0", "cases": entries}, indent=1, sort_keys=True) + "\n"
     current = (suite / MANIFEST).read_text(encoding="utf-8") if (suite / MANIFEST).is_file() else None
     if current != manifest:
@@ -272,13 +451,49 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
     return problems
 
 
+def _check_invalid_code(case: Case, codes: list[str]) -> list[str]:
+    rel = case.expected.name
+    try:
+        code = json.loads(case.expected.read_text(encoding="utf-8"))["error"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return [f"{case.name}: needs {rel} with {{\"error\": \"TEE-E0xx\"}}"]
+    if code not in CODES:
+        return [f"{case.name}: unknown code {code}"]
+    if code not in codes:
+        return [f"{case.name}: the reference reports {codes}, not {code}"]
+    return []
+
+
+def _check_build_case(case: Case) -> list[str]:
+    """A build case's inputs exist and the reference still gives its expected output."""
+    fix = "(conformance/make_build_cases.py --write writes build cases)"
+    if case.codebook is None:
+        return [f"{case.name}: a build case needs a codebook in the manifest {fix}"]
+    for p in (case.codebook, case.seed, case.expected):
+        if p is not None and not p.is_file():
+            return [f"{case.name}: missing file {p} {fix}"]
+    with tempfile.TemporaryDirectory(prefix="tee-regenerate-") as tmp:
+        obj = Path(tmp) / "out.obj"
+        status, out, err = reference_build(case.path, case.codebook, case.seed, case.options, obj)
+        if out is None:
+            return [f"{case.name}: the reference cannot run it: {err}"]
+        if case.valid:
+            if status != 0:
+                return [f"{case.name}: the reference cannot build it: {out['codes']}"]
+            why = compare_meshes(obj, case.expected)
+            return [] if why is None else [f"{case.name}: the reference builds another mesh: {why} {fix}"]
+    return _check_invalid_code(case, out["codes"])
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tee-conformance", description="Run the TEE conformance suite against an implementation.")
     parser.add_argument("--impl", required=True, metavar="CMD",
-                        help="'reference' (this package, in-process) or a command run as CMD check FILE")
+                        help="'reference' (this package, in-process) or a command run as CMD check FILE "
+                             "and CMD build FILE ...")
     parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.0)")
     parser.add_argument("--filter", metavar="PATTERN",
                         help="only cases whose name matches this shell pattern (or contains it, without wildcards)")
+    parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S", help="seconds per case (default 30)")
     return parser
 
@@ -291,7 +506,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code) if isinstance(exc.code, int) else 2
     suite = args.suite or default_suite()
     try:
-        cases = _selected(load_suite(suite), args.filter)
+        cases = _selected(load_suite(suite), args.filter, args.mode)
     except SuiteError as exc:
         print(f"tee-conformance: {exc}", file=sys.stderr)
         return 2

@@ -164,8 +164,10 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
     codebook : list of ExtrusionRecord
         Record ``k`` is applied by ``E<k>``.
     seed : Seed, optional
-        Required for ``%seed mesh`` (its checksum must match); the built-in
-        seeds are used otherwise.
+        Required for ``%seed mesh`` (its mesh must have the directive's
+        checksum; the directive's faces and reference vertex are used). For
+        ``%seed cube`` / ``pillow`` a given seed replaces the built-in one,
+        which applies the program to a patch of an existing mesh.
     limits : Limits
         ``max_output_faces`` is enforced here (``TEE-E084``).
 

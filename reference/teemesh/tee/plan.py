@@ -6,7 +6,8 @@ the plan with a database of remembered extrusions: for ``base == "start"``
 it extrudes the seed's start patch with the seed's reference vertex; for
 ``"cap"`` the cap of extrusion ``number - 1``, keeping its orientation; for
 ``"selection"`` the union of the faces each selection picks from its
-remembered extrusion's extended base patch (extrusion 0: the start patch).
+remembered extrusion's extended base patch (extrusion 0: the seed minus its
+start patch).
 It then stores the result under ``number`` when ``remember`` is true.
 Executor errors are reported as diagnostics at ``PlannedStep.pos``.
 """
