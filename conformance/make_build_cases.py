@@ -43,7 +43,8 @@ from teemesh.geometry.generic import ids_to_points, quantize_loop  # noqa: E402
 from teemesh.geometry.records import record_extrusion, records_checksum, records_to_json  # noqa: E402
 from teemesh.geometry.selection import select_faces, selection_boundary_uv  # noqa: E402
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E402
-from teemesh.mesh.io import read_mesh, write_mesh  # noqa: E402
+from teemesh.mesh.io import write_mesh  # noqa: E402
+from teemesh.mesh.shapes import grid_box  # noqa: E402
 from teemesh.tee import check  # noqa: E402
 from teemesh.tee.checker import load_codebook, load_seed_mesh  # noqa: E402
 from teemesh.tee.conformance import BUILD_CATEGORY, regenerate  # noqa: E402
@@ -57,34 +58,6 @@ CATEGORY = BUILD_CATEGORY              # "geometry"
 
 
 # -- meshes ----------------------------------------------------------------------------
-
-def grid_box(n: int, size=(1.0, 1.0, 1.0)) -> QuadMesh:
-    """The box ``[0, sx] x [0, sy] x [0, sz]``, each side an ``n x n`` grid of quads, outward."""
-    ids, V, F = {}, [], []
-
-    def vid(p):
-        if p not in ids:
-            ids[p] = len(V)
-            V.append(p)
-        return ids[p]
-
-    for axis in range(3):
-        for side in (0, n):
-            u, w = [a for a in range(3) if a != axis]
-            for i in range(n):
-                for j in range(n):
-                    quad = []
-                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                        p = [0, 0, 0]
-                        p[axis], p[u], p[w] = side, i + di, j + dj
-                        quad.append(vid(tuple(p)))
-                    right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
-                    if (side == n) != right_handed:
-                        quad = quad[::-1]
-                    F.append(quad)
-    V = np.asarray(V, dtype=np.float64) / n * np.asarray(size, dtype=np.float64)
-    return QuadMesh(V, np.asarray(F, dtype=np.int64))
-
 
 def top_faces(mesh: QuadMesh) -> np.ndarray:
     """Faces in the plane ``z = max z``, sorted by centre ``(y, x)``."""
@@ -301,9 +274,7 @@ def specs(seed_faces) -> list[Spec]:
     c3_ring = sorted(set(g3.F[c3].tolist()))
     c3_ref = c3_ring[0]
     far = int(np.flatnonzero((g3.V == [0.0, 0.0, 0.0]).all(axis=1))[0])       # not on any top face
-    # the side faces of the 3x3 grid cube just below its top row, on the side y = 0
-    side_y0 = [int(f) for f in range(g3.n_faces)
-               if np.allclose(g3.V[g3.F[f], 1], 0.0) and g3.V[g3.F[f], 2].min() > 0.6]
+    # the middle row of side faces of the 3x3 grid cube, on the side y = 0
     side_y0_mid = [int(f) for f in range(g3.n_faces)
                    if np.allclose(g3.V[g3.F[f], 1], 0.0) and 0.3 < g3.V[g3.F[f], 2].mean() < 0.7]
     # the loop face that extrusion 1 of the centre face puts above its edge shared with t(1, 0)

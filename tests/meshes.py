@@ -3,6 +3,7 @@
 import numpy as np
 
 from teemesh.mesh import cube
+from teemesh.mesh.shapes import grid_box
 
 
 def quadrangulate(V, polygons):
@@ -72,31 +73,6 @@ def three_quads_on_an_edge():
 
 
 def grid_cube(n: int):
-    """The unit cube with every side split into an ``n x n`` grid of planar quads.
-
-    Returns ``V (6n^2 + 2, 3) float64, F (6n^2, 4) int64``, faces outward.
-    """
-    ids, V, F = {}, [], []
-
-    def vid(p):
-        if p not in ids:
-            ids[p] = len(V)
-            V.append(p)
-        return ids[p]
-
-    for axis in range(3):
-        for side in (0, n):
-            u, w = [a for a in range(3) if a != axis]
-            for i in range(n):
-                for j in range(n):
-                    quad = []
-                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                        p = [0, 0, 0]
-                        p[axis], p[u], p[w] = side, i + di, j + dj
-                        quad.append(vid(tuple(p)))
-                    # outward: (u, w, axis) right-handed on the far side, reversed on the near side
-                    right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
-                    if (side == n) != right_handed:
-                        quad = quad[::-1]
-                    F.append(quad)
-    return np.asarray(V, dtype=np.float64) / n, np.asarray(F, dtype=np.int64)
+    """The unit cube with every side split into an ``n x n`` grid of planar quads."""
+    mesh = grid_box(n)
+    return mesh.V.copy(), mesh.F.copy()

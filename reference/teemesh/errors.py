@@ -75,33 +75,31 @@ class InvalidMeshError(TeemeshError):
         self.where = dict(where or {})
 
 
-class NotDiskError(TeemeshError):
+class _ReasonError(TeemeshError):
+    """An operation refused its input; ``reason`` is a stable keyword and
+    ``where`` a JSON-serialisable location."""
+
+    def __init__(self, reason: str, message: str, *, where: dict | None = None,
+                 hint: str | None = None):
+        super().__init__(f"{reason}: {message}", hint=hint)
+        self.reason = reason
+        self.detail = message
+        self.where = dict(where or {})
+
+
+class NotDiskError(_ReasonError):
     """A face set handed to :func:`teemesh.mesh.extrude` is not a disk."""
 
     code = "TM-DISK"
 
-    def __init__(self, reason: str, message: str, *, where: dict | None = None,
-                 hint: str | None = None):
-        super().__init__(f"{reason}: {message}", hint=hint)
-        self.reason = reason
-        self.detail = message
-        self.where = dict(where or {})
 
-
-class CollapseError(TeemeshError):
+class CollapseError(_ReasonError):
     """A face loop cannot be collapsed without breaking manifoldness."""
 
     code = "TM-COLLAPSE"
 
-    def __init__(self, reason: str, message: str, *, where: dict | None = None,
-                 hint: str | None = None):
-        super().__init__(f"{reason}: {message}", hint=hint)
-        self.reason = reason
-        self.detail = message
-        self.where = dict(where or {})
 
-
-class SelectionError(TeemeshError):
+class SelectionError(_ReasonError):
     """A selection loop does not pick a disk of faces from a patch.
 
     ``reason`` is one of ``empty``, ``disconnected``, ``holes``, ``pinched``,
@@ -110,10 +108,3 @@ class SelectionError(TeemeshError):
     """
 
     code = "TM-SELECT"
-
-    def __init__(self, reason: str, message: str, *, where: dict | None = None,
-                 hint: str | None = None):
-        super().__init__(f"{reason}: {message}", hint=hint)
-        self.reason = reason
-        self.detail = message
-        self.where = dict(where or {})

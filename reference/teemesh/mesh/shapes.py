@@ -10,7 +10,7 @@ from ..errors import NotDiskError
 from .extrude import ExtrusionResult, _cap_normal, extrude, patch_boundary
 from .halfedge import QuadMesh
 
-__all__ = ["cube", "pillow", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
+__all__ = ["cube", "pillow", "grid_box", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
 
 
 def cube(size: float = 1.0) -> QuadMesh:
@@ -32,6 +32,34 @@ def pillow(size: float = 1.0) -> QuadMesh:
     """
     V = size * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
     return QuadMesh(V, np.array([[0, 1, 2, 3], [3, 2, 1, 0]], dtype=np.int64))
+
+
+def grid_box(n: int, size=(1.0, 1.0, 1.0)) -> QuadMesh:
+    """The box ``[0, sx] x [0, sy] x [0, sz]``, each side an ``n x n`` grid of quads, outward."""
+    ids, V, F = {}, [], []
+
+    def vid(p):
+        if p not in ids:
+            ids[p] = len(V)
+            V.append(p)
+        return ids[p]
+
+    for axis in range(3):
+        for side in (0, n):
+            u, w = [a for a in range(3) if a != axis]
+            for i in range(n):
+                for j in range(n):
+                    quad = []
+                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                        p = [0, 0, 0]
+                        p[axis], p[u], p[w] = side, i + di, j + dj
+                        quad.append(vid(tuple(p)))
+                    right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
+                    if (side == n) != right_handed:
+                        quad = quad[::-1]
+                    F.append(quad)
+    V = np.asarray(V, dtype=np.float64) / n * np.asarray(size, dtype=np.float64)
+    return QuadMesh(V, np.asarray(F, dtype=np.int64))
 
 
 def grid_patch_faces(k: int) -> tuple[np.ndarray, np.ndarray]:
