@@ -44,6 +44,8 @@ diagonally dominant M-matrices, so no pivoting is needed; ~2x faster than the
 default COLAMD). ``"cholmod"`` is CHOLMOD from scikit-sparse (symmetric
 weights only; mean-value systems always use SuperLU). ``"auto"`` uses CHOLMOD
 when ``sksparse.cholmod`` imports and the system is symmetric, else SuperLU.
+The default is ``"splu"``, the reference: its results (bit for bit) do not
+depend on which optional packages are installed; CHOLMOD is opt-in.
 The maps of the two solvers agree to rounding (~1e-13).
 
 Static condensation. Face centres are an independent set of interior
@@ -207,7 +209,7 @@ class HarmonicSolver:
         ``solver="cholmod"`` without a working scikit-sparse.
     """
 
-    def __init__(self, L, boundary, *, eliminate=None, solver: str = "auto", symmetric: bool | None = None):
+    def __init__(self, L, boundary, *, eliminate=None, solver: str = "splu", symmetric: bool | None = None):
         if not issparse(L) or L.ndim != 2 or L.shape[0] != L.shape[1]:
             raise ValueError("L must be a square scipy.sparse matrix")
         _check_choice(solver, SOLVERS, "solver")
@@ -469,7 +471,7 @@ def laplacian(V, T, weights: str = "cotan") -> csr_matrix:
     return uniform_laplacian(T, len(_as_vertices(V)))
 
 
-def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver: str = "auto",
+def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver: str = "splu",
                  eliminate=None) -> np.ndarray:
     """Harmonic map with fixed boundary: one factorisation, one 2-column solve.
 
@@ -526,7 +528,7 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
         raise
 
 
-def injective_harmonic_map(V, T, boundary, boundary_uv, *, solver: str = "auto",
+def injective_harmonic_map(V, T, boundary, boundary_uv, *, solver: str = "splu",
                            eliminate=None) -> tuple[np.ndarray, str]:
     """Harmonic map with the injectivity fallback rule of the module docstring.
 
@@ -633,7 +635,7 @@ def _patch_harmonic_map(V, F, Vt, T, boundary, buv, weights: str, solver: str) -
     return np.vstack([x, centres])
 
 
-def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "auto") -> PatchMap:
+def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "splu") -> PatchMap:
     """The paper's patch parametrisation: centre split, circle boundary, harmonic map.
 
     Parameters
