@@ -141,7 +141,15 @@ def seed_meshes():
     bottom = np.flatnonzero(np.isclose(V[:, 2], 0.0) & np.isclose(V[:, 1], 0.0))
     a, b = bottom[np.argsort(V[bottom, 0])][1:3]
     V[a] = V[b]
-    return {"grid3": g3, "box": grid_box(2, (2.0, 1.5, 1.0)), "degenerate": g3.copy_with(V)}, (int(a), int(b))
+    # bottom interior vertices: a spike (cotangent map of the seed patch folds: mean-value
+    # weights) and all four collapsed onto one point (zero-length edges: uniform weights)
+    W = g3.V
+    inner = np.flatnonzero(np.isclose(W[:, 2], 0) & (W[:, 0] > 0.1) & (W[:, 0] < 0.9) & (W[:, 1] > 0.1) & (W[:, 1] < 0.9))
+    spiked, collapsed = W.copy(), W.copy()
+    spiked[inner[0]] += [0.3, 0.3, -6.7]
+    collapsed[inner] = [0.5, 0.5, 0.0]
+    return {"grid3": g3, "box": grid_box(2, (2.0, 1.5, 1.0)), "degenerate": g3.copy_with(V),
+            "spiked": g3.copy_with(spiked), "collapsed": g3.copy_with(collapsed)}, (int(a), int(b))
 
 
 # -- programs ------------------------------------------------------------------------------
@@ -330,6 +338,11 @@ def specs(seed_faces) -> list[Spec]:
         V("mesh-grid3-union", ["E9 P1 Re\n", S([Sel(0, (t(1, 0),)), Sel(1, (above,))], "E6")],
           seed="grid3", start=(c3,), ref=c3_ref),
         V("mesh-box", ["E6 E6\nE10\n"], seed="box", start=topb, ref=box_ref),
+        # -- the injectivity fallback (SPEC 10.3) in the seed patch's map
+        V("mesh-spiked-seed-mean-value", ["E0\n", S([Sel(0, (side_y0_mid[0],))], "E2")],
+          seed="spiked", start=(c3,), ref=c3_ref),
+        V("mesh-collapsed-seed-uniform", ["E0\n", S([Sel(0, (side_y0_mid[0],))], "E2")],
+          seed="collapsed", start=(c3,), ref=c3_ref),
         # -- invalid: executor faults
         X("selection-encloses-no-centre", "TEE-E090", ["E0 P1 Re\ngp P1 sv 3721 3722 3481 E0\n"]),
         X("seed-selection-encloses-no-centre", "TEE-E090", ["E0\ngp P0 sv 3721 3722 3481 E1\n"]),
