@@ -135,6 +135,7 @@ class QuadMesh:
             raise InvalidMeshError("isolated_vertex", f"vertex {bad} belongs to no face", where={"vertex": bad},
                                    hint="remove unreferenced vertices")
         self.V, self.F, self.closed = V, F, closed
+        self._he_edge = self._edges = self._edge_csr = None
         self._build_twins(n, m)
         self._face_components = None
         self._pass_loops = None
@@ -164,21 +165,15 @@ class QuadMesh:
         A = csr_matrix((h, (self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel())), shape=(n, n))
         if A.nnz != 4 * m:                       # a directed edge used twice
             return False
-        B = A.T.tocsr()
+        B = A.T.tocsr()                          # csr_tocsc writes each row's columns in order
+        B.has_sorted_indices = True
         A.sort_indices()
-        B.sort_indices()
         if not (np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)):
             return False                         # some edge has a single direction: open
         twin = np.empty(4 * m, dtype=np.int64)
         twin[A.data] = B.data
-        row = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
-        upper = row < A.indices                   # one halfedge per edge, in (lo, hi) order
-        he_edge = np.empty(4 * m, dtype=np.int64)
-        ids = np.arange(2 * m, dtype=np.int64)
-        he_edge[A.data[upper]] = ids
-        he_edge[B.data[upper]] = ids
-        self.twin, self.he_edge = twin, he_edge
-        self.edges = np.stack([row[upper], A.indices[upper].astype(np.int64)], axis=1)
+        self.twin = twin
+        self._edge_csr = (A.indptr, A.indices, A.data, B.data)   # for he_edge / edges, on demand
         return True
 
     def _build_twins_sorted(self, n: int, m: int) -> None:
@@ -222,9 +217,8 @@ class QuadMesh:
         he_edge = np.empty(4 * m, dtype=np.int64)
         he_edge[order] = np.cumsum(is_start) - 1
         self.twin = twin
-        self.he_edge = he_edge
         first = order[start]
-        self.edges = np.stack([lo[first], hi[first]], axis=1)
+        self._he_edge, self._edges = he_edge, np.stack([lo[first], hi[first]], axis=1)
 
     def _check_vertex_fans(self, n: int) -> None:
         """Each vertex's faces must form one fan (disk, or half-disk on a boundary)."""
@@ -254,7 +248,36 @@ class QuadMesh:
 
     @property
     def n_edges(self) -> int:
+        if self._edges is None and self.closed:
+            return 2 * self.n_faces
         return len(self.edges)
+
+    def _edge_ids(self) -> None:
+        """Number the edges by ``(lo, hi)`` from the CSR arrays of the closed fast path."""
+        indptr, indices, a_data, b_data = self._edge_csr
+        row = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
+        upper = row < indices                     # one halfedge per edge, in (lo, hi) order
+        he_edge = np.empty(len(a_data), dtype=np.int64)
+        ids = np.arange(int(upper.sum()), dtype=np.int64)
+        he_edge[a_data[upper]] = ids
+        he_edge[b_data[upper]] = ids
+        self._he_edge = he_edge
+        self._edges = np.stack([row[upper], indices[upper].astype(np.int64)], axis=1)
+        self._edge_csr = None
+
+    @property
+    def he_edge(self) -> np.ndarray:
+        """``(4m,) int64``: the undirected edge id of each halfedge."""
+        if self._he_edge is None:
+            self._edge_ids()
+        return self._he_edge
+
+    @property
+    def edges(self) -> np.ndarray:
+        """``(e, 2) int64`` edge endpoints, ``edges[k, 0] < edges[k, 1]``, ordered by ``(lo, hi)``."""
+        if self._edges is None:
+            self._edge_ids()
+        return self._edges
 
     @property
     def euler_characteristic(self) -> int:
