@@ -122,20 +122,36 @@ class GrowthRecord:
 def grow(n_extrusions: int, seed: int, *, max_patch: int = 6, offset: float = 0.3) -> GrowthRecord:
     """Grow a random mesh from :func:`cube` by ``n_extrusions`` random extrusions.
 
-    Each cap is moved by ``offset`` times the square root of the patch's face
-    count along the patch normal (a ``0`` offset keeps loops flat).
+    Each cap is moved along the patch normal by ``offset`` times the square
+    root of the patch's face count times its mean edge length, times a random
+    factor in ``[0.75, 1.25]`` (a ``0`` offset keeps loops flat). Patches whose
+    normal vanishes or runs along a boundary edge are cut to one face.
     """
     rng = np.random.default_rng(seed)
     mesh = cube()
     steps = []
     for _ in range(n_extrusions):
         faces = random_disk_patch(mesh, rng, max_patch)
-        if offset and not _cap_normal(mesh.V, mesh.F[faces]).any():
-            faces = faces[:1]                 # a patch whose normals cancel would make coincident vertices
-        res = extrude(mesh, faces, offset=offset * np.sqrt(len(faces)) * _edge_scale(mesh, faces))
+        if offset and not _translatable(mesh, faces):
+            faces = faces[:1]
+        # a random factor keeps caps off the lattice of earlier positions (no coincident vertices)
+        height = offset * np.sqrt(len(faces)) * _edge_scale(mesh, faces) * rng.uniform(0.75, 1.25)
+        res = extrude(mesh, faces, offset=height)
         steps.append(res)
         mesh = res.mesh
     return GrowthRecord(mesh, tuple(steps))
+
+
+def _translatable(mesh: QuadMesh, faces: np.ndarray) -> bool:
+    """Whether moving the cap along the patch normal makes no flat loop face: the
+    normal must not vanish nor run along a boundary edge (|cos| < 0.7)."""
+    n = _cap_normal(mesh.V, mesh.F[faces])
+    if not n.any():
+        return False
+    _, bnd = patch_boundary(mesh, faces)
+    e = mesh.V[mesh.head(bnd)] - mesh.V[mesh.tail(bnd)]
+    cos = np.abs(e @ n) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)
+    return bool(cos.max() < 0.7)
 
 
 def _edge_scale(mesh: QuadMesh, faces: np.ndarray) -> float:
