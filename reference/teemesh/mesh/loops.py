@@ -117,10 +117,6 @@ class FaceLoops:
             self._cache[k] = _trace(self.mesh, k, int(np.flatnonzero(self.pass_loop == k)[0]))
         return self._cache[k]
 
-    def loops_of_faces(self, faces) -> np.ndarray:
-        """Sorted ids of the loops that pass through any of ``faces``."""
-        return np.unique(self.face_loops[np.asarray(faces, dtype=np.int64)])
-
 
 def _trace(mesh: QuadMesh, k: int, first_pass: int) -> FaceLoop:
     f, d = divmod(first_pass, 2)
