@@ -1,0 +1,718 @@
+"""Whole-mesh decomposition of an FEQ mesh into a TEE program (the paper's
+"From Features to Extrusion Sequences"; issue 5, first cut).
+
+Pass 1 (analysis): repeatedly pick a *leaf* -- a face loop and a side of it
+such that every loop through a face of that side also passes through the
+loop's own faces (so the side holds no complete other loop) -- with the
+smallest base-patch area (3D area of the side's faces; ties: fewer faces,
+lower loop id, side ``a`` before ``b``), and collapse it, keeping the other
+rail. A collapse is only taken when the result is the 2-face pillow or again
+an FEQ mesh in which every loop separates (for an FEQ input; greedy
+collapses that break this lead to dead ends); a dead end backtracks
+(depth-first, ``max_backtracks``). Stop at the pillow (the seed ``pillow``,
+start face 0 and reference vertex 0 in its numbering; its positions are the
+ones the collapses left, so the program is built with
+:attr:`Decomposition.seed`).
+
+Pass 2 (synthesis): walk the extrusions in reverse collapse order (a
+topological order of the extrusion DAG) while running the executor's state
+machine on the rebuilt mesh (``teemesh.tee.execute``: ``_remember``,
+``_select``, ``apply_extrusion``), keeping a face and vertex correspondence
+between the analysed mesh at each stage and the rebuilt one. For each
+extrusion:
+
+- base patch == previous cap -> a continuation (reference vertex = cap copy
+  of the previous one, which the executor also uses);
+- otherwise one ``gp P<p> sv ...`` per parent ``p`` (the extrusion that last
+  produced the faces: its cap or loop faces), the loop being the boundary of
+  those faces in ``p``'s remembered harmonic map (as the executor computes
+  it), quantised to generic-extrusion ids (its vertices pulled towards the
+  selected face centres by the fractions :data:`SHRINK` when the plain
+  boundary does not survive quantisation) and checked with
+  :func:`select_faces` to recover exactly those faces; the reference vertex is
+  what the executor's nearest-first-id rule gives; if the record made with
+  that vertex does not reproduce the cap (degenerate patches), the first loop
+  is rotated to the next start (another reference vertex) and tried again;
+- the record is made by :func:`record_extrusion` on the analysed mesh with
+  that same reference vertex, so applying it reproduces the cap.
+
+``P<n> Re`` is emitted exactly for the extrusions some later selection uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import CollapseError, InvalidMeshError, NotDiskError, SelectionError, TeemeshError
+from ..geometry.generic import ids_to_points, quantize_loop
+from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
+from ..geometry.selection import check_loop, select_faces, selection_boundary_uv
+from ..mesh.extrude import collapse, patch_boundary
+from ..mesh.feq import check_feq
+from ..mesh.halfedge import QuadMesh
+from ..mesh.loops import FaceLoop, face_loops, loop_sides
+from ..tee import execute as _ex
+from ..tee.nodes import Codebook, Header, Program, Selection, Step
+from ..tee.nodes import Seed as SeedDirective
+from ..tee.writer import write
+
+__all__ = ["DecompositionError", "Collapse", "Extrusion", "Decomposition", "decompose", "leaf_loops",
+           "compare_meshes"]
+
+
+class DecompositionError(TeemeshError):
+    """The mesh cannot be decomposed (not FEQ, no collapsible leaf, or a step
+    that cannot be encoded); ``where`` names the loops / faces involved."""
+
+    code = "TM-DECOMPOSE"
+
+    def __init__(self, message: str, *, where: dict | None = None, hint: str | None = None):
+        super().__init__(message, hint=hint)
+        self.where = where or {}
+
+
+# -- pass 1: leaves and collapses -------------------------------------------------------
+
+def _quad_areas(mesh: QuadMesh) -> np.ndarray:
+    Q = mesh.V[mesh.F]
+    return 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """A leaf candidate: ``loop`` with its leaf side (``side`` in ``{"a", "b"}``, faces ``faces``)."""
+
+    area: float
+    loop: FaceLoop
+    side: str
+    faces: np.ndarray
+
+    @property
+    def key(self):
+        return (self.area, len(self.faces), self.loop.id, self.side)
+
+
+def leaf_loops(mesh: QuadMesh) -> list[Leaf]:
+    """Every (loop, side) whose side contains no complete other loop, sorted by
+    (base area, face count, loop id, side). Self-intersecting and
+    non-separating loops are skipped."""
+    loops = face_loops(mesh)
+    fl = loops.face_loops
+    area = _quad_areas(mesh)
+    out = []
+    for k in range(len(loops)):
+        lp = loops.loop(k)
+        if lp.self_intersecting:
+            continue
+        try:
+            sides = loop_sides(mesh, lp)
+        except InvalidMeshError:
+            continue
+        crossing = np.unique(fl[lp.faces])
+        for name, S in zip("ab", sides):
+            if len(S) == 0:
+                continue
+            if np.isin(np.unique(fl[S]), crossing).all():
+                out.append(Leaf(float(area[S].sum()), lp, name, S))
+    out.sort(key=lambda c: c.key)
+    return out
+
+
+@dataclass(frozen=True)
+class Collapse:
+    """One collapse of pass 1 (in collapse order).
+
+    ``before`` is the mesh with the loop; ``loop`` / ``cap_side`` / ``cap_faces``
+    are in ``before``'s numbering; ``vertex_map`` / ``face_map`` map ``before``
+    to ``after``; ``base_faces`` is the base patch in ``after``.
+    """
+
+    before: QuadMesh
+    after: QuadMesh
+    loop: FaceLoop
+    cap_side: str
+    cap_faces: np.ndarray
+    vertex_map: np.ndarray
+    face_map: np.ndarray
+    base_faces: np.ndarray
+    area: float
+
+    @property
+    def kept_rail(self) -> np.ndarray:
+        return self.loop.rail_a if self.cap_side == "b" else self.loop.rail_b
+
+    @property
+    def gone_rail(self) -> np.ndarray:
+        return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
+
+
+def _all_loops_separate(mesh: QuadMesh) -> str | None:
+    """``None`` when every face loop splits the mesh into two sides, else why not."""
+    loops = face_loops(mesh)
+    for k in range(len(loops)):
+        lp = loops.loop(k)
+        try:
+            loop_sides(mesh, lp)
+        except InvalidMeshError:
+            return f"face loop {k} (faces {lp.faces.tolist()}) would not separate the mesh"
+    return None
+
+
+def _valid_collapses(mesh: QuadMesh, why: list[str], strict: bool = True):
+    """Collapses of leaves in leaf order whose result is the pillow or (when
+    ``strict``) an FEQ mesh in which every loop separates; rejected leaves are
+    described in ``why``."""
+    for leaf in leaf_loops(mesh):
+        keep = "a" if leaf.side == "b" else "b"
+        tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
+        try:
+            col = collapse(mesh, leaf.loop, keep=keep)
+            base = col.face_map[leaf.faces]
+            patch_boundary(col.mesh, base)
+        except (CollapseError, NotDiskError, InvalidMeshError) as e:
+            why.append(f"{tag}: {getattr(e, 'message', e)}")
+            continue
+        if strict and not _is_pillow(col.mesh):
+            rep = check_feq(col.mesh.V, col.mesh.F)
+            if not rep.feq:
+                why.append(f"{tag}: the collapsed mesh would not be FEQ ({rep.violation.message})")
+                continue
+            sep = _all_loops_separate(col.mesh)
+            if sep is not None:
+                why.append(f"{tag}: after the collapse {sep}")
+                continue
+        yield Collapse(mesh, col.mesh, leaf.loop, leaf.side, leaf.faces, col.vertex_map, col.face_map,
+                       np.sort(base), leaf.area)
+
+
+def _search(mesh: QuadMesh, max_backtracks: int, strict: bool = True):
+    """Depth-first search for a collapse sequence down to the pillow.
+
+    Leaves are tried in the order of :func:`leaf_loops` (smallest base area
+    first); a dead end (no valid collapse before the pillow) backtracks.
+
+    Returns ``(collapses, None)`` on success, else the deepest sequence found
+    and a description of why it is stuck.
+    """
+    path: list = []
+    why: list[str] = []
+    gen = _valid_collapses(mesh, why, strict)
+    cur = mesh
+    best: tuple[list, list[str], QuadMesh] = ([], why, mesh)
+    backtracks = 0
+    while not _is_pillow(cur):
+        col = next(gen, None)
+        if col is None:
+            if len(path) > len(best[0]) or not best[0]:
+                best = ([c for c, _, _ in path], list(why), cur)
+            if not path or backtracks >= max_backtracks:
+                cols, w, stuck = best
+                msg = (f"no leaf loop can be collapsed in the mesh with {stuck.n_faces} faces after "
+                       f"{len(cols)} collapses")
+                msg += ("; tried: " + "; ".join(w[:5]) + (" ..." if len(w) > 5 else "")) if w else " (no leaf loop)"
+                if path:
+                    msg += f" (gave up after {backtracks} backtracks)"
+                return cols, (msg, w, stuck)
+            backtracks += 1
+            prev, gen, why = path.pop()
+            cur = prev.before
+            continue
+        path.append((col, gen, why))
+        cur = col.after
+        why = []
+        gen = _valid_collapses(cur, why, strict)
+    return [c for c, _, _ in path], None
+
+
+def _is_pillow(mesh: QuadMesh) -> bool:
+    return mesh.n_faces == 2 and mesh.n_vertices == 4
+
+
+# -- result types -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Extrusion:
+    """One extrusion of the decomposition, in build order (number ``1..N``).
+
+    Face and vertex ids are those of the rebuilt mesh at that step.
+
+    Attributes
+    ----------
+    number : int
+    base_faces : (p,) int64
+        The base patch (sorted).
+    ref : int
+        Reference vertex (on the base patch boundary).
+    loop_faces : (L,) int64
+        Faces the extrusion creates.
+    parents : tuple of int
+        Extrusions (0 = the seed rest) whose extended base patch intersects
+        the base patch (the paper's DAG edges).
+    selections : tuple of (int, (q,) int64)
+        ``(p, faces)`` for each ``gp P<p>`` (empty for a continuation / the
+        first extrusion).
+    continuation : bool
+    area : float
+        Base patch area in the analysed mesh.
+    """
+
+    number: int
+    base_faces: np.ndarray
+    ref: int
+    loop_faces: np.ndarray
+    parents: tuple[int, ...]
+    selections: tuple
+    continuation: bool
+    area: float
+
+
+@dataclass
+class Decomposition:
+    """What :func:`decompose` returns.
+
+    Attributes
+    ----------
+    program : Program
+        ``%seed pillow`` (complete) or ``%seed mesh`` (partial), one step per extrusion.
+    codebook : list of ExtrusionRecord
+        Uncompressed: record ``k`` is extrusion ``k + 1`` (``E<k>``).
+    seed : teemesh.tee.execute.Seed
+        The seed with the analysed geometry (pass it to ``build``): for a
+        complete decomposition the pillow in the built-in numbering (start face
+        0, reference vertex 0) at the positions the collapses left.
+    extrusions : tuple of Extrusion
+        Build order.
+    vertex_map, face_map : int64 arrays
+        Input mesh id -> rebuilt mesh id.
+    complete : bool
+        ``False`` when ``partial=True`` stopped before the pillow; ``remainder``
+        is then the undecomposed mesh (the ``%seed mesh``) and ``reason`` says
+        why. When the remainder cannot seed a TEE program (not genus 0),
+        ``program``, ``seed``, ``vertex_map``, ``face_map`` and ``rebuilt`` are
+        ``None`` and only ``collapses`` (the analysis) is given.
+    mesh : QuadMesh
+        The input.
+    rebuilt : QuadMesh
+        The mesh the synthesis built (what ``build()`` returns).
+    collapses : tuple of Collapse
+        Pass 1, in collapse order (the reverse of the build order).
+    """
+
+    program: Program | None
+    codebook: list
+    seed: _ex.Seed | None
+    extrusions: tuple
+    vertex_map: np.ndarray | None
+    face_map: np.ndarray | None
+    complete: bool
+    mesh: QuadMesh
+    rebuilt: QuadMesh | None
+    remainder: QuadMesh | None = None
+    reason: str | None = None
+    collapses: tuple = field(default=(), repr=False)
+
+    @property
+    def text(self) -> str:
+        """The canonical TEE text."""
+        return write(self.program)
+
+    @property
+    def dag(self) -> dict[int, tuple[int, ...]]:
+        """Extrusion number -> parents (0 = seed)."""
+        return {e.number: e.parents for e in self.extrusions}
+
+    def build(self) -> _ex.BuildResult:
+        """Run the executor on the program, codebook and seed."""
+        if self.program is None:
+            raise DecompositionError(f"nothing to build: {self.reason}")
+        return _ex.build(self.program, self.codebook, self.seed)
+
+
+# -- helpers ------------------------------------------------------------------------------
+
+def _row_key(row) -> tuple:
+    r = [int(x) for x in row]
+    i = r.index(min(r))
+    return tuple(r[i:] + r[:i])
+
+
+def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol: float = 1e-6) -> dict:
+    """Compare ``a`` with ``b`` under ``vertex_map`` (a id -> b id).
+
+    Returns a dict: ``same_connectivity`` (the mapped quads of ``a`` are
+    exactly the quads of ``b``, each up to a rotation of its corners, and the
+    map is a bijection), ``max_error`` (largest vertex distance over the bbox
+    diagonal of ``a``) and ``exact`` (both, with ``max_error <= rtol``).
+    """
+    vm = np.asarray(vertex_map, dtype=np.int64)
+    ok = (a.n_vertices == b.n_vertices and a.n_faces == b.n_faces and len(vm) == a.n_vertices
+          and vm.min() >= 0 and vm.max() < b.n_vertices and len(np.unique(vm)) == len(vm))
+    err = float("inf")
+    if ok:
+        ka = sorted(_row_key(r) for r in vm[a.F])
+        kb = sorted(_row_key(r) for r in b.F)
+        ok = ka == kb
+        if ok and face_map is not None:
+            fm = np.asarray(face_map)
+            ok = all(_row_key(vm[a.F[f]]) == _row_key(b.F[fm[f]]) for f in range(a.n_faces))
+        diag = float(np.linalg.norm(a.V.max(axis=0) - a.V.min(axis=0))) or 1.0
+        err = float(np.linalg.norm(b.V[vm] - a.V, axis=1).max()) / diag
+    return {"same_connectivity": bool(ok), "max_error": err, "exact": bool(ok and err <= rtol)}
+
+
+def _loop_error(e: Exception) -> str:
+    return getattr(e, "message", str(e))
+
+
+#: Fractions by which a selection loop's vertices are pulled from the boundary
+#: towards the centres of their selected faces before quantisation (tried in order).
+SHRINK = (0.0, 0.25, 0.4, 0.55)
+
+
+def _encode_selection(rem: _ex.Remembered, faces: np.ndarray) -> tuple[int, ...]:
+    """Generic-extrusion ids of a loop that selects exactly ``faces`` (global ids) on ``rem``."""
+    local = np.searchsorted(rem.faces, faces)
+    if (local >= len(rem.faces)).any() or not np.array_equal(rem.faces[np.minimum(local, len(rem.faces) - 1)], faces):
+        raise SelectionError("not_in_patch", "faces outside the remembered patch")
+    loop = selection_boundary_uv(rem.uv, rem.F, local, rem.uv_centres)
+    # the boundary vertices in loop order, to pull each towards its selected faces
+    bverts = np.array([int(np.flatnonzero((rem.uv == q).all(axis=1))[0]) for q in loop])
+    sel_mask = np.zeros(len(rem.F), dtype=bool)
+    sel_mask[local] = True
+    pull = np.empty_like(loop)
+    for i, v in enumerate(bverts):
+        adj = np.flatnonzero(sel_mask & (rem.F == v).any(axis=1))
+        pull[i] = rem.uv_centres[adj].mean(axis=0)
+    last = None
+    for t in SHRINK:
+        ids = quantize_loop((1 - t) * loop + t * pull)
+        pts = ids_to_points(ids)
+        try:
+            check_loop(pts)
+            got = select_faces(rem.uv, rem.F, pts, uv_centres=rem.uv_centres)
+        except SelectionError as e:
+            last = e
+            continue
+        if np.array_equal(got, np.sort(local)):
+            return tuple(int(i) for i in ids)
+        last = SelectionError("not_recoverable",
+                              f"the quantised loop selects {len(got)} faces, not the {len(local)} wanted",
+                              where={"faces": np.setxor1d(rem.faces[got], faces).tolist()})
+    raise last
+
+
+def _components_in(rem: _ex.Remembered, faces: np.ndarray) -> list[np.ndarray]:
+    """Edge-connected components of ``faces`` (global) within a remembered patch."""
+    local = np.searchsorted(rem.faces, faces)
+    Fl = rem.F[local]
+    edges = {}
+    parent = list(range(len(local)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, row in enumerate(Fl):
+        for c in range(4):
+            e = tuple(sorted((int(row[c]), int(row[(c + 1) % 4]))))
+            if e in edges:
+                parent[find(i)] = find(edges[e])
+            else:
+                edges[e] = i
+    groups = {}
+    for i in range(len(local)):
+        groups.setdefault(find(i), []).append(faces[i])
+    return [np.sort(np.asarray(g, dtype=np.int64)) for g in groups.values()]
+
+
+# -- pass 2 ------------------------------------------------------------------------------
+
+def _seed_problem(mesh: QuadMesh, start) -> str | None:
+    """Why ``mesh`` with start patch ``start`` (default face 0) cannot be a TEE seed, or ``None``."""
+    if mesh.euler_characteristic != 2:
+        return f"its Euler characteristic is {mesh.euler_characteristic}, a seed must be genus 0"
+    start = np.asarray([0] if start is None else start, dtype=np.int64)
+    try:
+        patch_boundary(mesh, start)
+        patch_boundary(mesh, np.setdiff1d(np.arange(mesh.n_faces), start))
+    except NotDiskError as e:
+        return f"the start patch or the rest is not a disk ({e.message})"
+    return None
+
+
+def _seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
+    """Seed (rebuilt numbering) and the vertex/face maps analysed -> seed."""
+    if pillow:
+        f0 = int(start[0])
+        row = [int(x) for x in mesh.F[f0]]
+        i = row.index(int(ref))
+        row = row[i:] + row[:i]
+        vmap = np.full(4, -1, dtype=np.int64)
+        vmap[row] = np.arange(4)
+        V = mesh.V[row]
+        seed_mesh = QuadMesh(V, np.array([[0, 1, 2, 3], [3, 2, 1, 0]], dtype=np.int64))
+        fmap = np.full(2, -1, dtype=np.int64)
+        fmap[f0] = 0
+        fmap[1 - f0] = 1
+        return _ex.Seed(seed_mesh, (0,), 0), vmap, fmap
+    return (_ex.Seed(mesh, tuple(int(f) for f in start), int(ref)), np.arange(mesh.n_vertices),
+            np.arange(mesh.n_faces))
+
+
+def decompose(mesh: QuadMesh, seed: int = 0, *, partial: bool = False, verify: bool = True,
+              max_backtracks: int = 64) -> Decomposition:
+    """Decompose a closed FEQ quad mesh into a TEE program that rebuilds it.
+
+    Parameters
+    ----------
+    mesh : QuadMesh
+    seed : int
+        Reserved for randomised choices (tie-breaks and topological orders are
+        deterministic in this first cut; the value is ignored).
+    partial : bool
+        When no leaf can be collapsed before the pillow is reached (or the
+        input is not FEQ), return the extrusions found so far with the
+        remaining mesh as a ``%seed mesh`` instead of raising.
+    max_backtracks : int
+        Dead ends of the leaf search (a mesh, not yet the pillow, with no
+        collapsible leaf) that may be undone before giving up.
+    verify : bool
+        Build the program with the executor and check that it reproduces
+        ``mesh`` (same connectivity under the correspondence, vertices within
+        1e-6 of the bbox diagonal); raise :class:`DecompositionError` if not.
+
+    Raises
+    ------
+    DecompositionError
+    """
+    del seed
+    report = check_feq(mesh.V, mesh.F)
+    if not report.feq and not partial:
+        v = report.violation
+        raise DecompositionError(f"the mesh is not FEQ: {v.message}", where=dict(v.where),
+                                 hint="decomposition needs a closed genus-0 FEQ quad mesh")
+    mesh = report.mesh if report.mesh is not None else mesh
+
+    # pass 1
+    collapses, stuck = _search(mesh, max_backtracks, strict=report.feq)
+    reason = None
+    cur = collapses[-1].after if collapses else mesh
+    if stuck is not None:
+        msg, why, _ = stuck
+        if not partial:
+            raise DecompositionError(msg, where={"collapses": len(collapses), "faces": cur.n_faces, "tried": why})
+        reason = msg
+    complete = _is_pillow(cur)
+    chain = collapses[::-1]                    # build order: chain[j-1] is extrusion j
+    N = len(chain)
+
+    if not complete:
+        bad = _seed_problem(cur, collapses[-1].base_faces if collapses else None)
+        if bad is not None:
+            return Decomposition(None, [], None, (), None, None, False, mesh, None, cur,
+                                 f"{reason}; the remaining mesh cannot seed a TEE program: {bad}",
+                                 tuple(collapses))
+    if N == 0:
+        seed_obj = _ex.Seed(cur, (0,), int(cur.F[0, 0]))
+        sha = _ex.mesh_checksum(cur)[7:]
+        head = Header("1.0", SeedDirective("mesh", sha, (0,), int(cur.F[0, 0])), Codebook(records_checksum([])[7:], 0))
+        return Decomposition(Program(head, ()), [], seed_obj, (), np.arange(mesh.n_vertices),
+                             np.arange(mesh.n_faces), False, mesh, cur, cur, reason, ())
+
+    # reference vertex of extrusion 1: the first vertex of the first base face (analysed numbering)
+    first = chain[0]
+    ref0 = int(first.after.F[first.base_faces[0], 0]) if complete else None
+    if not complete:
+        _, bnd = patch_boundary(first.after, first.base_faces)
+        ref0 = int(first.after.tail(bnd[0]))
+    seed_obj, psi, phi = _seed_from(first.after, first.base_faces, ref0, complete)
+
+    B = seed_obj.mesh
+    start, _ = patch_boundary(B, np.asarray(seed_obj.faces, dtype=np.int64))
+    rest = np.setdiff1d(np.arange(B.n_faces), start)
+    owner = np.full(B.n_faces, -1, dtype=np.int64)
+    owner[rest] = 0
+    ext_of = [set() for _ in range(B.n_faces)]
+    for f in rest:
+        ext_of[f].add(0)
+    states = {0: (B, rest, seed_obj.ref)}      # for lazy remembering
+    memory: dict[int, _ex.Remembered] = {}
+
+    def remembered(p):
+        if p not in memory:
+            m, faces, r = states[p]
+            try:
+                memory[p] = _ex._remember(m, faces, r)
+            except TeemeshError as e:
+                raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
+                                         f"cannot be mapped): {_loop_error(e)}",
+                                         where={"extrusion": p, "faces": np.asarray(faces).tolist()}) from None
+        return memory[p]
+
+    diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
+    tol = 1e-6
+    records: list[ExtrusionRecord] = []
+    steps_sel: list[tuple] = []
+    infos: list[Extrusion] = []
+    prev_cap = None
+    prev_ref = None
+    for j, col in enumerate(chain, start=1):
+        D_after = col.before                # the analysed mesh after extrusion j (col.after is before it)
+        base = np.sort(phi[col.base_faces])
+        if (base < 0).any():
+            raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
+        # the first extrusion's base is the seed's start patch: its parent is the seed
+        parents = (0,) if j == 1 else tuple(sorted({p for f in base for p in ext_of[f]}))
+
+        def encode():
+            """Selections (nodes, (p, faces)) recovering ``base``, one per parent group."""
+            nodes, faces_l = [], []
+            for p in sorted({int(owner[f]) for f in base}, reverse=True):
+                G = np.sort(base[owner[base] == p])
+                rem = remembered(p)
+                try:
+                    parts = [(G, _encode_selection(rem, G))]
+                except (SelectionError, NotDiskError, InvalidMeshError) as e:
+                    parts = []
+                    try:
+                        for comp in _components_in(rem, G):
+                            parts.append((comp, _encode_selection(rem, comp)))
+                    except (SelectionError, NotDiskError, InvalidMeshError) as e2:
+                        raise DecompositionError(
+                            f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "
+                            f"{p}: {_loop_error(e)}; per component: {_loop_error(e2)}",
+                            where={"extrusion": j, "parent": p, "faces": G.tolist()}) from None
+                for comp, ids in parts:
+                    nodes.append(Selection(p, ids))
+                    faces_l.append((p, comp))
+            return tuple(nodes), tuple(faces_l)
+
+        def rule(nodes):
+            """The executor's base patch and reference vertex for these selections."""
+            try:
+                got, r = _ex._select(B, {n.pref: remembered(n.pref) for n in nodes}, nodes, None)
+            except _ex.BuildError as e:
+                raise DecompositionError(f"extrusion {j}: the executor rejects the selections: {e.message}",
+                                         where={"extrusion": j}) from None
+            if not np.array_equal(np.sort(got), base):
+                raise DecompositionError(f"extrusion {j}: the selections give faces {np.sort(got).tolist()}, "
+                                         f"not the base patch {base.tolist()}", where={"extrusion": j})
+            return r
+
+        def candidates():
+            """(selection nodes, (p, faces), reference vertex, continuation) in order of preference:
+            the forced start / continuation, else the selections with the first loop
+            rotated to each of its starts (each giving the executor's reference vertex)."""
+            if j == 1:
+                if not np.array_equal(base, start):
+                    raise DecompositionError("extrusion 1 does not start from the seed's start patch")
+                yield (), (), seed_obj.ref, False
+                return
+            if prev_cap is not None and np.array_equal(base, prev_cap):
+                yield (), (), prev_ref, True
+            nodes, faces_l = encode()
+            seen = set()
+            ids0 = nodes[0].ids
+            for r in range(len(ids0)):
+                rot = (Selection(nodes[0].pref, ids0[r:] + ids0[:r]),) + nodes[1:]
+                try:
+                    check_loop(ids_to_points(rot[0].ids))
+                except SelectionError:
+                    continue
+                ref_r = rule(rot)
+                if ref_r in seen:
+                    continue
+                seen.add(ref_r)
+                yield rot, faces_l, ref_r, False
+
+        inv_psi = np.full(B.n_vertices, -1, dtype=np.int64)
+        inv_psi[psi] = np.arange(len(psi))
+
+        def attempt(ref_b):
+            """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it."""
+            ref_before = int(inv_psi[ref_b])                     # in the analysed mesh before j
+            kept = col.kept_rail
+            hit = np.flatnonzero(col.vertex_map[kept] == ref_before)
+            if len(hit) != 1:
+                raise DecompositionError(f"extrusion {j}: reference vertex {ref_b} is not on the loop's rail",
+                                         where={"extrusion": j})
+            try:
+                rec, _, rbase, rref = record_extrusion(D_after, col.loop, cap_side=col.cap_side,
+                                                       ref_vertex=int(kept[hit[0]]))
+            except TeemeshError as e:
+                raise DecompositionError(
+                    f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
+                    f"faces) cannot be recorded: {_loop_error(e)}",
+                    where={"extrusion": j, "faces": col.loop.faces.tolist()}) from None
+            assert np.array_equal(np.sort(rbase), col.base_faces) and rref == ref_before
+            try:
+                res = apply_extrusion(B, base, rec, ref_b)
+            except TeemeshError as e:
+                raise DecompositionError(f"extrusion {j}: the record cannot be applied: {_loop_error(e)}",
+                                         where={"extrusion": j}) from None
+            Bn = res.mesh
+            # correspondence D_after -> Bn
+            copy_of = np.full(Bn.n_vertices, -1, dtype=np.int64)
+            copy_of[res.outer_rail] = res.cap_rail
+            psi_n = psi[col.vertex_map]
+            gone = col.gone_rail
+            psi_n[gone] = copy_of[psi_n[gone]]
+            if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+                raise DecompositionError(f"extrusion {j}: vertex correspondence broke", where={"extrusion": j})
+            lookup = {_row_key(r): f for f, r in enumerate(Bn.F)}
+            try:
+                phi_n = np.array([lookup[_row_key(r)] for r in psi_n[D_after.F]], dtype=np.int64)
+            except KeyError:
+                raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
+                                         where={"extrusion": j}) from None
+            err = float(np.linalg.norm(Bn.V[psi_n] - D_after.V, axis=1).max()) / diag
+            return rec, res, psi_n, phi_n, err
+
+        best_err, tried = np.inf, 0
+        for sel_nodes, sel_faces, ref_b, continuation in candidates():
+            tried += 1
+            rec, res, psi_n, phi_n, step_err = attempt(ref_b)
+            if step_err <= tol:
+                break
+            best_err = min(best_err, step_err)
+        else:
+            msg = (f"extrusion {j} (base faces {base.tolist()}) does not reproduce its cap with any of "
+                   f"{tried} reference vertices: best vertex error {best_err:.3g} of the bbox diagonal "
+                   f"(degenerate base patch geometry?)")
+            raise DecompositionError(msg, where={"extrusion": j, "error": best_err})
+        records.append(rec)
+        Bn = res.mesh
+        ext = np.concatenate([res.cap_faces, res.loop.faces])
+        owner = np.r_[owner, np.full(len(res.loop.faces), -1, dtype=np.int64)]
+        owner[ext] = j
+        ext_of.extend(set() for _ in res.loop.faces)
+        for f in ext:
+            ext_of[f].add(j)
+        states[j] = (Bn, ext, ref_b)
+        steps_sel.append(sel_nodes)
+        infos.append(Extrusion(j, base, int(ref_b), np.asarray(res.loop.faces), parents, sel_faces,
+                               continuation, col.area))
+        prev_cap = np.sort(res.cap_faces)
+        prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
+        B, psi, phi = Bn, psi_n, phi_n
+
+    used = {s.pref for sels in steps_sel for s in sels}
+    steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(steps_sel, start=1))
+    cb = Codebook(records_checksum(records)[7:], len(records))
+    if complete:
+        head = Header("1.0", SeedDirective("pillow"), cb)
+    else:
+        sm = seed_obj.mesh
+        head = Header("1.0", SeedDirective("mesh", _ex.mesh_checksum(sm)[7:], tuple(seed_obj.faces), seed_obj.ref), cb)
+    dec = Decomposition(Program(head, steps), records, seed_obj, tuple(infos), psi, phi, complete, mesh, B,
+                        None if complete else seed_obj.mesh, reason, tuple(collapses))
+    if verify:
+        out = dec.build().mesh
+        cmp = compare_meshes(mesh, out, psi, phi)
+        if not cmp["exact"]:
+            raise DecompositionError(f"the program does not rebuild the mesh: {cmp}", where=cmp)
+    return dec
