@@ -53,6 +53,202 @@ def _cmd_info(args) -> int:
     return 0 if report.feq else 1
 
 
+def _refuse_existing(paths, force: bool) -> None:
+    """Nothing a user has is overwritten without ``--force``."""
+    from pathlib import Path
+
+    for path in paths:
+        if path is not None and Path(path).exists() and not force:
+            raise TeemeshError(f"{path} exists", hint="pass --force to overwrite it")
+
+
+def _write_text_atomic(path, text: str) -> None:
+    import os
+    import tempfile
+    from pathlib import Path
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _portable(program, codebook, seed):
+    """The program with ``%codebook`` and a ``%seed mesh`` naming the seed's geometry,
+    so that the files alone rebuild the mesh."""
+    from dataclasses import replace
+
+    from .geometry.records import records_checksum
+    from .tee.execute import mesh_checksum
+    from .tee.nodes import Codebook, Seed
+
+    head = program.header
+    cb = Codebook(records_checksum(codebook).removeprefix("sha256:"), len(codebook))
+    sd = Seed("mesh", mesh_checksum(seed.mesh).removeprefix("sha256:"), tuple(int(f) for f in seed.faces),
+              int(seed.ref))
+    return replace(program, header=replace(head, codebook=cb, seed=sd))
+
+
+def _read_feq_or_exit(path: str):
+    """``(QuadMesh, None)`` or ``(None, exit status)`` with the message printed."""
+    from .mesh.feq import check_feq
+    from .mesh.io import read_mesh
+
+    try:
+        V, F = read_mesh(path)
+    except TeemeshError as e:
+        print(str(e), file=sys.stderr)
+        return None, 2
+    report = check_feq(V, F)
+    if not report.feq:
+        v = report.violation
+        print(f"{path}: not an FEQ mesh: {v.kind}: {v.message}", file=sys.stderr)
+        return None, 1
+    return report.mesh, None
+
+
+def _cmd_decompose(args) -> int:
+    from pathlib import Path
+
+    from .decompose import DecompositionError, decompose
+    from .geometry.records import records_to_json, save_records
+    from .mesh.io import write_mesh
+    from .tee.writer import write
+
+    mesh, status = _read_feq_or_exit(args.mesh)
+    if mesh is None:
+        return status
+    out = Path(args.output)
+    codebook_path = Path(args.codebook) if args.codebook else out.with_suffix(".npz")
+    seed_path = out.with_suffix(".seed.obj")
+    _refuse_existing([out, codebook_path, seed_path], args.force)
+    try:
+        dec = decompose(mesh, seed=args.seed, **({"orders": args.orders} if args.orders > 1 else {}))
+    except DecompositionError as e:
+        print(f"{args.mesh}: {e}", file=sys.stderr)
+        return 1
+    programs = list(getattr(dec, "programs", None) or [dec.program])
+    texts = [write(_portable(p, dec.codebook, dec.seed)) for p in programs]
+    if codebook_path.suffix == ".json":
+        _write_text_atomic(codebook_path, records_to_json(dec.codebook))
+    else:
+        save_records(codebook_path, dec.codebook, meta={"source": str(args.mesh)})
+    write_mesh(seed_path, dec.seed.mesh.V, dec.seed.mesh.F, overwrite=True)
+    _write_text_atomic(out, texts[0])
+    for i, text in enumerate(texts[1:], start=1):
+        _write_text_atomic(out.with_suffix(f".order{i}.tee"), text)
+    print(f"{args.mesh}: {len(dec.codebook)} extrusions, {_count_tokens(texts[0])} tokens -> {out} "
+          f"(codebook {codebook_path}, seed {seed_path}" + (f", {len(texts) - 1} more orders" if len(texts) > 1 else "")
+          + ")")
+    return 0
+
+
+def _count_tokens(text: str) -> int:
+    """Body tokens of a TEE text (directive and comment lines excluded)."""
+    return sum(len(line.split("#", 1)[0].split()) for line in text.splitlines() if not line.startswith("%"))
+
+
+def _cmd_build(args) -> int:
+    from dataclasses import replace
+
+    from .mesh.io import write_mesh
+    from .tee import check
+    from .tee.checker import InputError, load_codebook, load_seed_mesh, read_source
+    from .tee.execute import BuildError, Seed, build
+    from .tee.nodes import Seed as SeedNode
+
+    _refuse_existing([args.output], args.force)
+    try:
+        source = read_source(args.program)
+        cb = load_codebook(args.codebook)
+        seed = load_seed_mesh(args.seed) if args.seed else None
+        on = load_seed_mesh(args.on) if args.on else None
+    except (OSError, InputError) as e:
+        print(f"error: {getattr(e, 'message', e)}", file=sys.stderr)
+        return 2
+    res = check(source, path=args.program, codebook_size=len(cb.records), codebook_sha256=cb.sha256)
+    if not res.valid:
+        for d in res.diagnostics:
+            print(d.render(args.program), file=sys.stderr)
+        return 1
+    program = res.program
+    if on is not None:
+        try:
+            faces = tuple(int(f) for f in args.faces.split(","))
+        except (AttributeError, ValueError):
+            print("error: --on needs --faces F,F,... (face ids)", file=sys.stderr)
+            return 2
+        if args.ref_vertex is None:
+            print("error: --on needs --ref-vertex V", file=sys.stderr)
+            return 2
+        # the program runs on the given patch of the given mesh instead of its own seed
+        program = replace(program, header=replace(program.header, seed=SeedNode("pillow")))
+        seed = Seed(on, faces, int(args.ref_vertex))
+    elif seed is not None:
+        seed = Seed(seed, (), 0)
+    try:
+        out = build(program, cb.records, seed)
+    except BuildError as e:
+        print(e.diagnostic.render(args.program), file=sys.stderr)
+        return 1
+    write_mesh(args.output, out.mesh.V, out.mesh.F, overwrite=True)
+    print(f"{args.program}: {out.mesh.n_vertices} vertices, {out.mesh.n_faces} faces -> {args.output}")
+    return 0
+
+
+def _cmd_roundtrip(args) -> int:
+    import numpy as np
+
+    from .decompose import DecompositionError, compare_meshes, decompose
+    from .tee.execute import build
+    from .tee.writer import write
+
+    mesh, status = _read_feq_or_exit(args.mesh)
+    if mesh is None:
+        if args.json and status == 1:
+            print(json.dumps({"path": args.mesh, "connectivity_exact": False, "max_error": None, "mean_error": None,
+                              "faces": None, "extrusions": None, "tokens": None, "orders": 0,
+                              "error": "not an FEQ mesh"}))
+        return status
+    result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
+    try:
+        dec = decompose(mesh, seed=args.seed, **({"orders": args.orders} if args.orders > 1 else {}))
+        programs = list(getattr(dec, "programs", None) or [dec.program])
+        exact, worst, means = True, 0.0, []
+        diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
+        for program in programs:
+            built = build(program, dec.codebook, dec.seed).mesh
+            cmp = compare_meshes(mesh, built, dec.vertex_map)
+            exact &= cmp["same_connectivity"] and cmp["max_error"] <= 1e-6
+            worst = max(worst, cmp["max_error"])
+            if cmp["same_connectivity"]:
+                means.append(float(np.linalg.norm(built.V[dec.vertex_map] - mesh.V, axis=1).mean()) / diag)
+        result.update(connectivity_exact=bool(exact), max_error=worst,
+                      mean_error=float(np.mean(means)) if means else None, extrusions=len(dec.codebook),
+                      tokens=_count_tokens(write(programs[0])), orders=len(programs))
+    except (DecompositionError, TeemeshError) as e:
+        exact = False
+        result.update(connectivity_exact=False, max_error=None, mean_error=None, extrusions=None, tokens=None,
+                      orders=0, error=str(e))
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+    elif result["error"]:
+        print(f"{args.mesh}: cannot be decomposed: {result['error']}")
+    else:
+        print(f"{args.mesh}: {result['faces']} faces, {result['extrusions']} extrusions, {result['tokens']} tokens, "
+              f"{result['orders']} order(s): connectivity {'exact' if exact else 'DIFFERS'}, "
+              f"max error {result['max_error']:.3g}, mean error {result['mean_error']:.3g} (of the bbox diagonal)")
+    return 0 if exact else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="teemesh", description="Text Encoded Extrusions: FEQ quad meshes as extrusion programs.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -60,6 +256,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", metavar="MESH", help="mesh file (.obj, .off, .ply)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("decompose", help="FEQ mesh -> TEE program, codebook and seed mesh")
+    p.add_argument("mesh", metavar="MESH")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.tee")
+    p.add_argument("--codebook", metavar="OUT.npz", help="codebook file (.npz or .json; default OUT.npz)")
+    p.add_argument("--orders", type=int, default=1, help="random topological orders to write (OUT.orderK.tee)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random orders")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    p.set_defaults(func=_cmd_decompose)
+
+    p = sub.add_parser("build", help="run a TEE program into a mesh")
+    p.add_argument("program", metavar="PROGRAM.tee")
+    p.add_argument("--codebook", required=True, metavar="CB")
+    p.add_argument("--seed", metavar="MESH", help="the base mesh of a %%seed mesh program")
+    p.add_argument("--on", metavar="MESH", help="apply the program to faces of this mesh instead")
+    p.add_argument("--faces", metavar="F,F,...", help="with --on: the start patch")
+    p.add_argument("--ref-vertex", type=int, metavar="V", help="with --on: the reference vertex")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.obj")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output")
+    p.set_defaults(func=_cmd_build)
+
+    p = sub.add_parser("roundtrip", help="decompose, rebuild and compare")
+    p.add_argument("mesh", metavar="MESH")
+    p.add_argument("--orders", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_roundtrip)
     return parser
 
 

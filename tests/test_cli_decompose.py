@@ -1,0 +1,78 @@
+"""`teemesh decompose`, `build` and `roundtrip`: files, JSON contract, exit codes."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from meshes import torus
+from teemesh.cli import main
+from teemesh.mesh import grow
+from teemesh.mesh.io import read_mesh, write_mesh
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_roundtrip_json_contract(capsys):
+    code = main(["roundtrip", str(EXAMPLES / "creature.obj"), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert info["connectivity_exact"] is True and info["error"] is None
+    assert info["max_error"] <= 1e-6 and 0 <= info["mean_error"] <= info["max_error"]
+    V, F = read_mesh(EXAMPLES / "creature.obj")
+    assert info["faces"] == len(F) and info["extrusions"] >= 1 and info["tokens"] >= info["extrusions"]
+
+
+def test_roundtrip_exit_codes(tmp_path, capsys):
+    V, F = torus()
+    write_mesh(tmp_path / "torus.obj", V, F)
+    assert main(["roundtrip", str(tmp_path / "torus.obj"), "--json"]) == 1
+    info = json.loads(capsys.readouterr().out)
+    assert info["connectivity_exact"] is False and info["error"]
+    (tmp_path / "bad.obj").write_text("v 1 2\n")
+    assert main(["roundtrip", str(tmp_path / "bad.obj")]) == 2
+
+
+def test_decompose_then_build_from_the_files(tmp_path, capsys):
+    mesh = grow(8, seed=3).mesh
+    write_mesh(tmp_path / "m.obj", mesh.V, mesh.F)
+    out = tmp_path / "m.tee"
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(out)]) == 0
+    assert (tmp_path / "m.npz").exists() and (tmp_path / "m.seed.obj").exists()
+    text = out.read_text()
+    assert text.startswith("%TEE 1.0\n%codebook sha256:") and "%seed mesh sha256:" in text
+    assert main(["build", str(out), "--codebook", str(tmp_path / "m.npz"), "--seed", str(tmp_path / "m.seed.obj"),
+                 "-o", str(tmp_path / "back.obj")]) == 0
+    V, F = read_mesh(tmp_path / "back.obj")
+    assert len(V) == mesh.n_vertices and len(F) == mesh.n_faces
+    # every input vertex has a rebuilt vertex at its place
+    d = np.linalg.norm(V[None, :, :] - mesh.V[:, None, :], axis=2).min(axis=1)
+    assert d.max() <= 1e-6 * np.linalg.norm(mesh.V.max(0) - mesh.V.min(0))
+    # outputs are never overwritten without --force
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(out), "--force"]) == 0
+
+
+def test_build_on_an_existing_mesh(tmp_path):
+    # the example arm program applied to the top face of a grown mesh
+    mesh = grow(3, seed=1).mesh
+    write_mesh(tmp_path / "base.obj", mesh.V, mesh.F)
+    ref = int(mesh.F[0, 0])
+    code = main(["build", str(EXAMPLES / "arm.tee"), "--codebook", str(EXAMPLES / "boxes.codebook.json"),
+                 "--on", str(tmp_path / "base.obj"), "--faces", "0", "--ref-vertex", str(ref),
+                 "-o", str(tmp_path / "edited.obj")])
+    assert code == 0
+    V, F = read_mesh(tmp_path / "edited.obj")
+    assert len(F) == mesh.n_faces + 16                  # four extrusions of a one-quad base patch
+    assert main(["build", str(EXAMPLES / "arm.tee"), "--codebook", str(EXAMPLES / "boxes.codebook.json"),
+                 "--on", str(tmp_path / "base.obj"), "-o", str(tmp_path / "x.obj")]) == 2
+
+
+def test_build_reports_program_errors_with_positions(tmp_path, capsys):
+    bad = tmp_path / "bad.tee"
+    bad.write_text("%TEE 1.0\n%seed pillow\nE0 E99\n")
+    code = main(["build", str(bad), "--codebook", str(EXAMPLES / "boxes.codebook.json"), "-o", str(tmp_path / "o.obj")])
+    assert code == 1 and f"{bad}:3:4: error[TEE-E060]" in capsys.readouterr().err
+    assert not (tmp_path / "o.obj").exists()
