@@ -75,3 +75,13 @@ def test_build_reports_program_errors_with_positions(tmp_path, capsys):
     code = main(["build", str(bad), "--codebook", str(EXAMPLES / "boxes.codebook.json"), "-o", str(tmp_path / "o.obj")])
     assert code == 1 and f"{bad}:3:4: error[TEE-E060]" in capsys.readouterr().err
     assert not (tmp_path / "o.obj").exists()
+
+
+def test_roundtrip_with_random_orders(tmp_path, capsys):
+    mesh = grow(7, seed=2).mesh
+    write_mesh(tmp_path / "m.obj", mesh.V, mesh.F)
+    assert main(["roundtrip", str(tmp_path / "m.obj"), "--orders", "3", "--seed", "5", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["connectivity_exact"] is True and info["orders"] == 3 and info["max_error"] <= 1e-6
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "m.tee"), "--orders", "3"]) == 0
+    assert (tmp_path / "m.order1.tee").exists() and (tmp_path / "m.order2.tee").exists()

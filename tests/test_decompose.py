@@ -42,7 +42,7 @@ def test_cube_is_one_extrusion_of_the_pillow():
     assert np.array_equal(dec.seed.mesh.F, pillow().F) and dec.seed.faces == (0,) and dec.seed.ref == 0
     assert cmp["exact"], cmp
     assert independent_match(cube(), out)["exact"]
-    assert dec.dag == {1: (0,)}
+    assert dec.dag.parents == {1: (0,)} and dec.dag.edges == ((0, 1),)
 
 
 @pytest.mark.parametrize("n, s", [(1, 0), (2, 2), (3, 1), (4, 8), (6, 3), (8, 9), (10, 4)])
@@ -175,3 +175,122 @@ def test_partial_decomposition_of_a_non_feq_mesh_rebuilds_it_from_a_mesh_seed():
     assert dec.program.header.seed.kind == "mesh" and dec.seed.mesh is dec.remainder
     out = rebuild_from_text(dec)
     assert compare_meshes(mesh, out, dec.vertex_map, dec.face_map)["exact"]
+
+
+# -- random topological orders and the extrusion DAG -----------------------------------------
+
+from teemesh.decompose import ExtrusionDAG
+
+
+def _chains_contiguous(order, chains):
+    pos = {u: i for i, u in enumerate(order)}
+    return all(pos[c[i + 1]] == pos[c[i]] + 1 for c in chains for i in range(len(c) - 1))
+
+
+def test_random_orders_round_trip_on_20_branching_meshes():
+    total, exact, meshes, failures = 0, 0, 0, []
+    for n in range(4, 9):
+        for s in range(4):
+            mesh = grow(n, s).mesh
+            dec = decompose(mesh, seed=n * 10 + s, orders=3)      # verify=True: each order is built too
+            assert dec.dag.branching, (n, s)
+            meshes += 1
+            assert len(dec.variants) == 3 and dec.orders[0] == tuple(range(1, n + 2))
+            assert dec.texts[0] == dec.text and dec.programs[0] is dec.program
+            for v in dec.variants[1:]:
+                total += 1
+                assert dec.dag.is_topological(v.order) and _chains_contiguous(v.order, dec.dag.chains)
+                if v.program is None:
+                    failures.append((n, s, v.order, v.error))
+                    continue
+                res = check(v.text)
+                assert res.valid, res.diagnostics
+                assert v.shared and v.codebook is dec.codebook and v.seed is dec.seed
+                out = build(res.program, dec.codebook, dec.seed).mesh
+                if compare_meshes(mesh, out, v.vertex_map, v.face_map)["exact"] and independent_match(mesh, out)["exact"]:
+                    exact += 1
+                else:
+                    failures.append((n, s, v.order, "not exact"))
+    print(f"random orders: {exact}/{total} exact round trips on {meshes} meshes")
+    assert meshes == 20 and total == 40
+    assert exact == total, failures
+
+
+def test_same_seed_same_bytes_and_orders_differ():
+    mesh = grow(8, 3).mesh
+    a = decompose(mesh, seed=5, orders=4)
+    b = decompose(mesh, seed=5, orders=4)
+    assert a.texts == b.texts and a.orders == b.orders
+    assert len(set(a.orders)) == 4                         # distinct orders while the DAG has them
+    assert len(set(a.texts)) == 4
+    c = decompose(mesh, seed=6, orders=4)
+    assert c.texts[0] == a.texts[0]                        # the default program does not depend on the seed
+    # continuations (base patch = previous cap) only follow an immediate parent; some appear in random orders
+    conts = 0
+    for v in a.variants[1:]:
+        for k, e in enumerate(v.extrusions):
+            if e.continuation:
+                conts += 1
+                assert v.order[k - 1] in a.dag.immediate_parents[v.order[k]]
+                assert v.program.steps[k].selections == ()
+                assert v.program.steps[k].extrusion == v.order[k] - 1        # the shared codebook's record
+    assert conts >= 1
+
+
+def test_dag_shape():
+    mesh = grow(8, 3).mesh
+    dag = decompose(mesh).dag
+    assert dag.n == 9 and dag.nodes == tuple(range(10))
+    assert all(p < c for p, c in dag.edges) and set(dag.immediate_edges) <= set(dag.edges)
+    assert {c for _, c in dag.edges} == set(range(1, 10))  # every extrusion has a parent
+    assert dag.parents[1] == (0,)
+    # the reduction keeps reachability
+    def reach(edges):
+        out = {}
+        for k in reversed(dag.nodes):
+            out[k] = {k}.union(*[out[c] for p, c in edges if p == k])
+        return out
+    assert reach(dag.edges) == reach(dag.immediate_edges)
+    # depth: longest path from the seed
+    assert dag.depth == 5
+    assert dag.branching == (1, 2, 5)
+    assert dag.chains == ((1,), (2,), (3, 9), (4,), (5,), (6, 7), (8,))
+    assert sorted(u for c in dag.chains for u in c) == list(range(1, 10))
+    orders = dag.topological_orders(30, seed=0)
+    assert all(o[0] == 1 and dag.is_topological(o) and _chains_contiguous(o, dag.chains) for o in orders)
+    assert orders == dag.topological_orders(30, seed=0)
+
+
+def test_dag_of_a_chain_has_one_order():
+    r = extrude(cube(), [1], offset=0.5)
+    r2 = extrude(r.mesh, r.cap_faces, offset=0.7)
+    dec = decompose(r2.mesh, seed=3, orders=3)
+    assert dec.dag.edges == ((0, 1), (1, 2), (1, 3), (2, 3)) and dec.dag.chains == ((1, 2, 3),)
+    assert dec.dag.depth == 3 and dec.dag.branching == ()
+    assert dec.orders == [(1, 2, 3)] * 3 and len(set(dec.texts)) == 1   # a chain is never permuted
+    assert dec.variants[2].build().mesh.n_faces == r2.mesh.n_faces
+    assert len(decompose(cube(), orders=2).variants) == 2
+    with pytest.raises(ValueError):
+        decompose(cube(), orders=0)
+    # a hand-made DAG: 0 -> 1 -> {2 -> 3, 4}
+    dag = ExtrusionDAG(4, ((0, 1), (1, 2), (1, 4), (2, 3)))
+    assert dag.chains == ((1,), (2, 3), (4,)) and dag.branching == (1,) and dag.depth == 3
+    assert set(dag.topological_orders(5, seed=1)) == {(1, 2, 3, 4), (1, 4, 2, 3)}
+    # redundant edges do not break chains
+    dag2 = ExtrusionDAG(3, ((0, 1), (1, 2), (1, 3), (2, 3)))
+    assert dag2.immediate_edges == ((0, 1), (1, 2), (2, 3)) and dag2.chains == ((1, 2, 3),)
+
+
+def test_orders_share_one_codebook_and_seed_even_when_a_record_differs():
+    mesh = grow(12, 1).mesh
+    dec = decompose(mesh, seed=185, orders=2)        # this order records extrusion 10 from another vertex
+    assert len(dec.codebook) == len(dec.extrusions) + 1
+    assert all(v.shared and v.codebook is dec.codebook and v.seed is dec.seed for v in dec.variants)
+    assert dec.program.header.codebook.size == len(dec.codebook)
+    for text, vm, fm in zip(dec.texts, dec.vertex_maps, dec.face_maps):
+        res = check(text)
+        assert res.valid, res.diagnostics
+        out = build(res.program, dec.codebook, dec.seed).mesh
+        assert compare_meshes(mesh, out, vm, fm)["exact"]
+    # the default program does not use the appended record
+    assert max(st.extrusion for st in dec.program.steps) == len(dec.extrusions) - 1

@@ -131,11 +131,11 @@ def _cmd_decompose(args) -> int:
     seed_path = out.with_suffix(".seed.obj")
     _refuse_existing([out, codebook_path, seed_path], args.force)
     try:
-        dec = decompose(mesh, seed=args.seed, **({"orders": args.orders} if args.orders > 1 else {}))
+        dec = decompose(mesh, seed=args.seed, orders=args.orders)
     except DecompositionError as e:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1
-    programs = list(getattr(dec, "programs", None) or [dec.program])
+    programs = [p for p in dec.programs if p is not None]
     texts = [write(_portable(p, dec.codebook, dec.seed)) for p in programs]
     if codebook_path.suffix == ".json":
         _write_text_atomic(codebook_path, records_to_json(dec.codebook))
@@ -220,17 +220,19 @@ def _cmd_roundtrip(args) -> int:
         return status
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
-        dec = decompose(mesh, seed=args.seed, **({"orders": args.orders} if args.orders > 1 else {}))
-        programs = list(getattr(dec, "programs", None) or [dec.program])
+        dec = decompose(mesh, seed=args.seed, orders=args.orders)
+        programs, maps = list(dec.programs), list(dec.vertex_maps)
         exact, worst, means = True, 0.0, []
         diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
-        for program in programs:
+        for program, vmap in zip(programs, maps):
+            if program is None:
+                raise TeemeshError("an order could not be encoded")
             built = build(program, dec.codebook, dec.seed).mesh
-            cmp = compare_meshes(mesh, built, dec.vertex_map)
+            cmp = compare_meshes(mesh, built, vmap)
             exact &= cmp["same_connectivity"] and cmp["max_error"] <= 1e-6
             worst = max(worst, cmp["max_error"])
             if cmp["same_connectivity"]:
-                means.append(float(np.linalg.norm(built.V[dec.vertex_map] - mesh.V, axis=1).mean()) / diag)
+                means.append(float(np.linalg.norm(built.V[vmap] - mesh.V, axis=1).mean()) / diag)
         result.update(connectivity_exact=bool(exact), max_error=worst,
                       mean_error=float(np.mean(means)) if means else None, extrusions=len(dec.codebook),
                       tokens=_count_tokens(write(programs[0])), orders=len(programs))

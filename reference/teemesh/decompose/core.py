@@ -37,6 +37,20 @@ extrusion:
   that same reference vertex, so applying it reproduces the cap.
 
 ``P<n> Re`` is emitted exactly for the extrusions some later selection uses.
+
+Linearisation (the paper: "only the branching nodes are topologically sorted,
+and we thus do not permute chains of extrusions"): the default program builds
+in reverse collapse order. :class:`ExtrusionDAG` (``Decomposition.dag``) holds
+the DAG; ``decompose(mesh, seed=S, orders=N)`` adds ``N - 1`` programs in
+random topological orders (maximal chains of the DAG's transitive reduction
+contracted to super-nodes, super-nodes ordered at random with
+``numpy.random.default_rng(S)``, extrusion 1 first). For each order pass 1 is
+*replayed* (:func:`_replay`): the loops are collapsed in the reverse of that
+order, each identified by the input faces its default-order collapse removed,
+its cap side by one input face of its default-order cap side; pass 2 then runs
+unchanged on that collapse sequence, so selections, continuations, the
+``Re`` set and the seed's positions are those of that order, and ``verify``
+checks each program.
 """
 
 from __future__ import annotations
@@ -58,8 +72,8 @@ from ..tee.nodes import Codebook, Header, Program, Selection, Step
 from ..tee.nodes import Seed as SeedDirective
 from ..tee.writer import write
 
-__all__ = ["DecompositionError", "Collapse", "Extrusion", "Decomposition", "decompose", "leaf_loops",
-           "compare_meshes"]
+__all__ = ["DecompositionError", "Collapse", "Extrusion", "Decomposition", "ExtrusionDAG", "Variant", "decompose",
+           "leaf_loops", "compare_meshes"]
 
 
 class DecompositionError(TeemeshError):
@@ -298,6 +312,13 @@ class Decomposition:
         The mesh the synthesis built (what ``build()`` returns).
     collapses : tuple of Collapse
         Pass 1, in collapse order (the reverse of the build order).
+    dag : ExtrusionDAG
+        The extrusion DAG (nodes numbered as in the default program, 0 = seed).
+    variants : list of Variant
+        One per extrusion order; ``variants[0]`` is the default program
+        (``program``, ``codebook``, ``seed``, ...), the others are the random
+        topological orders requested with ``orders`` (see :func:`decompose`).
+        :attr:`programs`, :attr:`texts` and :attr:`orders` are views of it.
     """
 
     program: Program | None
@@ -312,6 +333,8 @@ class Decomposition:
     remainder: QuadMesh | None = None
     reason: str | None = None
     collapses: tuple = field(default=(), repr=False)
+    dag: "ExtrusionDAG | None" = field(default=None, repr=False)
+    variants: list = field(default_factory=list, repr=False)
 
     @property
     def text(self) -> str:
@@ -319,15 +342,284 @@ class Decomposition:
         return write(self.program)
 
     @property
-    def dag(self) -> dict[int, tuple[int, ...]]:
-        """Extrusion number -> parents (0 = seed)."""
-        return {e.number: e.parents for e in self.extrusions}
+    def programs(self) -> list:
+        """One program per extrusion order (index 0 = the default order; ``None`` where that order failed)."""
+        return [v.program for v in self.variants]
+
+    @property
+    def texts(self) -> list:
+        """The TEE text of each order's program (``None`` where it failed)."""
+        return [v.text for v in self.variants]
+
+    @property
+    def vertex_maps(self) -> list:
+        """Input vertex -> rebuilt vertex for each order's program (they differ between orders)."""
+        return [v.vertex_map for v in self.variants]
+
+    @property
+    def face_maps(self) -> list:
+        return [v.face_map for v in self.variants]
+
+    @property
+    def orders(self) -> list:
+        """The extrusion order of each program: a tuple of DAG node numbers (default-order numbering)."""
+        return [v.order for v in self.variants]
 
     def build(self) -> _ex.BuildResult:
         """Run the executor on the program, codebook and seed."""
         if self.program is None:
             raise DecompositionError(f"nothing to build: {self.reason}")
         return _ex.build(self.program, self.codebook, self.seed)
+
+
+@dataclass
+class Variant:
+    """One program of a :class:`Decomposition`, for one extrusion order.
+
+    ``order`` lists the DAG nodes (default-order extrusion numbers) in the
+    order this program builds them: its step ``k`` (``P<k>``) is extrusion
+    ``order[k-1]``. When ``shared`` (always, unless an order's seed differs)
+    the program uses the decomposition's codebook and seed
+    (``codebook is Decomposition.codebook``; step ``k`` reads
+    ``E<order[k-1] - 1>``, or a record appended after the default ones where
+    this order records the extrusion from another reference vertex -- then
+    every program's ``%codebook`` names the merged codebook); otherwise it has
+    its own codebook (step ``k`` reads ``E<k-1>``) and seed. ``vertex_map`` / ``face_map``
+    (input id -> rebuilt id) are always this order's own: the rebuilt
+    numbering depends on the build order. ``program`` is ``None`` and
+    ``error`` says why when the order could not be encoded or did not
+    rebuild the mesh exactly.
+    """
+
+    order: tuple
+    program: Program | None
+    codebook: list
+    seed: _ex.Seed | None
+    vertex_map: np.ndarray | None
+    face_map: np.ndarray | None
+    extrusions: tuple = ()
+    error: str | None = None
+    shared: bool = False
+
+    @property
+    def text(self) -> str | None:
+        return None if self.program is None else write(self.program)
+
+    def build(self) -> _ex.BuildResult:
+        if self.program is None:
+            raise DecompositionError(f"nothing to build: {self.error}")
+        return _ex.build(self.program, self.codebook, self.seed)
+
+
+@dataclass(frozen=True)
+class ExtrusionDAG:
+    """The extrusion DAG of a decomposition (the paper's linearisation).
+
+    Attributes
+    ----------
+    n : int
+        Number of extrusions; the nodes are ``0..n`` (``0`` = the seed, ``k`` =
+        extrusion ``k`` of the default program).
+    edges : tuple of (int, int)
+        ``(parent, child)``, sorted: ``parent``'s extended base patch (cap and
+        loop faces; the seed's rest for ``0``) meets ``child``'s base patch.
+        Every edge has ``parent < child``. This relation may hold redundant
+        (transitive) edges: a cap's faces stay in the patches of the
+        extrusions they came from.
+    immediate_edges : tuple of (int, int)
+        The transitive reduction of ``edges`` (the Hasse diagram: ``p`` is an
+        *immediate* predecessor of ``c``); :attr:`chains`, :attr:`branching`
+        and the order sampler use it. It has the same topological orders.
+    """
+
+    n: int
+    edges: tuple
+
+    @classmethod
+    def from_extrusions(cls, n: int, extrusions) -> "ExtrusionDAG":
+        return cls(n, tuple(sorted((int(p), int(e.number)) for e in extrusions for p in e.parents)))
+
+    @property
+    def nodes(self) -> tuple:
+        return tuple(range(self.n + 1))
+
+    @property
+    def parents(self) -> dict:
+        """Extrusion (``1..n``) -> sorted tuple of its parents in :attr:`edges`."""
+        out = {k: [] for k in range(1, self.n + 1)}
+        for p, c in self.edges:
+            out[c].append(p)
+        return {k: tuple(v) for k, v in out.items()}
+
+    @property
+    def immediate_edges(self) -> tuple:
+        anc = [0] * (self.n + 1)                    # bitmask of proper ancestors
+        par = self.parents
+        keep = []
+        for c in range(1, self.n + 1):              # parent < child: numbering is topological
+            for p in par[c]:
+                anc[c] |= anc[p] | (1 << p)
+            for p in par[c]:
+                if not any(q != p and (anc[q] >> p) & 1 for q in par[c]):
+                    keep.append((p, c))
+        return tuple(sorted(keep))
+
+    @property
+    def children(self) -> dict:
+        """Node (``0..n``) -> sorted tuple of its immediate children."""
+        out = {k: [] for k in range(self.n + 1)}
+        for p, c in self.immediate_edges:
+            out[p].append(c)
+        return {k: tuple(v) for k, v in out.items()}
+
+    @property
+    def immediate_parents(self) -> dict:
+        """Extrusion (``1..n``) -> sorted tuple of its immediate parents."""
+        out = {k: [] for k in range(1, self.n + 1)}
+        for p, c in self.immediate_edges:
+            out[c].append(p)
+        return {k: tuple(v) for k, v in out.items()}
+
+    @property
+    def depth(self) -> int:
+        """Length (edges) of the longest path from node 0 (0 for no extrusions)."""
+        d = [0] * (self.n + 1)
+        for p, c in sorted(self.edges, key=lambda e: e[1]):   # parent < child: numbering is topological
+            d[c] = max(d[c], d[p] + 1)
+        return max(d)
+
+    @property
+    def branching(self) -> tuple:
+        """Nodes (0 included) with more than one immediate child."""
+        return tuple(k for k, v in self.children.items() if len(v) > 1)
+
+    @property
+    def chains(self) -> tuple:
+        """Maximal chains of extrusions ``1..n``, each a tuple in build order.
+
+        Consecutive members ``u, w`` are joined by the immediate edge
+        ``u -> w`` where ``u`` has exactly one immediate child and ``w``
+        exactly one immediate parent; every
+        extrusion is in exactly one chain (singletons included). Chains are
+        sorted by their first node. The seed (node 0) is in none.
+        """
+        ch, pa = self.children, self.immediate_parents
+        nxt = {u: ch[u][0] for u in range(1, self.n + 1) if len(ch[u]) == 1 and len(pa[ch[u][0]]) == 1}
+        has_prev = set(nxt.values())
+        out = []
+        for u in range(1, self.n + 1):
+            if u in has_prev:
+                continue
+            c = [u]
+            while c[-1] in nxt:
+                c.append(nxt[c[-1]])
+            out.append(tuple(c))
+        return tuple(out)
+
+    def topological_orders(self, count: int, seed: int = 0, *, distinct: bool = True) -> list:
+        """``count`` random topological orders of extrusions ``1..n`` (tuples).
+
+        Maximal :attr:`chains` are contracted into super-nodes; super-nodes
+        are ordered by Kahn's algorithm, choosing uniformly (with
+        ``numpy.random.default_rng(seed)``) among the ready ones, sorted by
+        first node; each chain is emitted whole, so only branching is
+        permuted. Extrusion 1 (the one from the seed's start patch) always
+        comes first. With ``distinct``, orders already drawn (and the default
+        ``1..n``) are redrawn, up to ``20 * count`` draws in all; when the DAG
+        has fewer orders, repeats fill the list.
+        """
+        rng = np.random.default_rng(seed)
+        chains = self.chains
+        head_of = {u: c[0] for c in chains for u in c}
+        cid = {c[0]: i for i, c in enumerate(chains)}
+        preds = [set() for _ in chains]
+        for p, c in self.immediate_edges:
+            if p == 0 or head_of[p] == head_of[c]:
+                continue
+            preds[cid[head_of[c]]].add(cid[head_of[p]])
+        first = cid[head_of[1]] if self.n else None
+
+        def draw():
+            done, order = set(), []
+            if first is not None:
+                done.add(first)
+                order.extend(chains[first])
+            while len(done) < len(chains):
+                ready = [i for i in range(len(chains)) if i not in done and preds[i] <= done]
+                i = ready[int(rng.integers(len(ready)))]
+                done.add(i)
+                order.extend(chains[i])
+            return tuple(order)
+
+        seen = {tuple(range(1, self.n + 1))} if distinct else set()
+        out, tries = [], 0
+        while len(out) < count:
+            o = draw()
+            tries += 1
+            if o in seen and tries < 20 * count:
+                continue
+            seen.add(o)
+            out.append(o)
+        return out
+
+    def is_topological(self, order) -> bool:
+        pos = {u: i for i, u in enumerate(order)}
+        return sorted(pos) == list(range(1, self.n + 1)) and all(p == 0 or pos[p] < pos[c] for p, c in self.edges)
+
+
+def _labels(mesh: QuadMesh, collapses) -> tuple[np.ndarray, dict]:
+    """Input face -> the extrusion (default numbering) whose loop removes it (0: reaches the seed),
+    and for each extrusion one input face on its cap side."""
+    N = len(collapses)
+    label = np.zeros(mesh.n_faces, dtype=np.int64)
+    cap_ref = {}
+    ids = np.arange(mesh.n_faces)
+    for idx, col in enumerate(collapses):
+        j = N - idx
+        label[ids[col.loop.faces]] = j
+        cap_ref[j] = int(ids[col.cap_faces[0]])
+        new = np.full(col.after.n_faces, -1, dtype=np.int64)
+        keep = col.face_map >= 0
+        new[col.face_map[keep]] = ids[keep]
+        ids = new
+    return label, cap_ref
+
+
+def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
+    """Collapse ``mesh`` in the reverse of the build order ``order`` (DAG nodes); returns the
+    collapses in collapse order. Extrusion ``k``'s loop is the face loop made of the faces
+    labelled ``k``; its cap side is the side holding ``cap_ref[k]``."""
+    cur, ids, out = mesh, np.arange(mesh.n_faces), []
+    for k in reversed(order):
+        want = np.sort(np.flatnonzero(label[ids] == k))
+        loops = face_loops(cur)
+        lp = None
+        for i in np.unique(loops.face_loops[want[0]]) if len(want) else ():
+            cand = loops.loop(int(i))
+            if np.array_equal(np.unique(cand.faces), want) and len(cand.faces) == len(want):
+                lp = cand
+                break
+        if lp is None:
+            raise DecompositionError(f"order {list(order)}: extrusion {k} is not a face loop after the "
+                                     f"collapses before it", where={"extrusion": k})
+        sides = loop_sides(cur, lp)
+        ref = np.flatnonzero(ids == cap_ref[k])
+        if len(ref) != 1:
+            raise DecompositionError(f"order {list(order)}: lost the cap of extrusion {k}", where={"extrusion": k})
+        side = "a" if np.isin(ref[0], sides[0]) else "b"
+        S = sides[0] if side == "a" else sides[1]
+        col = collapse(cur, lp, keep="b" if side == "a" else "a")
+        base = col.face_map[S]
+        patch_boundary(col.mesh, base)
+        out.append(Collapse(cur, col.mesh, lp, side, S, col.vertex_map, col.face_map, np.sort(base),
+                            float(_quad_areas(cur)[S].sum())))
+        new = np.full(col.mesh.n_faces, -1, dtype=np.int64)
+        keep = col.face_map >= 0
+        new[col.face_map[keep]] = ids[keep]
+        cur, ids = col.mesh, new
+    if not _is_pillow(cur):
+        raise DecompositionError(f"order {list(order)}: the collapses do not end at the pillow")
+    return out
 
 
 # -- helpers ------------------------------------------------------------------------------
@@ -463,7 +755,7 @@ def _seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
             np.arange(mesh.n_faces))
 
 
-def decompose(mesh: QuadMesh, seed: int = 0, *, partial: bool = False, verify: bool = True,
+def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
               max_backtracks: int = 64) -> Decomposition:
     """Decompose a closed FEQ quad mesh into a TEE program that rebuilds it.
 
@@ -471,8 +763,22 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, partial: bool = False, verify: b
     ----------
     mesh : QuadMesh
     seed : int
-        Reserved for randomised choices (tie-breaks and topological orders are
-        deterministic in this first cut; the value is ignored).
+        Seed of ``numpy.random.default_rng`` for the random extrusion orders
+        (the default program does not depend on it).
+    orders : int
+        Number of programs in total (``orders=N``: the default program, in
+        reverse collapse order, plus ``N - 1`` programs in random topological
+        orders of the extrusion DAG drawn by :meth:`ExtrusionDAG.topological_orders`,
+        which permutes only branching and keeps maximal chains together). Each
+        is synthesised afresh for its order (selections recomputed, continuations
+        where the base patch is the previous cap) and, with ``verify``, checked
+        to rebuild ``mesh`` exactly. An order that cannot be encoded is kept in
+        :attr:`Decomposition.variants` with ``program=None`` and its ``error``.
+        When the DAG has fewer distinct orders than asked, repeats (the same
+        :class:`Variant` object) fill the list, so ``len(variants) == orders``
+        for a complete decomposition; a partial one gets only the default
+        program. Same ``seed`` and ``orders`` -> the same programs, byte for
+        byte.
     partial : bool
         When no leaf can be collapsed before the pillow is reached (or the
         input is not FEQ), return the extrusions found so far with the
@@ -489,7 +795,8 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, partial: bool = False, verify: b
     ------
     DecompositionError
     """
-    del seed
+    if int(orders) != orders or orders < 1:
+        raise ValueError(f"orders must be a positive integer, got {orders!r}")
     report = check_feq(mesh.V, mesh.F)
     if not report.feq and not partial:
         v = report.violation
@@ -507,8 +814,106 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, partial: bool = False, verify: b
             raise DecompositionError(msg, where={"collapses": len(collapses), "faces": cur.n_faces, "tried": why})
         reason = msg
     complete = _is_pillow(cur)
+    dec = _synthesize(mesh, list(collapses), complete, reason, verify)
+    dag = ExtrusionDAG.from_extrusions(len(collapses), dec.extrusions) if dec.extrusions else ExtrusionDAG(0, ())
+    dec.dag = dag
+    dec.variants = [Variant(tuple(range(1, dag.n + 1)), dec.program, dec.codebook, dec.seed, dec.vertex_map,
+                            dec.face_map, dec.extrusions, shared=True)]
+    if orders > 1 and complete and dec.program is not None:
+        labels, cap_ref = _labels(mesh, collapses)
+        for order in dag.topological_orders(orders - 1, seed=seed):
+            same = next((v for v in dec.variants if v.order == order), None)
+            if same is not None:                       # the DAG has fewer orders than asked: a repeat
+                dec.variants.append(same)
+                continue
+            try:
+                cols = _replay(mesh, order, labels, cap_ref)
+                d = _synthesize(mesh, cols, True, None, verify)
+                dec.variants.append(_share_codebook(dec, order, d, verify))
+            except (DecompositionError, CollapseError, InvalidMeshError, NotDiskError) as e:
+                dec.variants.append(Variant(order, None, [], None, None, None, (), error=_loop_error(e)))
+        _merge_codebooks(dec, verify)
+    return dec
+
+
+def _merge_codebooks(dec: "Decomposition", verify: bool) -> None:
+    """Make every program build with ``dec.codebook`` and ``dec.seed``: the records of unshared
+    variants that differ from the default record of their extrusion (another reference vertex)
+    are appended to the default codebook (unused by the default program) and all headers are
+    rewritten to the merged codebook; a variant with another seed stays unshared."""
+    own = [i for i, v in enumerate(dec.variants) if v.program is not None and not v.shared]
+    if not own:
+        return
+    sums = [records_checksum([r]) for r in dec.codebook]
+    index = {c: k for k, c in enumerate(sums)}
+    records = list(dec.codebook)
+    plans = {}
+    for i in own:
+        v = dec.variants[i]
+        if not (np.array_equal(v.seed.mesh.F, dec.seed.mesh.F) and np.array_equal(v.seed.mesh.V, dec.seed.mesh.V)
+                and v.seed.faces == dec.seed.faces and v.seed.ref == dec.seed.ref):
+            continue
+        ks = []
+        for k, r in enumerate(v.codebook):
+            c = records_checksum([r])
+            if c == sums[v.order[k] - 1]:
+                ks.append(v.order[k] - 1)
+                continue
+            if c not in index:
+                index[c] = len(records)
+                records.append(r)
+            ks.append(index[c])
+        plans[i] = ks
+    if not plans:
+        return
+    h = dec.program.header
+    head = Header(h.version, h.seed, Codebook(records_checksum(records)[7:], len(records)))
+    new = list(dec.variants)
+    for i, v in enumerate(dec.variants):
+        if v.program is None or (not v.shared and i not in plans):
+            continue
+        ks = plans.get(i, [st.extrusion for st in v.program.steps])
+        prog = Program(head, tuple(Step(st.selections, k, st.remember) for st, k in zip(v.program.steps, ks)))
+        new[i] = Variant(v.order, prog, records, dec.seed, v.vertex_map, v.face_map, v.extrusions, shared=True)
+    if verify:
+        for i in plans:
+            cmp = compare_meshes(dec.mesh, new[i].build().mesh, new[i].vertex_map, new[i].face_map)
+            if not cmp["exact"]:
+                raise DecompositionError(f"order {list(new[i].order)}: the merged codebook does not rebuild "
+                                         f"the mesh: {cmp}", where=cmp)
+    # repeats are the same object: keep them so
+    ident = {id(v): new[i] for i, v in enumerate(dec.variants)}
+    dec.variants = [ident[id(v)] for v in dec.variants]
+    dec.program, dec.codebook = dec.variants[0].program, records
+
+
+
+def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: bool) -> Variant:
+    """A :class:`Variant` for order ``order`` synthesised as ``d``; when each of its records equals
+    the default codebook's record of the same extrusion (the usual case: the same loop recorded
+    from the same reference vertex), its steps are rewritten to use the default codebook
+    (step ``k`` -> ``E<order[k-1] - 1>``) and the default seed, so every program of ``dec`` builds
+    with ``dec.codebook`` and ``dec.seed``; otherwise it keeps its own codebook and seed."""
+    own = Variant(order, d.program, d.codebook, d.seed, d.vertex_map, d.face_map, d.extrusions)
+    same_seed = (np.array_equal(d.seed.mesh.F, dec.seed.mesh.F) and np.array_equal(d.seed.mesh.V, dec.seed.mesh.V)
+                 and d.seed.faces == dec.seed.faces and d.seed.ref == dec.seed.ref)
+    if not same_seed or any(records_checksum([r]) != records_checksum([dec.codebook[order[k] - 1]])
+                            for k, r in enumerate(d.codebook)):
+        return own
+    steps = tuple(Step(st.selections, order[k] - 1, st.remember) for k, st in enumerate(d.program.steps))
+    prog = Program(dec.program.header, steps)
+    shared = Variant(order, prog, dec.codebook, dec.seed, d.vertex_map, d.face_map, d.extrusions, shared=True)
+    if verify:
+        cmp = compare_meshes(dec.mesh, shared.build().mesh, d.vertex_map, d.face_map)
+        if not cmp["exact"]:
+            return own
+    return shared
+
+def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: bool) -> "Decomposition":
+    """Pass 2 for a collapse sequence (collapse order; the build order is its reverse)."""
     chain = collapses[::-1]                    # build order: chain[j-1] is extrusion j
     N = len(chain)
+    cur = collapses[-1].after if collapses else mesh
 
     if not complete:
         bad = _seed_problem(cur, collapses[-1].base_faces if collapses else None)
