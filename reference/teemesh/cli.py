@@ -63,22 +63,9 @@ def _refuse_existing(paths, force: bool) -> None:
 
 
 def _write_text_atomic(path, text: str) -> None:
-    import os
-    import tempfile
-    from pathlib import Path
+    from .mesh.io import atomic_write
 
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, text.encode("utf-8"), overwrite=True)
 
 
 def _portable(program, codebook, seed):

@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 from ..errors import InvalidMeshError, NotDiskError, TeemeshError
 from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
+from ..mesh.io import atomic_write
 from ..mesh.loops import FaceLoop, loop_sides
 from .harmonic import parametrize_patch
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
@@ -337,10 +338,7 @@ def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = No
     fixed timestamp, so the same records give the same bytes; written atomically.
     """
     import io
-    import os
-    import tempfile
     import zipfile
-    from pathlib import Path
 
     head = {"format": RECORD_FORMAT, "count": len(records), "checksum": records_checksum(records),
             "meta": meta or {}}
@@ -350,24 +348,15 @@ def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = No
         parts = [getattr(r, f) for r in records]
         arrays[f + "_offsets"] = np.r_[0, np.cumsum([len(p) for p in parts])].astype(np.int64)
         arrays[f] = np.concatenate(parts) if parts else np.zeros((0,))
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", suffix=".npz.tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-                for name, arr in arrays.items():
-                    buf = io.BytesIO()
-                    np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
-                    info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
-                    info.compress_type = zipfile.ZIP_DEFLATED
-                    zf.writestr(info, buf.getvalue())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name, arr in arrays.items():
+            npy = io.BytesIO()
+            np.lib.format.write_array(npy, np.asarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, npy.getvalue())
+    atomic_write(path, buf.getvalue(), overwrite=True)
 
 
 def load_records(path) -> tuple[list[ExtrusionRecord], dict]:

@@ -48,6 +48,7 @@ __all__ = [
     "write_obj",
     "write_off",
     "write_ply",
+    "atomic_write",
 ]
 
 SUPPORTED_FORMATS = (".obj", ".off", ".ply")
@@ -1036,8 +1037,13 @@ def _refuse_existing(path: str) -> MeshIOError:
                        hint="pass overwrite=True (or --force on the command line) to replace it")
 
 
-def _atomic_write(path: str, payload: bytes, overwrite: bool) -> None:
-    """Write ``payload`` to ``path`` via a fsynced temp file and an atomic rename."""
+def atomic_write(path, payload: bytes, overwrite: bool) -> None:
+    """Write ``payload`` to ``path`` via a fsynced temp file and an atomic rename.
+
+    Raises :class:`MeshIOError` when ``path`` exists and ``overwrite`` is false
+    (checked again at the rename, which never clobbers), or cannot be written.
+    """
+    path = os.fspath(path)
     if os.path.isdir(path):
         raise MeshIOError("is a directory", path=path)
     if not overwrite and os.path.lexists(path):
@@ -1105,7 +1111,7 @@ def _write(path, V, F, overwrite: bool, render) -> None:
     V, F, valid, degrees = _check_arrays(V, F, p)
     if not overwrite and os.path.lexists(p):
         raise _refuse_existing(p)
-    _atomic_write(p, render(V, F, valid, degrees).encode("ascii"), overwrite)
+    atomic_write(p, render(V, F, valid, degrees).encode("ascii"), overwrite)
 
 
 def write_obj(path, V, F, *, overwrite: bool = False) -> None:
