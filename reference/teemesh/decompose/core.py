@@ -1053,7 +1053,9 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                     f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
                     f"faces) cannot be recorded: {_loop_error(e)}",
                     where={"extrusion": j, "faces": col.loop.faces.tolist()}) from None
-            assert np.array_equal(np.sort(rbase), col.base_faces) and rref == ref_before
+            if not (np.array_equal(np.sort(rbase), col.base_faces) and rref == ref_before):
+                raise DecompositionError(f"extrusion {j}: re-recording gave another base patch or reference vertex",
+                                         where={"extrusion": j})
             try:
                 res = apply_extrusion(B, base, rec, ref_b)
             except TeemeshError as e:
