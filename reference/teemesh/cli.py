@@ -272,7 +272,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_roundtrip)
+    for module in _command_modules():
+        module.register(sub)
     return parser
+
+
+def _command_modules():
+    """The modules of ``teemesh.commands``, each adding its subcommands through
+    ``register(subparsers)`` (sorted by name, so ``--help`` is stable)."""
+    import importlib
+    import pkgutil
+
+    from . import commands
+
+    names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_"))
+    return [importlib.import_module(f"{commands.__name__}.{name}") for name in names]
 
 
 def main(argv: list[str] | None = None) -> int:
