@@ -1,19 +1,23 @@
 """Decomposition cost and TEE sequence length against face count.
 
-Meshes: grown meshes (``grow(n, 0)``) and Catmull-Clark levels of a grown
-mesh (``grow(5, 1)``; each level multiplies faces by 4 and doubles the face
-loops, so the decomposition gets more extrusions, not just more faces).
+Meshes: grown meshes (``grow(n, 0)``), Catmull-Clark levels of a grown mesh
+(``grow(5, 1)``; each level multiplies faces by 4 and doubles the face loops,
+so the decomposition gets more extrusions, not just more faces) and grid
+boxes (``grid_box(n)``, ``6 n^2`` faces, ``3 (n - 1) + 1`` extrusions).
 
-For each mesh: decompose time (``verify=False``), rebuild time (the
-executor on the program), per-face cost of both, the number of extrusions,
-and TEE tokens (whitespace-separated words of the program text, header
-``%`` lines and ``#`` comments excluded) per face and per triangle (2 per
-quad) -- peers: MeshXL 9 tokens per triangle, MeshAnything V2 about 4-5.
+For each mesh: the analysis time (pass 1, the collapse search, with the
+incremental loop bookkeeping), the whole decompose time (``verify=False``:
+analysis and synthesis), the rebuild time (the executor on the program),
+per-face cost of decompose and rebuild, the number of extrusions and of zoom
+loops, and TEE tokens (whitespace-separated words of the program text,
+header ``%`` lines and ``#`` comments excluded) per face and per triangle
+(2 per quad) -- peers: MeshXL 9 tokens per triangle, MeshAnything V2 about
+4-5. The growth exponents are least-squares slopes of log time against log
+faces per family.
 
-Pass 1 re-analyses every face loop after each collapse, so decomposition is
-super-linear in the face count; a case that cannot be decomposed is reported as FAILED; a case whose time, extrapolated from the
-previous case of its family (quadratically in faces), would exceed
-``--budget`` seconds is skipped and marked so.
+A case that cannot be decomposed is reported as FAILED; a case whose time,
+extrapolated from the previous case of its family (as faces^1.5),
+would exceed ``--budget`` seconds is skipped and marked so.
 
     python benchmarks/bench_decompose.py --quick      # ~50 .. 7x10^3 faces
     python benchmarks/bench_decompose.py              # up to ~10^5 faces (within the budget)
@@ -33,7 +37,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import numpy as np  # noqa: E402
 
 from teemesh.decompose import DecompositionError, compare_meshes, decompose  # noqa: E402
+from teemesh.decompose.analysis import search  # noqa: E402
 from teemesh.mesh import catmull_clark, grow  # noqa: E402
+from teemesh.mesh.shapes import grid_box  # noqa: E402
 
 
 def tee_tokens(text: str) -> int:
@@ -56,6 +62,8 @@ def cases(quick: bool):
 
     for lv in levels:
         yield "cc", f"cc{lv}(grow(5,1))", (lambda lv=lv: cc(lv))
+    for n in ([4, 8, 16, 32] if quick else [4, 8, 16, 32, 64, 128]):
+        yield "grid", f"grid_box({n})", (lambda n=n: grid_box(n))
 
 
 def main(argv=None):
@@ -66,18 +74,21 @@ def main(argv=None):
     a = ap.parse_args(argv)
     budget = a.budget if a.budget is not None else (60.0 if a.quick else 300.0)
     rows, last = [], {}
-    print(f"{'mesh':<18}{'faces':>8}{'ext':>6}{'dec s':>9}{'us/face':>10}{'build s':>9}{'us/face':>9}"
-          f"{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}  exact")
+    print(f"{'mesh':<18}{'faces':>8}{'ext':>6}{'zoom':>6}{'pass1 s':>9}{'dec s':>9}{'us/face':>9}{'build s':>9}"
+          f"{'us/face':>9}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}  exact", flush=True)
     for fam, name, make in cases(a.quick):
         mesh = make()
         F = mesh.n_faces
         if fam in last:
             pf, pt = last[fam]
-            pred = pt * (F / pf) ** 2
+            pred = pt * (F / pf) ** 1.5
             if pred > budget:
                 print(f"{name:<18}{F:>8}  skipped (predicted {pred:.0f} s > budget {budget:.0f} s)")
                 rows.append((fam, F, None))
                 continue
+        t0 = time.perf_counter()
+        search(mesh, 64)
+        ta = time.perf_counter() - t0
         t0 = time.perf_counter()
         try:
             dec = decompose(mesh, verify=False)
@@ -94,17 +105,21 @@ def main(argv=None):
         exact = compare_meshes(mesh, out, dec.vertex_map, dec.face_map)["exact"]
         tok = tee_tokens(dec.text)
         last[fam] = (F, td)
-        rows.append((fam, F, dict(ext=len(dec.extrusions), td=td, tb=tb, tok=tok, exact=exact)))
-        print(f"{name:<18}{F:>8}{len(dec.extrusions):>6}{td:>9.3f}{1e6 * td / F:>10.0f}{tb:>9.3f}"
+        zoom = sum(len(sel.zoom) for stp in dec.program.steps for sel in stp.selections)
+        rows.append((fam, F, dict(ext=len(dec.extrusions), ta=ta, td=td, tb=tb, tok=tok, exact=exact)))
+        print(f"{name:<18}{F:>8}{len(dec.extrusions):>6}{zoom:>6}{ta:>9.3f}{td:>9.3f}{1e6 * td / F:>9.0f}{tb:>9.3f}"
               f"{1e6 * tb / F:>9.0f}{tok:>8}{tok / F:>9.3f}{tok / (2 * F):>8.3f}  {exact}", flush=True)
     done = [r for r in rows if isinstance(r[2], dict)]
     big = max(done, key=lambda r: r[1])
     ccs = [r for r in done if r[0] == "cc"]
     grs = [r for r in done if r[0] == "grow"]
-    def slope(rs):
+    gbs = [r for r in done if r[0] == "grid"]
+
+    def slope(rs, key="td"):
+        rs = [r for r in rs if r[1] >= 100]          # below 10^2 faces fixed costs dominate
         if len(rs) < 2:
             return "na"
-        return round(float(np.polyfit(np.log([r[1] for r in rs]), np.log([r[2]["td"] for r in rs]), 1)[0]), 2)
+        return round(float(np.polyfit(np.log([r[1] for r in rs]), np.log([r[2][key] for r in rs]), 1)[0]), 2)
 
     fail_faces = [r[1] for r in rows if r[2] == "failed"]
     res = dict(
@@ -113,11 +128,14 @@ def main(argv=None):
         all_exact=int(all(r[2]["exact"] for r in done)),
         max_faces=big[1], max_faces_dec_s=round(big[2]["td"], 3), max_faces_build_s=round(big[2]["tb"], 3),
         dec_us_per_face_max=round(1e6 * big[2]["td"] / big[1]),
-        dec_exp_grow=slope(grs), dec_exp_cc=slope(ccs),
+        dec_exp_grow=slope(grs), dec_exp_cc=slope(ccs), dec_exp_grid=slope(gbs),
+        pass1_exp_cc=slope(ccs, "ta"), pass1_exp_grid=slope(gbs, "ta"),
+        build_exp_cc=slope(ccs, "tb"), build_exp_grid=slope(gbs, "tb"),
         min_failed_faces=min(fail_faces) if fail_faces else "none",
         tok_per_face_grow=round(float(np.mean([r[2]["tok"] / r[1] for r in grs])), 3) if grs else "na",
         tok_per_tri_grow=round(float(np.mean([r[2]["tok"] / (2 * r[1]) for r in grs])), 3) if grs else "na",
         tok_per_face_cc_max=round(ccs[-1][2]["tok"] / ccs[-1][1], 3) if ccs else "na",
+        tok_per_face_grid_max=round(gbs[-1][2]["tok"] / gbs[-1][1], 3) if gbs else "na",
     )
     print("RESULT " + " ".join(f"{k}={v}" for k, v in res.items()))
 

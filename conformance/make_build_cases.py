@@ -19,8 +19,9 @@ Deterministic (fixed parameters and a seeded generator). It writes, under the su
 
 Selection loops are not typed in: each ``gp P<n> sv`` loop is computed from the remembered
 extrusion's harmonic map in the reference executor, as the quantised (u, v) boundary of a chosen
-disk of faces (``selection_boundary_uv`` + ``quantize_loop``), and kept only if it selects exactly
-those faces again (``select_faces``). Every valid case's mesh is checked to be FEQ.
+disk of faces (``selection_boundary_uv`` + ``quantize_loop``; for a zoomed selection, after a
+square frame loop around it, in the frame's window), and kept only if it selects exactly
+those faces again (``select_faces`` on ``zoom_points``). Every valid case's mesh is checked to be FEQ.
 """
 
 from __future__ import annotations
@@ -39,9 +40,11 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "reference"))
 
 import teemesh.tee.execute as execute  # noqa: E402
-from teemesh.geometry.generic import ids_to_points, quantize_loop  # noqa: E402
+from teemesh.geometry.generic import ids_to_points, quantize_loop, window, zoom_points  # noqa: E402
 from teemesh.geometry.records import record_extrusion, records_checksum, records_to_json  # noqa: E402
-from teemesh.geometry.selection import select_faces, selection_boundary_uv  # noqa: E402
+from teemesh.errors import NotDiskError  # noqa: E402
+from teemesh.geometry.selection import first_crossings, points_in_loop, select_faces, selection_boundary_uv  # noqa: E402
+from teemesh.mesh.extrude import patch_boundary  # noqa: E402
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E402
 from teemesh.mesh.io import write_mesh  # noqa: E402
 from teemesh.mesh.shapes import grid_box  # noqa: E402
@@ -160,6 +163,11 @@ class Sel:
 
     n: int
     faces: tuple
+    zoom: bool = False                  # one frame loop first (SPEC 11.2), the selecting loop in its window
+    shape: str = "disk"                 # "disk": faces is a disk, the loop is its boundary; "keyhole": an
+    #                                     annulus around the map's origin cut by a slit at angle 0; "star": the
+    #                                     first seeded random star polygon whose centres inside are faces
+    #                                     (both select faces that are not a disk: SPEC 11.1, regularisation)
 
 
 @dataclass
@@ -220,34 +228,73 @@ class Maker:
         if not res.valid:
             raise SystemExit(f"{spec.name}: prefix is not valid: {[d.render() for d in res.diagnostics]}")
         got = []
-        orig = execute._remember
+        orig = execute.remember
 
         def spy(mesh, faces, ref):
             rem = orig(mesh, faces, ref)
             got.append(rem)
             return rem
 
-        execute._remember = spy
+        execute.remember = spy
         try:
             mesh = self.seed_mesh(spec)
             seed = execute.Seed(mesh, (), 0) if mesh is not None and spec.seed not in ("cube", "pillow") else None
             execute.build(res.program, self.books[spec.codebook].records, seed)
         finally:
-            execute._remember = orig
+            execute.remember = orig
         return dict(zip(res.remembered, got))
 
     @staticmethod
-    def loop(spec: Spec, rem, faces) -> str:
+    def irregular_loop(spec: Spec, rem, local, shape: str) -> str:
+        """Ids of a loop whose face centres inside are exactly ``local``, not a disk of the patch."""
+        def selects(ids):
+            if len(ids) < 3 or first_crossings(ids_to_points(ids), [len(ids)])[0] is not None:
+                return False
+            got = np.flatnonzero(points_in_loop(rem.uv_centres, ids_to_points(ids)))
+            return np.array_equal(got, local)
+
+        if shape == "keyhole":
+            a, b = np.linspace(0.1, 2 * np.pi - 0.1, 200), np.linspace(2 * np.pi - 0.3, 0.3, 200)
+            ids = quantize_loop(np.vstack([0.8 * np.c_[np.cos(a), np.sin(a)], 0.2 * np.c_[np.cos(b), np.sin(b)]]))
+            found = selects(ids)
+        else:
+            rng = np.random.default_rng(SEED)
+            for _ in range(20000):
+                k = int(rng.integers(5, 10))
+                c, ang, rad = rng.uniform(-0.5, 0.5, 2), np.sort(rng.uniform(0, 2 * np.pi, k)), rng.uniform(0.05, 1, k)
+                ids = quantize_loop(np.clip(c + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)], -0.99, 0.99))
+                if found := selects(ids):
+                    break
+        if not found:
+            raise SystemExit(f"{spec.name}: no {shape} loop selects exactly {rem.faces[local].tolist()}")
+        try:
+            patch_boundary(QuadMesh(np.c_[rem.uv, np.zeros(len(rem.uv))], rem.F, closed=False), local)
+        except NotDiskError:
+            return " ".join(map(str, ids))
+        raise SystemExit(f"{spec.name}: faces {rem.faces[local].tolist()} are a disk: nothing to regularise")
+
+    @staticmethod
+    def loop(spec: Spec, rem, faces, zoom: bool = False, shape: str = "disk") -> str:
         faces = np.sort(np.asarray(faces, dtype=np.int64))
         local = np.searchsorted(rem.faces, faces)
         if not np.array_equal(rem.faces[np.minimum(local, len(rem.faces) - 1)], faces):
             raise SystemExit(f"{spec.name}: faces {faces} are not all in the remembered patch {rem.faces.tolist()}")
+        if shape != "disk":
+            return Maker.irregular_loop(spec, rem, local, shape)
         uv = selection_boundary_uv(rem.uv, rem.F, local, rem.uv_centres)
-        ids = quantize_loop(uv)
-        back = select_faces(rem.uv, rem.F, ids_to_points(ids), uv_centres=rem.uv_centres)
+        loops = []
+        c, r = np.zeros(2), 1.0
+        if zoom:
+            m = (uv.min(axis=0) + uv.max(axis=0)) / 2
+            rho = float(np.linalg.norm(uv - m, axis=1).max())
+            frame = quantize_loop(m + 1.5 * rho * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]))
+            loops.append(frame.tolist())
+            c, r = window(ids_to_points(frame))
+        loops.append(quantize_loop((uv - c) / r).tolist())
+        back = select_faces(rem.uv, rem.F, zoom_points(loops), uv_centres=rem.uv_centres)
         if not np.array_equal(back, local):
             raise SystemExit(f"{spec.name}: the quantised loop of {faces.tolist()} selects {rem.faces[back].tolist()}")
-        return " ".join(map(str, ids.tolist()))
+        return " sv ".join(" ".join(map(str, ids)) for ids in loops)
 
     def text(self, spec: Spec) -> str:
         out = self.header(spec)
@@ -258,7 +305,7 @@ class Maker:
                 out += item
                 continue
             memory = self.memory(spec, out) if item.sels else {}
-            parts = [f"gp P{s.n} sv {self.loop(spec, memory[s.n], s.faces)}" for s in item.sels]
+            parts = [f"gp P{s.n} sv {self.loop(spec, memory[s.n], s.faces, s.zoom, s.shape)}" for s in item.sels]
             out += " ".join(parts + [item.tail]) + "\n"
         return out
 
@@ -325,6 +372,11 @@ def specs(seed_faces) -> list[Spec]:
         V("cube-union-stacked", ["E0 P1 Re E1 P2 Re\n", S([Sel(1, (6,)), Sel(2, (10,))], "E0")]),
         V("cube-union-seed-and-loop", ["E0 P1 Re\n", S([Sel(0, (2,)), Sel(1, (6,))], "E2")]),
         V("cube-union-overlapping", ["E3 P1 Re\n", S([Sel(1, (1, 6)), Sel(1, (6, 7))], "E6")]),
+        # -- zoom: a frame loop, then the selecting loop placed in its window (SPEC 11.2)
+        V("cube-select-zoom", ["E0 P1 Re\n", S([Sel(1, (6,), zoom=True)], "E1")]),
+        V("cube-union-zoom-and-plain", ["E0 P1 Re\n", S([Sel(0, (2,)), Sel(1, (6,), zoom=True)], "E2")]),
+        V("mesh-grid3-zoom-sub-block", ["E7 P1 Re\n", S([Sel(1, (t(0, 0), t(1, 0)), zoom=True)], "E8")],
+          seed="grid3", start=block3, ref=g3_ref),
         # -- %seed mesh with an external base mesh
         V("mesh-grid3-block", ["E7 E10\n"], seed="grid3", start=block3, ref=g3_ref, directive=True),
         V("mesh-grid3-one-face", ["E0 E3\n"], seed="grid3", start=(c3,), ref=c3_ref),
@@ -343,11 +395,29 @@ def specs(seed_faces) -> list[Spec]:
           seed="spiked", start=(c3,), ref=c3_ref),
         V("mesh-collapsed-seed-uniform", ["E0\n", S([Sel(0, (side_y0_mid[0],))], "E2")],
           seed="collapsed", start=(c3,), ref=c3_ref),
+        # -- regularisation (SPEC 11.1): loops that are slightly off still select a disk
+        V("cube-select-no-centre-nearest", ["E0 P1 Re\ngp P1 sv 3721 3722 3481 E0\n"],
+          comment="a sliver at the rim encloses no face centre: the face nearest its vertex centroid"),
+        V("cube-seed-select-no-centre-nearest", ["E0\ngp P0 sv 3721 3722 3481 E1\n"]),
+        V("cube-zoom-no-centre-nearest", ["E0 P1 Re\ngp P1 sv 3721 3722 3481 sv 1 3 5 E0\n"],
+          comment="the frame is a small triangle at the rim; the zoomed loop lies between face centres"),
+        V("cube-select-two-faces-lowest", ["E0 P1 Re\n", S([Sel(1, (6, 8), shape="star")], "E1")],
+          comment="two opposite loop faces: equal components, the one with the lowest face id"),
+        V("cube-seed-select-ring-filled", ["E0\n", S([Sel(0, (2, 3, 4, 5), shape="keyhole")], "E2")],
+          comment="the four sides without the bottom: the hole is filled"),
+        V("mesh-grid3-select-largest", ["E7 P1 Re\n", S([Sel(1, (45, 49, 50, 51, 52), shape="star")], "E0")],
+          seed="grid3", start=block3, ref=g3_ref,
+          comment="a face and a piece of four: the largest component, although it lacks the lowest id"),
+        V("cube-union-disjoint-lowest", ["E0 P1 Re\n", S([Sel(0, (0,)), Sel(1, (1,))], "E0")],
+          comment="a union of two separate faces: the one with the lowest id"),
+        V("cube-union-opposite-lowest", ["E0 P1 Re\n", S([Sel(1, (6,)), Sel(1, (8,))], "E0")]),
+        V("cube-union-ring-filled", ["E0 P1 Re\n", S([Sel(1, (6, 7)), Sel(1, (8, 9))], "E3")],
+          comment="a ring of loop faces around the cap: the cap, a hole of the union, is filled"),
+        V("cube-union-reference-second", ["E0 P1 Re E0 P2 Re\n", S([Sel(1, (6,)), Sel(2, (1,))], "E0")],
+          comment="the first selection's face is dropped: the reference vertex comes from the second"),
         # -- invalid: executor faults
-        X("selection-encloses-no-centre", "TEE-E090", ["E0 P1 Re\ngp P1 sv 3721 3722 3481 E0\n"]),
-        X("seed-selection-encloses-no-centre", "TEE-E090", ["E0\ngp P0 sv 3721 3722 3481 E1\n"]),
-        X("union-of-disjoint-selections", "TEE-E091", ["E0 P1 Re\n", S([Sel(0, (0,)), Sel(1, (1,))], "E0")]),
-        X("union-of-opposite-loop-faces", "TEE-E091", ["E0 P1 Re\n", S([Sel(1, (6,)), Sel(1, (8,))], "E0")]),
+        X("union-covers-whole-mesh", "TEE-E091",
+          ["E0 P1 Re\n", S([Sel(0, (0, 2, 3, 4, 5)), Sel(1, (1, 6, 7, 8, 9))], "E0")]),
         X("degenerate-base-patch", "TEE-E092", ["E0\n", S([Sel(0, (deg_face,))], "E0")],
           seed="degenerate", start=(c3,), ref=c3_ref),
         X("seed-checksum-mismatch", "TEE-E094", ["E0\n"], seed="grid3", start=(c3,), ref=c3_ref, seed_file="box"),

@@ -294,3 +294,104 @@ def test_orders_share_one_codebook_and_seed_even_when_a_record_differs():
         assert compare_meshes(mesh, out, vm, fm)["exact"]
     # the default program does not use the appended record
     assert max(st.extrusion for st in dec.program.steps) == len(dec.extrusions) - 1
+
+
+# -- thousands of faces: zoom selections, incremental analysis ---------------------------------
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from teemesh.decompose.analysis import LoopBook, _leaves, _start, search
+from teemesh.decompose.encode import PatchIndex, encode_faces
+from teemesh.mesh import catmull_clark, face_loops
+from teemesh.tee.execute import remember, select
+from teemesh.tee.nodes import Selection
+
+
+def subdivided(n, s, level):
+    mesh = grow(n, s).mesh
+    for _ in range(level):
+        mesh = catmull_clark(mesh)
+    return mesh
+
+
+def zoomed(dec) -> int:
+    return sum(1 for stp in dec.program.steps for sel in stp.selections if sel.zoom)
+
+
+@settings(max_examples=3)
+@given(st.integers(1, 3), st.integers(0, 1000), st.integers(2, 3))
+def test_catmull_clark_grown_meshes_round_trip(n, s, level):
+    mesh = subdivided(n, s, level)
+    dec, out, cmp = roundtrip(mesh)
+    assert cmp["exact"], cmp
+    assert independent_match(mesh, out)["exact"]
+
+
+def test_catmull_clark_level_4_round_trips_with_zoom():
+    mesh = subdivided(5, 1, 4)
+    assert mesh.n_faces == 6656
+    dec, out, cmp = roundtrip(mesh)
+    assert cmp["exact"], cmp
+    assert zoomed(dec) > 0                      # the tiny faces of large remembered patches need zoom
+
+
+@pytest.mark.parametrize("n", [10, 16])
+def test_grid_boxes_round_trip(n):
+    mesh = grid_box(n)
+    dec, out, cmp = roundtrip(mesh)
+    assert cmp["exact"], cmp
+    assert independent_match(mesh, out)["exact"]
+    assert zoomed(dec) > 0
+
+
+def test_zoomed_pieces_select_tiny_faces_exactly():
+    mesh = grid_box(24)
+    top = np.flatnonzero((mesh.V[mesh.F][:, :, 2] == 1.0).all(axis=1))
+    rest = np.setdiff1d(np.arange(mesh.n_faces), top[:1])
+    rem = remember(mesh, rest, int(mesh.F[top[0], 0]))
+    pi = PatchIndex(rem)
+    cen = mesh.V[mesh.F[top]].mean(axis=1)[:, :2]
+    depth = []
+    for want in (top[[300]], [mesh.n_faces - 1], top[(np.abs(cen - 0.5) < 0.26).all(axis=1)]):  # 1, 1, 12 x 12
+        want = np.sort(want)
+        parts = encode_faces(pi, want)
+        depth.append(max(len(loops) for loops, _ in parts))
+        assert np.array_equal(np.unique(np.concatenate([got for _, got in parts])), want)
+        sels = [Selection(0, loops[0], loops[1:]) for loops, _ in parts]
+        assert any(s.zoom for s in sels)
+        faces, ref = select(mesh, {0: rem}, sels)
+        assert np.array_equal(faces, want) and ref in mesh.F[want]
+    assert max(depth) >= 3                      # two frames: placed points ~1e-4 wide, still exact
+
+
+@settings(max_examples=15)
+@given(st.integers(2, 9), st.integers(0, 10_000))
+def test_incremental_leaves_are_the_recomputed_leaves(n, s):
+    mesh = grow(n, s).mesh
+
+    def key(leaves):
+        return sorted((tuple(np.sort(lf.loop.faces)), tuple(lf.faces), round(lf.area, 9)) for lf in leaves)
+
+    book = LoopBook(mesh, face_loops(mesh))
+    assert key(_leaves(_start(mesh, book), book)[0]) == key(leaf_loops(mesh))
+    cols, stuck = search(mesh, 64)
+    assert stuck is None and len(cols) == n + 1
+    for col in cols:                  # every collapse taken is a leaf of the mesh it collapses
+        full = {(tuple(np.sort(lf.loop.faces)), tuple(lf.faces)) for lf in leaf_loops(col.before)}
+        assert (tuple(np.sort(col.loop.faces)), tuple(col.cap_faces)) in full
+
+
+def test_a_sliver_face_is_selected_by_a_square_around_its_centre():
+    from teemesh.geometry.generic import zoom_points
+    from teemesh.geometry.selection import select_faces
+    from teemesh.tee.execute import Remembered
+    ys = [0.0, 0.01, 0.02, 0.03]                 # three strips 2 wide and 0.01 high: finer than the grid
+    uv = np.array([[x, y] for y in ys for x in (-0.99, 0.99)])
+    F = np.array([[2 * k, 2 * k + 1, 2 * k + 3, 2 * k + 2] for k in range(3)])
+    rem = Remembered(np.array([5, 6, 7]), np.arange(len(uv)), F, uv, uv[F].mean(axis=1))
+    parts = encode_faces(PatchIndex(rem), np.array([6]))
+    assert [got.tolist() for _, got in parts] == [[6]]
+    loops = parts[0][0]
+    assert len(loops) >= 2                        # zoomed into the gap between the centres
+    assert select_faces(uv, F, zoom_points(loops), uv_centres=rem.uv_centres, validate=False).tolist() == [1]

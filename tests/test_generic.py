@@ -58,3 +58,37 @@ def test_quantize_of_id_points_is_identity_up_to_repeats(ids):
     while len(want) > 1 and want[-1] == want[0]:
         want.pop()
     assert got.tolist() == want
+
+
+# -- zoom (SPEC.md 11.2) ----------------------------------------------------------------------
+
+from teemesh.geometry.generic import window, zoom_points  # noqa: E402
+
+loops_st = st.lists(st.lists(st.integers(0, N_IDS - 1), min_size=3, max_size=12, unique=True),
+                    min_size=1, max_size=5)
+
+
+def test_window_is_the_bbox_centre_and_circumradius():
+    c, r = window(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]))
+    assert c.tolist() == [1.0, 0.5] and r == np.sqrt(1.25)
+
+
+def test_a_single_loop_is_placed_at_its_generic_points():
+    assert np.array_equal(zoom_points([(1, 4, 7)]), ids_to_points([1, 4, 7]))
+
+
+@settings(max_examples=60)
+@given(loops_st)
+def test_zoomed_loops_lie_in_the_window_of_the_loop_before(loops):
+    placed = ids_to_points(loops[0])
+    for t in range(1, len(loops)):
+        c, r = window(placed)
+        assert (np.linalg.norm(placed - c, axis=1) <= r * (1 + 1e-12)).all()
+        nxt = zoom_points(loops[:t + 1])
+        # a similarity: distances scale by r, so the shape (and simplicity) is kept
+        g = ids_to_points(loops[t])
+        assert np.allclose(np.linalg.norm(nxt[1:] - nxt[0], axis=1), r * np.linalg.norm(g[1:] - g[0], axis=1),
+                           rtol=1e-9, atol=1e-300)
+        assert (np.linalg.norm(nxt - c, axis=1) <= r * (1 + 1e-12)).all()     # generic points are in the unit disk
+        placed = nxt
+    assert np.array_equal(placed, zoom_points(loops))

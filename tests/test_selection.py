@@ -516,3 +516,26 @@ def test_round_trip_on_a_harmonic_map(k, seed):
     loop = selection_boundary_uv(uv, F, faces, uv_centres=uc)
     assert np.array_equal(select_faces(uv, F, loop, uv_centres=uc), faces)
     assert np.array_equal(select_faces_flux(uv, F, loop), faces)
+
+
+@settings(max_examples=80)
+@given(st.integers(0, 2**32), st.integers(0, 13), st.booleans())
+def test_removal_keeps_simple_agrees_with_the_full_test(seed, t, swap):
+    import random
+
+    from hypothesis import assume
+
+    from teemesh.geometry.generic import ids_to_points
+    from teemesh.geometry.selection import first_crossings, removal_keeps_simple
+    from teemesh.tee.generate import random_loop
+    rng = random.Random(seed)
+    ids = list(random_loop(rng, 14))
+    assume(len(ids) >= 4)
+    if swap:                                        # a concave, often barely simple loop
+        i = rng.randrange(len(ids) - 1)
+        ids[i], ids[i + 1] = ids[i + 1], ids[i]
+    P = ids_to_points(ids)
+    assume(first_crossings(P, [len(P)])[0] is None)  # only simple loops are thinned
+    t %= len(P)
+    Q = np.delete(P, t, axis=0)
+    assert removal_keeps_simple(P, t) == (first_crossings(Q, [len(Q)])[0] is None)

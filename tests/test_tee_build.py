@@ -113,7 +113,7 @@ def test_other_output_formats(capsys, tmp_path):
 
 
 def test_build_error_is_a_diagnostic(capsys):
-    c = case("invalid/geometry/union-of-disjoint-selections")
+    c = case("invalid/geometry/union-covers-whole-mesh")
     code, out, _ = run(capsys, c.path, "--build", "--codebook", CB)
     assert code == 1
     lines = out.splitlines()
@@ -129,7 +129,7 @@ def test_build_error_is_a_diagnostic(capsys):
 
 def test_nothing_is_written_when_the_build_fails(capsys, tmp_path):
     obj = tmp_path / "out.obj"
-    for name in ("invalid/geometry/selection-encloses-no-centre", "invalid/geometry/result-not-feq"):
+    for name in ("invalid/geometry/union-covers-whole-mesh", "invalid/geometry/result-not-feq"):
         code, _, _ = run(capsys, case(name).path, "--build", "--codebook", CB, "--out", obj)
         assert code == 1 and not obj.exists()
 
@@ -288,8 +288,8 @@ def test_protocol_build_subprocess_on_some_cases(capsys, monkeypatch):
     cmd = f"{shlex.quote(sys.executable)} -m teemesh.tee.conformance_impl"
     code = runner(["--impl", cmd, "--filter", "*/geometry/*union*"])
     out = capsys.readouterr().out.splitlines()
-    assert code == 0 and out[-1] == "6 passed, 0 failed", out
-    assert "PASS invalid/geometry/union-of-disjoint-selections" in out and "PASS valid/geometry/mesh-grid3-union" in out
+    assert code == 0 and out[-1] == "10 passed, 0 failed", out
+    assert "PASS invalid/geometry/union-covers-whole-mesh" in out and "PASS valid/geometry/mesh-grid3-union" in out
 
 
 def test_runner_build_mode_with_the_reference(capsys):
@@ -344,10 +344,10 @@ def test_runner_reports_an_implementation_that_builds_invalid_files(capsys, tmp_
     fake = tmp_path / "fake-valid.py"
     fake.write_text(FAKE)
     code = runner(["--impl", f"{shlex.quote(sys.executable)} {shlex.quote(str(fake))}",
-                   "--filter", "*/geometry/*disjoint*"])
+                   "--filter", "*/geometry/*whole-mesh*"])
     out = capsys.readouterr().out.splitlines()
     assert code == 1
-    assert out == ["FAIL invalid/geometry/union-of-disjoint-selections: built an invalid file (expected TEE-E091)",
+    assert out == ["FAIL invalid/geometry/union-covers-whole-mesh: built an invalid file (expected TEE-E091)",
                    "0 passed, 1 failed"]
 
 

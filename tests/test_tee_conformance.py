@@ -27,10 +27,12 @@ def test_suite_size_and_coverage():
     build = [c for c in CASES if c.mode == "build"]
     assert sum(c.valid for c in build) >= 25 and sum(not c.valid for c in build) >= 6
     expected = {json.loads(c.expected.read_text())["error"] for c in invalid}
-    # every code; an unusable codebook (TEE-E093) is exit status 2, not a case
-    assert expected == set(CODES) - {"TEE-E093"}
+    # every code; an unusable codebook (TEE-E093) is exit status 2, not a case, and the
+    # regularisation of SPEC 11.3 makes TEE-E090 unreachable
+    assert expected == set(CODES) - {"TEE-E093", "TEE-E090"}
     executor = {json.loads(c.expected.read_text())["error"] for c in build if not c.valid}
-    assert executor >= {c for c, i in CODES.items() if i.cls == "executor"} - {"TEE-E093"} | {"TEE-E060", "TEE-E084"}
+    assert executor >= ({c for c, i in CODES.items() if i.cls == "executor"} - {"TEE-E093", "TEE-E090"}
+                        | {"TEE-E060", "TEE-E084"})
     # every token and header form appears in some valid case
     text = " ".join(c.path.read_bytes().decode("utf-8") for c in valid)
     for form in ["%TEE 1.0", "%codebook sha256:", "%seed cube", "%seed pillow", "%seed mesh sha256:",

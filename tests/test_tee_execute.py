@@ -8,7 +8,7 @@ from teemesh.geometry.records import record_extrusion
 from teemesh.geometry.selection import selection_boundary_uv
 from teemesh.mesh import check_feq, cube, extrude
 from teemesh.tee import check
-from teemesh.tee.execute import BuildError, Seed, _remember, build, mesh_checksum
+from teemesh.tee.execute import BuildError, Seed, build, mesh_checksum, remember
 from teemesh.tee.limits import Limits
 
 
@@ -50,7 +50,7 @@ def loop_for(mesh, faces_global, remembered):
 def test_selection_of_a_sub_patch_from_a_remembered_extrusion():
     # Three boxes; remember the second, then extrude one of its loop faces sideways.
     first = run("%TEE 1.0\n%seed pillow\nE0 E1 P2 Re\n")
-    rem = _remember(first.mesh, np.concatenate([first.steps[1].cap_faces, first.steps[1].loop.faces]),
+    rem = remember(first.mesh, np.concatenate([first.steps[1].cap_faces, first.steps[1].loop.faces]),
                     int(first.steps[1].outer_rail[0]))
     target = first.steps[1].loop.faces[:1]
     ids = loop_for(first.mesh, target, rem)
@@ -62,17 +62,20 @@ def test_selection_of_a_sub_patch_from_a_remembered_extrusion():
 
 def test_selection_from_the_seed_rest():
     # P0 of the cube seed is the cube minus its top face; select one side face.
-    seed_rest = _remember(cube(), np.array([0, 2, 3, 4, 5]), 4)
+    seed_rest = remember(cube(), np.array([0, 2, 3, 4, 5]), 4)
     ids = loop_for(cube(), np.array([2]), seed_rest)
     out = run(f"%TEE 1.0\n%seed cube\nE0 gp P0 sv {' '.join(map(str, ids))} E1\n")
     assert np.array_equal(out.steps[1].cap_faces, [2])
     assert check_feq(out.mesh.V, out.mesh.F).feq
 
 
+BIG = " ".join(map(str, quantize_loop(0.97 * np.c_[np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)])))
+
+
 def test_errors_point_at_the_step():
-    with pytest.raises(BuildError) as e:
-        run("%TEE 1.0\n%seed pillow\nE0 P1 Re\ngp P1 sv 3969 3970 3971 E0\n")   # a sliver at the rim: no centre
-    assert e.value.diagnostic.code == "TEE-E090" and e.value.diagnostic.line == 4
+    with pytest.raises(BuildError) as e:        # the regularised union is the whole mesh
+        run(f"%TEE 1.0\n%seed pillow\nE0 P1 Re\ngp P0 sv {BIG}\ngp P1 sv {BIG} E0\n")
+    assert e.value.diagnostic.code == "TEE-E091" and e.value.diagnostic.line == 5
     with pytest.raises(BuildError) as e:
         run("%TEE 1.0\n%seed pillow\nE0 E1\n", codebook=CODEBOOK[:1])
     assert e.value.diagnostic.code == "TEE-E060" and e.value.diagnostic.col == 4

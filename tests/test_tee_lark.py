@@ -59,14 +59,14 @@ def test_conformance_cases(case):
 @settings(max_examples=200)
 @given(st.randoms(use_true_random=False))
 def test_random_programs(rng):
-    text = write(random_program(rng))
+    text = write(random_program(rng, p_zoom=0.3))
     assert lark_accepts(text) and ours_accepts(text)
 
 
 @settings(max_examples=300)
 @given(st.randoms(use_true_random=False))
 def test_mutations(rng):
-    agree(mutate(rng, write(random_program(rng, rng.randint(0, 6)))))
+    agree(mutate(rng, write(random_program(rng, rng.randint(0, 6), p_zoom=0.3))))
 
 
 @settings(max_examples=300)

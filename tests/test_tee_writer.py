@@ -32,7 +32,7 @@ def test_partial_header_cannot_be_written():
 @settings(max_examples=300)
 @given(st.randoms(use_true_random=False))
 def test_round_trip(rng):
-    p = random_program(rng)
+    p = random_program(rng, p_zoom=0.3)
     text = write(p)
     res = parse(text)
     assert res.diagnostics == () and res.program == p
@@ -54,7 +54,7 @@ def _relayout(rng, text):
 @settings(max_examples=200)
 @given(st.randoms(use_true_random=False))
 def test_layout_independence(rng):
-    p = random_program(rng)
+    p = random_program(rng, p_zoom=0.3)
     q = parse(_relayout(rng, write(p))).program
     assert q == p
 

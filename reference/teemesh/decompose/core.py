@@ -1,40 +1,42 @@
 """Whole-mesh decomposition of an FEQ mesh into a TEE program (the paper's
-"From Features to Extrusion Sequences"; issue 5, first cut).
+"From Features to Extrusion Sequences").
 
-Pass 1 (analysis): repeatedly pick a *leaf* -- a face loop and a side of it
-such that every loop through a face of that side also passes through the
-loop's own faces (so the side holds no complete other loop) -- with the
-smallest base-patch area (3D area of the side's faces; ties: fewer faces,
-lower loop id, side ``a`` before ``b``), and collapse it, keeping the other
-rail. A collapse is only taken when the result is the 2-face pillow or again
-an FEQ mesh in which every loop separates (for an FEQ input; greedy
-collapses that break this lead to dead ends); a dead end backtracks
-(depth-first, ``max_backtracks``). Stop at the pillow (the seed ``pillow``,
-start face 0 and reference vertex 0 in its numbering; its positions are the
-ones the collapses left, so the program is built with
+Pass 1 (analysis, :mod:`teemesh.decompose.analysis`): repeatedly pick a
+*leaf* -- a face loop and a side of it such that every loop through a face
+of that side also passes through the loop's own faces (so the side holds no
+complete other loop) -- with the smallest base-patch area, and collapse it,
+keeping the other rail. A collapse is only taken when the result is the
+2-face pillow or again an FEQ mesh (for an FEQ input; greedy collapses that
+break this lead to dead ends); a dead end backtracks (depth-first,
+``max_backtracks``). The loop bookkeeping is incremental. Stop at the pillow
+(the seed ``pillow``, start face 0 and reference vertex 0 in its numbering;
+its positions are the ones the collapses left, so the program is built with
 :attr:`Decomposition.seed`).
 
 Pass 2 (synthesis): walk the extrusions in reverse collapse order (a
 topological order of the extrusion DAG) while running the executor's state
-machine on the rebuilt mesh (``teemesh.tee.execute``: ``_remember``,
-``_select``, ``apply_extrusion``), keeping a face and vertex correspondence
-between the analysed mesh at each stage and the rebuilt one. For each
-extrusion:
+machine on the rebuilt mesh (:func:`teemesh.tee.execute.remember`,
+:func:`teemesh.tee.execute.select`, ``apply_extrusion``), keeping a face and
+vertex correspondence between the analysed mesh at each stage and the
+rebuilt one. For each extrusion:
 
 - base patch == previous cap -> a continuation (reference vertex = cap copy
   of the previous one, which the executor also uses);
-- otherwise one ``gp P<p> sv ...`` per parent ``p`` (the extrusion that last
-  produced the faces: its cap or loop faces), the loop being the boundary of
-  those faces in ``p``'s remembered harmonic map (as the executor computes
-  it), quantised to generic-extrusion ids (its vertices pulled towards the
-  selected face centres by the fractions :data:`SHRINK` when the plain
-  boundary does not survive quantisation) and checked with
-  :func:`select_faces` to recover exactly those faces; the reference vertex is
-  what the executor's nearest-first-id rule gives; if the record made with
-  that vertex does not reproduce the cap (degenerate patches), the first loop
-  is rotated to the next start (another reference vertex) and tried again;
+- otherwise, per parent ``p`` (the extrusion that last produced the faces:
+  its cap or loop faces), the selections of :func:`teemesh.decompose.encode.encode_faces`
+  on ``p``'s remembered harmonic map (as the executor computes it): one
+  quantised boundary loop, with zoom loops before it when the faces are too
+  small for the generic grid, or several zoomed pieces whose union is the
+  faces; the reference vertex is what the executor's nearest-first-point
+  rule gives; if the record made with that vertex does not reproduce the cap
+  (degenerate patches), the first selection's last loop is rotated to the
+  next start (another reference vertex) and tried again;
 - the record is made by :func:`record_extrusion` on the analysed mesh with
-  that same reference vertex, so applying it reproduces the cap.
+  that same reference vertex, so applying it reproduces the cap; when the
+  rebuilt base patch has drifted from the analysed one by more than
+  :data:`DRIFT` (rounding compounds along long chains of extrusions), the
+  record is also made on the rebuilt base patch boundary and the better one
+  kept, so errors do not compound.
 
 ``P<n> Re`` is emitted exactly for the extrusions some later selection uses.
 
@@ -60,20 +62,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError, SelectionError, TeemeshError
-from ..geometry.generic import ids_to_points, quantize_loop
+from ..geometry.generic import ids_to_points
 from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
-from ..geometry.selection import check_loop, select_faces, selection_boundary_uv
+from ..geometry.selection import check_loop
 from ..mesh.extrude import collapse, patch_boundary
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
-from ..mesh.loops import FaceLoop, face_loops, loop_sides
+from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
 from ..tee.nodes import Codebook, Header, Program, Selection, Step
 from ..tee.nodes import Seed as SeedDirective
 from ..tee.writer import write
+from .analysis import Collapse, is_pillow, quad_areas, search
+from .encode import PatchIndex, encode_faces
 
-__all__ = ["DecompositionError", "Collapse", "Extrusion", "Decomposition", "ExtrusionDAG", "Variant", "decompose",
-           "leaf_loops", "compare_meshes"]
+__all__ = ["DecompositionError", "Extrusion", "Decomposition", "ExtrusionDAG", "Variant", "decompose",
+           "compare_meshes"]
 
 
 class DecompositionError(TeemeshError):
@@ -85,163 +89,6 @@ class DecompositionError(TeemeshError):
     def __init__(self, message: str, *, where: dict | None = None, hint: str | None = None):
         super().__init__(message, hint=hint)
         self.where = where or {}
-
-
-# -- pass 1: leaves and collapses -------------------------------------------------------
-
-def _quad_areas(mesh: QuadMesh) -> np.ndarray:
-    Q = mesh.V[mesh.F]
-    return 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
-
-
-@dataclass(frozen=True)
-class Leaf:
-    """A leaf candidate: ``loop`` with its leaf side (``side`` in ``{"a", "b"}``, faces ``faces``)."""
-
-    area: float
-    loop: FaceLoop
-    side: str
-    faces: np.ndarray
-
-    @property
-    def key(self):
-        return (self.area, len(self.faces), self.loop.id, self.side)
-
-
-def leaf_loops(mesh: QuadMesh) -> list[Leaf]:
-    """Every (loop, side) whose side contains no complete other loop, sorted by
-    (base area, face count, loop id, side). Self-intersecting and
-    non-separating loops are skipped."""
-    loops = face_loops(mesh)
-    fl = loops.face_loops
-    area = _quad_areas(mesh)
-    out = []
-    for k in range(len(loops)):
-        lp = loops.loop(k)
-        if lp.self_intersecting:
-            continue
-        try:
-            sides = loop_sides(mesh, lp)
-        except InvalidMeshError:
-            continue
-        crossing = np.unique(fl[lp.faces])
-        for name, S in zip("ab", sides):
-            if len(S) == 0:
-                continue
-            if np.isin(np.unique(fl[S]), crossing).all():
-                out.append(Leaf(float(area[S].sum()), lp, name, S))
-    out.sort(key=lambda c: c.key)
-    return out
-
-
-@dataclass(frozen=True)
-class Collapse:
-    """One collapse of pass 1 (in collapse order).
-
-    ``before`` is the mesh with the loop; ``loop`` / ``cap_side`` / ``cap_faces``
-    are in ``before``'s numbering; ``vertex_map`` / ``face_map`` map ``before``
-    to ``after``; ``base_faces`` is the base patch in ``after``.
-    """
-
-    before: QuadMesh
-    after: QuadMesh
-    loop: FaceLoop
-    cap_side: str
-    cap_faces: np.ndarray
-    vertex_map: np.ndarray
-    face_map: np.ndarray
-    base_faces: np.ndarray
-    area: float
-
-    @property
-    def kept_rail(self) -> np.ndarray:
-        return self.loop.rail_a if self.cap_side == "b" else self.loop.rail_b
-
-    @property
-    def gone_rail(self) -> np.ndarray:
-        return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
-
-
-def _all_loops_separate(mesh: QuadMesh) -> str | None:
-    """``None`` when every face loop splits the mesh into two sides, else why not."""
-    loops = face_loops(mesh)
-    for k in range(len(loops)):
-        lp = loops.loop(k)
-        try:
-            loop_sides(mesh, lp)
-        except InvalidMeshError:
-            return f"face loop {k} (faces {lp.faces.tolist()}) would not separate the mesh"
-    return None
-
-
-def _valid_collapses(mesh: QuadMesh, why: list[str], strict: bool = True):
-    """Collapses of leaves in leaf order whose result is the pillow or (when
-    ``strict``) an FEQ mesh in which every loop separates; rejected leaves are
-    described in ``why``."""
-    for leaf in leaf_loops(mesh):
-        keep = "a" if leaf.side == "b" else "b"
-        tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
-        try:
-            col = collapse(mesh, leaf.loop, keep=keep)
-            base = col.face_map[leaf.faces]
-            patch_boundary(col.mesh, base)
-        except (CollapseError, NotDiskError, InvalidMeshError) as e:
-            why.append(f"{tag}: {getattr(e, 'message', e)}")
-            continue
-        if strict and not _is_pillow(col.mesh):
-            rep = check_feq(col.mesh.V, col.mesh.F)
-            if not rep.feq:
-                why.append(f"{tag}: the collapsed mesh would not be FEQ ({rep.violation.message})")
-                continue
-            sep = _all_loops_separate(col.mesh)
-            if sep is not None:
-                why.append(f"{tag}: after the collapse {sep}")
-                continue
-        yield Collapse(mesh, col.mesh, leaf.loop, leaf.side, leaf.faces, col.vertex_map, col.face_map,
-                       np.sort(base), leaf.area)
-
-
-def _search(mesh: QuadMesh, max_backtracks: int, strict: bool = True):
-    """Depth-first search for a collapse sequence down to the pillow.
-
-    Leaves are tried in the order of :func:`leaf_loops` (smallest base area
-    first); a dead end (no valid collapse before the pillow) backtracks.
-
-    Returns ``(collapses, None)`` on success, else the deepest sequence found
-    and a description of why it is stuck.
-    """
-    path: list = []
-    why: list[str] = []
-    gen = _valid_collapses(mesh, why, strict)
-    cur = mesh
-    best: tuple[list, list[str], QuadMesh] = ([], why, mesh)
-    backtracks = 0
-    while not _is_pillow(cur):
-        col = next(gen, None)
-        if col is None:
-            if len(path) > len(best[0]) or not best[0]:
-                best = ([c for c, _, _ in path], list(why), cur)
-            if not path or backtracks >= max_backtracks:
-                cols, w, stuck = best
-                msg = (f"no leaf loop can be collapsed in the mesh with {stuck.n_faces} faces after "
-                       f"{len(cols)} collapses")
-                msg += ("; tried: " + "; ".join(w[:5]) + (" ..." if len(w) > 5 else "")) if w else " (no leaf loop)"
-                if path:
-                    msg += f" (gave up after {backtracks} backtracks)"
-                return cols, (msg, w, stuck)
-            backtracks += 1
-            prev, gen, why = path.pop()
-            cur = prev.before
-            continue
-        path.append((col, gen, why))
-        cur = col.after
-        why = []
-        gen = _valid_collapses(cur, why, strict)
-    return [c for c, _, _ in path], None
-
-
-def _is_pillow(mesh: QuadMesh) -> bool:
-    return mesh.n_faces == 2 and mesh.n_vertices == 4
 
 
 # -- result types -------------------------------------------------------------------------
@@ -612,22 +459,37 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
         base = col.face_map[S]
         patch_boundary(col.mesh, base)
         out.append(Collapse(cur, col.mesh, lp, side, S, col.vertex_map, col.face_map, np.sort(base),
-                            float(_quad_areas(cur)[S].sum())))
+                            float(quad_areas(cur)[S].sum())))
         new = np.full(col.mesh.n_faces, -1, dtype=np.int64)
         keep = col.face_map >= 0
         new[col.face_map[keep]] = ids[keep]
         cur, ids = col.mesh, new
-    if not _is_pillow(cur):
+    if not is_pillow(cur):
         raise DecompositionError(f"order {list(order)}: the collapses do not end at the pillow")
     return out
 
 
 # -- helpers ------------------------------------------------------------------------------
 
-def _row_key(row) -> tuple:
-    r = [int(x) for x in row]
-    i = r.index(min(r))
-    return tuple(r[i:] + r[:i])
+def _canonical_rows(F: np.ndarray) -> np.ndarray:
+    """``(m, 4)`` quads each rotated to start at its smallest vertex id (a rotation-invariant key)."""
+    F = np.asarray(F, dtype=np.int64)
+    start = np.argmin(F, axis=1)
+    return F[np.arange(len(F))[:, None], (start[:, None] + np.arange(4)) % 4]
+
+
+def _match_rows(A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
+    """``idx`` with ``B[idx[i]] == A[i]`` up to a rotation of the corners, or ``None`` when the
+    quads of ``A`` are not exactly those of ``B`` (``(m, 4)`` each)."""
+    ca, cb = _canonical_rows(A), _canonical_rows(B)
+    if len(ca) != len(cb):
+        return None
+    oa, ob = np.lexsort(ca.T[::-1]), np.lexsort(cb.T[::-1])
+    if not np.array_equal(ca[oa], cb[ob]):
+        return None
+    idx = np.empty(len(ca), dtype=np.int64)
+    idx[oa] = ob
+    return idx
 
 
 def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol: float = 1e-6) -> dict:
@@ -643,12 +505,11 @@ def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol:
           and vm.min() >= 0 and vm.max() < b.n_vertices and len(np.unique(vm)) == len(vm))
     err = float("inf")
     if ok:
-        ka = sorted(_row_key(r) for r in vm[a.F])
-        kb = sorted(_row_key(r) for r in b.F)
-        ok = ka == kb
+        ok = _match_rows(vm[a.F], b.F) is not None
         if ok and face_map is not None:
-            fm = np.asarray(face_map)
-            ok = all(_row_key(vm[a.F[f]]) == _row_key(b.F[fm[f]]) for f in range(a.n_faces))
+            fm = np.asarray(face_map, dtype=np.int64)
+            ok = (len(fm) == a.n_faces and len(np.unique(fm)) == len(fm) and fm.min() >= 0
+                  and fm.max() < b.n_faces and np.array_equal(_canonical_rows(vm[a.F]), _canonical_rows(b.F[fm])))
         diag = float(np.linalg.norm(a.V.max(axis=0) - a.V.min(axis=0))) or 1.0
         err = float(np.linalg.norm(b.V[vm] - a.V, axis=1).max()) / diag
     return {"same_connectivity": bool(ok), "max_error": err, "exact": bool(ok and err <= rtol)}
@@ -658,67 +519,8 @@ def _loop_error(e: Exception) -> str:
     return getattr(e, "message", str(e))
 
 
-#: Fractions by which a selection loop's vertices are pulled from the boundary
-#: towards the centres of their selected faces before quantisation (tried in order).
-SHRINK = (0.0, 0.25, 0.4, 0.55)
-
-
-def _encode_selection(rem: _ex.Remembered, faces: np.ndarray) -> tuple[int, ...]:
-    """Generic-extrusion ids of a loop that selects exactly ``faces`` (global ids) on ``rem``."""
-    local = np.searchsorted(rem.faces, faces)
-    if (local >= len(rem.faces)).any() or not np.array_equal(rem.faces[np.minimum(local, len(rem.faces) - 1)], faces):
-        raise SelectionError("not_in_patch", "faces outside the remembered patch")
-    loop = selection_boundary_uv(rem.uv, rem.F, local, rem.uv_centres)
-    # the boundary vertices in loop order, to pull each towards its selected faces
-    bverts = np.array([int(np.flatnonzero((rem.uv == q).all(axis=1))[0]) for q in loop])
-    sel_mask = np.zeros(len(rem.F), dtype=bool)
-    sel_mask[local] = True
-    pull = np.empty_like(loop)
-    for i, v in enumerate(bverts):
-        adj = np.flatnonzero(sel_mask & (rem.F == v).any(axis=1))
-        pull[i] = rem.uv_centres[adj].mean(axis=0)
-    last = None
-    for t in SHRINK:
-        ids = quantize_loop((1 - t) * loop + t * pull)
-        pts = ids_to_points(ids)
-        try:
-            check_loop(pts)
-            got = select_faces(rem.uv, rem.F, pts, uv_centres=rem.uv_centres)
-        except SelectionError as e:
-            last = e
-            continue
-        if np.array_equal(got, np.sort(local)):
-            return tuple(int(i) for i in ids)
-        last = SelectionError("not_recoverable",
-                              f"the quantised loop selects {len(got)} faces, not the {len(local)} wanted",
-                              where={"faces": np.setxor1d(rem.faces[got], faces).tolist()})
-    raise last
-
-
-def _components_in(rem: _ex.Remembered, faces: np.ndarray) -> list[np.ndarray]:
-    """Edge-connected components of ``faces`` (global) within a remembered patch."""
-    local = np.searchsorted(rem.faces, faces)
-    Fl = rem.F[local]
-    edges = {}
-    parent = list(range(len(local)))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, row in enumerate(Fl):
-        for c in range(4):
-            e = tuple(sorted((int(row[c]), int(row[(c + 1) % 4]))))
-            if e in edges:
-                parent[find(i)] = find(edges[e])
-            else:
-                edges[e] = i
-    groups = {}
-    for i in range(len(local)):
-        groups.setdefault(find(i), []).append(faces[i])
-    return [np.sort(np.asarray(g, dtype=np.int64)) for g in groups.values()]
+#: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
+DRIFT = 1e-10
 
 
 # -- pass 2 ------------------------------------------------------------------------------
@@ -805,7 +607,7 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
     mesh = report.mesh if report.mesh is not None else mesh
 
     # pass 1
-    collapses, stuck = _search(mesh, max_backtracks, strict=report.feq)
+    collapses, stuck = search(mesh, max_backtracks, strict=report.feq)
     reason = None
     cur = collapses[-1].after if collapses else mesh
     if stuck is not None:
@@ -813,7 +615,7 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
         if not partial:
             raise DecompositionError(msg, where={"collapses": len(collapses), "faces": cur.n_faces, "tried": why})
         reason = msg
-    complete = _is_pillow(cur)
+    complete = is_pillow(cur)
     dec = _synthesize(mesh, list(collapses), complete, reason, verify)
     dag = ExtrusionDAG.from_extrusions(len(collapses), dec.extrusions) if dec.extrusions else ExtrusionDAG(0, ())
     dec.dag = dag
@@ -946,12 +748,13 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         ext_of[f].add(0)
     states = {0: (B, rest, seed_obj.ref)}      # for lazy remembering
     memory: dict[int, _ex.Remembered] = {}
+    index: dict[int, PatchIndex] = {}
 
     def remembered(p):
         if p not in memory:
             m, faces, r = states[p]
             try:
-                memory[p] = _ex._remember(m, faces, r)
+                memory[p] = _ex.remember(m, faces, r)
             except TeemeshError as e:
                 raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                          f"cannot be mapped): {_loop_error(e)}",
@@ -978,28 +781,23 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
             nodes, faces_l = [], []
             for p in sorted({int(owner[f]) for f in base}, reverse=True):
                 G = np.sort(base[owner[base] == p])
-                rem = remembered(p)
+                if p not in index:
+                    index[p] = PatchIndex(remembered(p))
                 try:
-                    parts = [(G, _encode_selection(rem, G))]
+                    parts = encode_faces(index[p], G)
                 except (SelectionError, NotDiskError, InvalidMeshError) as e:
-                    parts = []
-                    try:
-                        for comp in _components_in(rem, G):
-                            parts.append((comp, _encode_selection(rem, comp)))
-                    except (SelectionError, NotDiskError, InvalidMeshError) as e2:
-                        raise DecompositionError(
-                            f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "
-                            f"{p}: {_loop_error(e)}; per component: {_loop_error(e2)}",
-                            where={"extrusion": j, "parent": p, "faces": G.tolist()}) from None
-                for comp, ids in parts:
-                    nodes.append(Selection(p, ids))
-                    faces_l.append((p, comp))
+                    raise DecompositionError(
+                        f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "
+                        f"{p}: {_loop_error(e)}", where={"extrusion": j, "parent": p, "faces": G.tolist()}) from None
+                for loops, got in parts:
+                    nodes.append(Selection(p, loops[0], loops[1:]))
+                    faces_l.append((p, got))
             return tuple(nodes), tuple(faces_l)
 
         def rule(nodes):
             """The executor's base patch and reference vertex for these selections."""
             try:
-                got, r = _ex._select(B, {n.pref: remembered(n.pref) for n in nodes}, nodes, None)
+                got, r = _ex.select(B, {n.pref: remembered(n.pref) for n in nodes}, nodes, None)
             except _ex.BuildError as e:
                 raise DecompositionError(f"extrusion {j}: the executor rejects the selections: {e.message}",
                                          where={"extrusion": j}) from None
@@ -1021,11 +819,13 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                 yield (), (), prev_ref, True
             nodes, faces_l = encode()
             seen = set()
-            ids0 = nodes[0].ids
-            for r in range(len(ids0)):
-                rot = (Selection(nodes[0].pref, ids0[r:] + ids0[:r]),) + nodes[1:]
+            loops0 = nodes[0].loops
+            last = loops0[-1]
+            for r in range(len(last)):
+                turned = loops0[:-1] + (last[r:] + last[:r],)
+                rot = (Selection(nodes[0].pref, turned[0], turned[1:]),) + nodes[1:]
                 try:
-                    check_loop(ids_to_points(rot[0].ids))
+                    check_loop(ids_to_points(turned[-1]))
                 except SelectionError:
                     continue
                 ref_r = rule(rot)
@@ -1037,16 +837,25 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         inv_psi = np.full(B.n_vertices, -1, dtype=np.int64)
         inv_psi[psi] = np.arange(len(psi))
 
-        def attempt(ref_b):
-            """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it."""
+        def attempt(ref_b, on_rebuilt=False):
+            """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it.
+
+            With ``on_rebuilt`` the record is made with the base patch boundary (the kept rail)
+            at its rebuilt positions, so that rounding errors of earlier steps do not compound
+            along a chain of extrusions (the cap is placed relative to the base it is applied to)."""
             ref_before = int(inv_psi[ref_b])                     # in the analysed mesh before j
             kept = col.kept_rail
             hit = np.flatnonzero(col.vertex_map[kept] == ref_before)
             if len(hit) != 1:
                 raise DecompositionError(f"extrusion {j}: reference vertex {ref_b} is not on the loop's rail",
                                          where={"extrusion": j})
+            D_rec = D_after
+            if on_rebuilt:
+                V = D_after.V.copy()
+                V[kept] = B.V[psi[col.vertex_map[kept]]]
+                D_rec = D_after.copy_with(V)
             try:
-                rec, _, rbase, rref = record_extrusion(D_after, col.loop, cap_side=col.cap_side,
+                rec, _, rbase, rref = record_extrusion(D_rec, col.loop, cap_side=col.cap_side,
                                                        ref_vertex=int(kept[hit[0]]))
             except TeemeshError as e:
                 raise DecompositionError(
@@ -1070,12 +879,10 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
             psi_n[gone] = copy_of[psi_n[gone]]
             if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
                 raise DecompositionError(f"extrusion {j}: vertex correspondence broke", where={"extrusion": j})
-            lookup = {_row_key(r): f for f, r in enumerate(Bn.F)}
-            try:
-                phi_n = np.array([lookup[_row_key(r)] for r in psi_n[D_after.F]], dtype=np.int64)
-            except KeyError:
+            phi_n = _match_rows(psi_n[D_after.F], Bn.F)
+            if phi_n is None:
                 raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
-                                         where={"extrusion": j}) from None
+                                         where={"extrusion": j})
             err = float(np.linalg.norm(Bn.V[psi_n] - D_after.V, axis=1).max()) / diag
             return rec, res, psi_n, phi_n, err
 
@@ -1083,6 +890,10 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         for sel_nodes, sel_faces, ref_b, continuation in candidates():
             tried += 1
             rec, res, psi_n, phi_n, step_err = attempt(ref_b)
+            if step_err > DRIFT:
+                fixed = attempt(ref_b, on_rebuilt=True)
+                if fixed[-1] < step_err:
+                    rec, res, psi_n, phi_n, step_err = fixed
             if step_err <= tol:
                 break
             best_err = min(best_err, step_err)

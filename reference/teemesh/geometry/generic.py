@@ -12,6 +12,11 @@ so that a closed curve in (u, v) becomes a sequence of vertex ids. Closed form
 
 The vertices of ring ``RINGS - 1`` and ``RINGS`` bound the outermost annulus,
 which plays the part of the face loop attached to the boundary.
+
+Zoom (SPEC.md section 11.2): a selection may have several loops; each later
+loop's points are placed by ``p -> c + r p`` in the :func:`window` of the
+loop before it (the first loop's window is the unit disk), so resolution
+grows geometrically with the number of loops while ids stay below ``N_IDS``.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["RINGS", "N_IDS", "generic_points", "generic_triangles", "ids_to_points", "quantize_loop"]
+__all__ = ["RINGS", "N_IDS", "generic_points", "generic_triangles", "ids_to_points", "quantize_loop", "window",
+           "zoom_points"]
 
 RINGS = 32
 N_IDS = 1 + 4 * RINGS * (RINGS + 1)
@@ -107,3 +113,42 @@ def quantize_loop(uv) -> np.ndarray:
     while len(ids) > 1 and ids[-1] == ids[0]:
         ids = ids[:-1]
     return ids
+
+
+def window(points) -> tuple[np.ndarray, float]:
+    """The window ``(c, r)`` of a placed loop: ``c`` the centre of its bounding
+    box, ``((min x + max x) / 2, (min y + max y) / 2)``, and ``r`` the largest
+    distance ``sqrt(dx * dx + dy * dy)`` from ``c`` to its points (binary64).
+
+    Parameters
+    ----------
+    points : (L, 2) float64
+
+    Returns
+    -------
+    c : (2,) float64
+    r : float
+    """
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    c = (P.min(axis=0) + P.max(axis=0)) / 2.0
+    d = P - c
+    return c, float(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).max())
+
+
+def zoom_points(loops) -> np.ndarray:
+    """Where the last loop of a selection lies: ``(L, 2) float64``.
+
+    Loop 0 is placed as :func:`ids_to_points`; loop ``t + 1`` as ``c_t + r_t p``
+    (each coordinate ``c + r * p`` in binary64), ``(c_t, r_t)`` the
+    :func:`window` of placed loop ``t``.
+
+    Parameters
+    ----------
+    loops : sequence of sequences of int
+        The id loops of one selection, at least one.
+    """
+    placed = ids_to_points(loops[0])
+    for ids in loops[1:]:
+        c, r = window(placed)
+        placed = c + r * ids_to_points(ids)
+    return placed

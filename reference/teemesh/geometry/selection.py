@@ -9,7 +9,12 @@ module turns a loop back into faces, in three ways:
 
 - :func:`select_faces` is the **normative rule** (Pandey et al.): the faces
   whose centre lies strictly inside the loop by the even-odd rule of
-  :func:`points_in_loop`; the pure-quad executor uses it.
+  :func:`points_in_loop`; the pure-quad executor uses it with the
+  regularisation of SPEC.md section 11.3 (:func:`nearest_centre` when no
+  centre is inside, :func:`largest_filled_component` when the faces are
+  not a disk). :func:`loop_clearance` measures how far a loop keeps from
+  the centres (in face sizes, :func:`face_sizes_uv`): how much the map may
+  move before the loop selects other faces.
 - :func:`select_faces_flux` is the paper's quad-only "flux" method: a cycle of
   patch edges that follows the loop, found with a Kruskal forest over
   loop-aware edge weights and dynamic time warping (:func:`dtw_distance`).
@@ -28,6 +33,7 @@ gives them).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -36,9 +42,12 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 from ..errors import InvalidMeshError, NotDiskError, SelectionError
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import QuadMesh
+from .records import locate
 
 __all__ = [
-    "check_loop", "points_in_loop", "face_centres_uv", "select_faces", "selection_boundary_uv",
+    "EPS", "check_loop", "first_crossings", "removal_keeps_simple", "points_in_loop",
+    "face_centres_uv", "select_faces", "nearest_centre", "largest_filled_component", "face_sizes_uv",
+    "loop_clearance", "selection_boundary_uv",
     "dtw_distance", "select_faces_flux", "CutPatch", "select_faces_cut",
 ]
 
@@ -132,8 +141,9 @@ def check_loop(loop_uv) -> np.ndarray:
     ``p_t`` through ``p_{t-1}``) and no two non-adjacent edges intersect,
     touching included. ``orient(a, b, c) = (b.x - a.x)(c.y - a.y) - (b.y -
     a.y)(c.x - a.x)`` is computed in binary64 and ``|orient| <= 1e-13``
-    counts as zero (the tolerance of :mod:`teemesh.tee.polygon`, exact for
-    generic-extrusion points).
+    counts as zero (:data:`EPS`, exact for generic-extrusion points; the
+    same test as :func:`first_crossings`, which the TEE checker runs on many
+    loops at once).
 
     Parameters
     ----------
@@ -168,7 +178,7 @@ def check_loop(loop_uv) -> np.ndarray:
         i = int(first[inverse.ravel()[j]])
         raise SelectionError("bad_loop", f"loop points {i} and {j} are equal", where={"points": [i, j]},
                              hint="a loop passes through each point once")
-    pair = _first_contact(P)
+    pair = first_crossings(P, [len(P)])[0]
     if pair is not None:
         i, j = pair
         how = "overlaps" if j == i + 1 or (i == 0 and j == len(P) - 1) else "meets"
@@ -177,49 +187,152 @@ def check_loop(loop_uv) -> np.ndarray:
     return P
 
 
-_EPS = 1e-13   # SPEC.md section 5.2; the same as teemesh.tee.polygon.EPS
+#: Collinearity tolerance of the simplicity test (SPEC.md section 5.2): ``|orient| <= EPS`` is zero.
+#: For the generic extrusion's points every triple has ``|orient| < 2e-15`` or ``> 1.4e-11``, so
+#: the test classifies them exactly.
+EPS = 1e-13
+_BATCH = 1 << 20      # edge pairs evaluated per numpy call
 
 
 def _sign(o: np.ndarray) -> np.ndarray:
-    return (o > _EPS).astype(np.int8) - (o < -_EPS).astype(np.int8)
+    return (o > EPS).astype(np.int8) - (o < -EPS).astype(np.int8)
 
 
 def _in_box(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """``c`` within the bounding box of ``a b`` (grown by the tolerance)."""
-    return ((c >= np.minimum(a, b) - _EPS) & (c <= np.maximum(a, b) + _EPS)).all(axis=-1)
+    return ((c >= np.minimum(a, b) - EPS) & (c <= np.maximum(a, b) + EPS)).all(axis=-1)
 
 
-def _first_contact(P: np.ndarray) -> tuple[int, int] | None:
-    """First offending edge pair ``(i, j)``, ``i < j``, of the simplicity test in :func:`check_loop`.
+def _segments_meet(a, b, c, d) -> np.ndarray:
+    """Closed segments ``a b`` and ``c d`` share a point (broadcast over ``(..., 2)``)."""
+    s1, s2 = _sign(_orient(a, b, c)), _sign(_orient(a, b, d))
+    s3, s4 = _sign(_orient(c, d, a)), _sign(_orient(c, d, b))
+    hit = (s1 * s2 < 0) & (s3 * s4 < 0)
+    hit |= (s1 == 0) & _in_box(a, b, c)
+    hit |= (s2 == 0) & _in_box(a, b, d)
+    hit |= (s3 == 0) & _in_box(c, d, a)
+    hit |= (s4 == 0) & _in_box(c, d, b)
+    return hit
 
-    Overlapping adjacent edges (the first such vertex) come before
-    intersecting non-adjacent ones (the lexicographically first pair).
+
+@lru_cache(maxsize=256)
+def _pairs(L: int) -> tuple[np.ndarray, np.ndarray]:
+    """Non-adjacent edge pairs ``(i, j)``, ``i < j``, in lexicographic order."""
+    i, j = np.triu_indices(L, 2)
+    keep = ~((i == 0) & (j == L - 1))
+    return i[keep], j[keep]
+
+
+def _pairs_rows(L: int, r0: int, r1: int):
+    """Non-adjacent pairs with first edge in ``[r0, r1)``, lexicographic."""
+    i = np.repeat(np.arange(r0, r1), L)
+    j = np.tile(np.arange(L), r1 - r0)
+    keep = (j >= i + 2) & ~((i == 0) & (j == L - 1))
+    return i[keep], j[keep]
+
+
+def first_crossings(points: np.ndarray, lengths) -> list[tuple[int, int] | None]:
+    """For each loop, the first pair of offending edges, or None if simple.
+
+    Parameters
+    ----------
+    points : (N, 2) float64
+        The loops' points one loop after the other.
+    lengths : (m,) int
+        Length ``L >= 3`` of each loop (summing to ``N``); the points of a
+        loop are pairwise distinct.
+
+    Returns
+    -------
+    list of (int, int) or None, one per loop
+        Edge indices ``(i, j)``, ``i < j``, within the loop: two adjacent
+        edges that overlap (``j == i + 1``, or ``(0, L - 1)``; the first
+        such vertex) take precedence over two non-adjacent edges that
+        intersect (the lexicographically first pair).
     """
-    L = len(P)
-    prv, nxt = np.roll(P, 1, axis=0), np.roll(P, -1, axis=0)
-    fold = (np.abs(_orient(prv, P, nxt)) <= _EPS) & (((prv - P) * (nxt - P)).sum(axis=1) > 0)
-    if fold.any():
-        t = int(np.flatnonzero(fold)[0])
-        return (t - 1, t) if t > 0 else (0, L - 1)
-    A, B = P, nxt
-    rows = _rows_per_chunk(L)
-    for s in range(0, L, rows):
-        a, b = A[s:s + rows, None], B[s:s + rows, None]
-        c, d = A[None], B[None]
-        s1, s2 = _sign(_orient(a, b, c)), _sign(_orient(a, b, d))
-        s3, s4 = _sign(_orient(c, d, a)), _sign(_orient(c, d, b))
-        hit = (s1 * s2 < 0) & (s3 * s4 < 0)
-        hit |= (s1 == 0) & _in_box(a, b, c)
-        hit |= (s2 == 0) & _in_box(a, b, d)
-        hit |= (s3 == 0) & _in_box(c, d, a)
-        hit |= (s4 == 0) & _in_box(c, d, b)
-        i = np.arange(s, s + len(a))[:, None]
-        j = np.arange(L)[None, :]
-        hit &= (j >= i + 2) & ~((i == 0) & (j == L - 1))
-        if hit.any():
-            r, k = np.argwhere(hit)[0]
-            return int(r + s), int(k)
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    lengths = np.asarray(lengths, dtype=np.int64).reshape(-1)
+    m = len(lengths)
+    out: list = [None] * m
+    if m == 0:
+        return out
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    owner = np.repeat(np.arange(m), lengths)
+    idx = np.arange(len(P))
+    local = idx - starts[owner]
+    L_of = lengths[owner]
+    nxt = starts[owner] + (local + 1) % L_of
+    prv = starts[owner] + (local - 1) % L_of
+    # adjacent edges e_{t-1}, e_t overlap: p[t+1] on the ray from p[t] through p[t-1]
+    o = _orient(P[prv], P, P[nxt])
+    dot = np.einsum("ij,ij->i", P[prv] - P, P[nxt] - P)
+    fold = np.flatnonzero((np.abs(o) <= EPS) & (dot > 0))
+    folded = np.zeros(m, dtype=bool)
+    if fold.size:
+        loops, first = np.unique(owner[fold], return_index=True)
+        for n, v in zip(loops.tolist(), fold[first].tolist()):
+            t, L = int(local[v]), int(lengths[n])
+            out[n] = (t - 1, t) if t > 0 else (0, L - 1)
+            folded[n] = True
+    # non-adjacent pairs, grouped by loop length
+    todo = np.flatnonzero(~folded & (lengths > 3))
+    for L in np.unique(lengths[todo]).tolist():
+        group = todo[lengths[todo] == L]
+        pi, pj = _pairs(L) if (L - 1) * (L - 2) // 2 <= _BATCH else (None, None)
+        if pi is None:
+            for n in group.tolist():
+                out[n] = _big_loop(P, int(starts[n]), L, nxt)
+            continue
+        per = max(1, _BATCH // max(1, len(pi)))
+        for c in range(0, len(group), per):
+            chunk = group[c: c + per]
+            base = starts[chunk][:, None]
+            I = (base + pi[None, :]).ravel()
+            J = (base + pj[None, :]).ravel()
+            hit = _segments_meet(P[I], P[nxt[I]], P[J], P[nxt[J]]).reshape(len(chunk), len(pi))
+            rows = np.flatnonzero(hit.any(axis=1))
+            for r in rows.tolist():
+                k = int(np.argmax(hit[r]))
+                out[int(chunk[r])] = (int(pi[k]), int(pj[k]))
+    return out
+
+
+def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
+    """First crossing pair of one loop too big for a batch, in row blocks."""
+    step = max(1, _BATCH // L)
+    for r0 in range(0, L - 2, step):
+        i, j = _pairs_rows(L, r0, min(L - 2, r0 + step))
+        I, J = s + i, s + j
+        k = np.flatnonzero(_segments_meet(P[I], P[nxt[I]], P[J], P[nxt[J]]))
+        if k.size:
+            return int(i[k[0]]), int(j[k[0]])
     return None
+
+
+
+def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
+    """Whether the simple loop ``P (L, 2)`` stays simple (:func:`check_loop`'s test, :data:`EPS`)
+    without its point ``t``: only the new edge ``P[t-1] -> P[t+1]`` and the angles at its two
+    ends are new, so this costs ``O(L)`` instead of ``O(L^2)``.
+
+    Parameters
+    ----------
+    P : (L, 2) float64
+        A simple loop (as :func:`check_loop` accepts it), ``L >= 4``.
+    t : int
+        The point to drop, ``0 <= t < L``.
+    """
+    Q = np.delete(np.asarray(P, dtype=np.float64), t, axis=0)
+    n = len(Q)
+    if n <= 4:
+        return first_crossings(Q, [n])[0] is None
+    k = (t - 1) % n                                    # the new edge runs from Q[k] to Q[k + 1]
+    idx = np.array([k - 1, k, k + 1, k + 2]) % n
+    prv, mid, nxt = Q[idx[:2]], Q[idx[1:3]], Q[idx[2:]]
+    if ((np.abs(_orient(prv, mid, nxt)) <= EPS) & (((prv - mid) * (nxt - mid)).sum(axis=1) > 0)).any():
+        return False
+    j = (k + 2 + np.arange(n - 3)) % n                 # the edges not adjacent to the new one
+    return not _segments_meet(Q[k][None], Q[(k + 1) % n][None], Q[j], Q[(j + 1) % n]).any()
 
 
 def points_in_loop(points, loop_uv) -> np.ndarray:
@@ -283,7 +396,8 @@ def _require_disk(mesh: QuadMesh, faces: np.ndarray) -> tuple[np.ndarray, np.nda
                              hint="the loop must enclose one disk of face centres") from None
 
 
-def select_faces(uv, F, loop_uv, *, uv_centres=None) -> np.ndarray:
+def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
+                 regularise: bool = False) -> np.ndarray:
     """Select the faces whose centre lies strictly inside a closed loop (normative rule).
 
     A face is selected iff its centre (u, v) is inside ``loop_uv`` by
@@ -303,6 +417,16 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None) -> np.ndarray:
     uv_centres : (m, 2) float, optional
         The face centres' own (u, v) from the harmonic map (the map places
         the inserted centre vertex itself). Default: :func:`face_centres_uv`.
+    validate : bool
+        Check the loop with :func:`check_loop`. The TEE executor passes
+        ``False`` for a zoomed loop (SPEC.md 11.2): its ids were checked on
+        the generic points, and the placed copy, a similarity image of a
+        simple polygon, may be too small for the absolute tolerance.
+    regularise : bool
+        Apply the regularisations of SPEC.md section 11.1, as the TEE executor
+        does: no centre inside selects :func:`nearest_centre`; faces that are
+        not a disk are replaced by :func:`largest_filled_component` (a disk
+        is kept as it is). Without it, both are errors.
 
     Returns
     -------
@@ -317,13 +441,167 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None) -> np.ndarray:
         When ``uv``/``F`` are not a valid open quad patch.
     """
     uv, mesh = _patch(uv, F)
-    loop = check_loop(loop_uv)
+    loop = check_loop(loop_uv) if validate else np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
     centres = _centres(uv, mesh.F, uv_centres)
     faces = np.flatnonzero(points_in_loop(centres, loop)).astype(np.int64)
     if faces.size == 0:
-        raise SelectionError("empty", "the loop encloses no face centre",
-                             hint="the loop must enclose at least one face centre")
+        if not regularise:
+            raise SelectionError("empty", "the loop encloses no face centre",
+                                 hint="the loop must enclose at least one face centre")
+        return np.array([nearest_centre(centres, loop)], dtype=np.int64)
+    if regularise:
+        try:
+            return patch_boundary(mesh, faces)[0]
+        except NotDiskError:
+            faces = largest_filled_component(mesh, faces)
     return _require_disk(mesh, faces)[0]
+
+
+def nearest_centre(centres, loop_uv) -> int:
+    """Regularisation (i) of the selection rule (SPEC.md section 11.1): the face whose centre is
+    nearest to the loop's vertex centroid.
+
+    The centroid is ``g = (sum_t p_t) / L``, each coordinate summed in binary64 in the order
+    ``t = 0 .. L-1``; the distance is ``dx * dx + dy * dy`` in binary64, ties to the lowest face.
+
+    Parameters
+    ----------
+    centres : (m, 2) float
+        Face centres (u, v), ``m >= 1``.
+    loop_uv : (L, 2) float
+
+    Returns
+    -------
+    face : int
+    """
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    g = np.cumsum(P, axis=0)[-1] / len(P)            # cumsum: sequential, unlike np.sum's pairwise
+    dx, dy = c[:, 0] - g[0], c[:, 1] - g[1]
+    return int(np.argmin(dx * dx + dy * dy))
+
+
+def _face_labels(mesh: QuadMesh, inside: np.ndarray) -> tuple[int, np.ndarray]:
+    """Components of the face graph in which two faces are joined iff they share an edge and
+    ``inside`` agrees on them: the components of the selection and of its complement at once."""
+    m = mesh.n_faces
+    h = np.flatnonzero(mesh.twin >= 0)
+    f, g = h // 4, mesh.twin[h] // 4
+    same = inside[f] == inside[g]
+    graph = coo_matrix((np.ones(int(same.sum())), (f[same], g[same])), shape=(m, m)).tocsr()
+    return connected_components(graph, directed=False)
+
+
+def _first_largest(labels: np.ndarray, members: np.ndarray) -> int:
+    """Label of the largest component among the sorted faces ``members`` (ties: the one with the
+    lowest face)."""
+    lab = labels[members]
+    size = np.bincount(lab)[lab]
+    return int(lab[np.flatnonzero(size == size.max())[0]])
+
+
+def largest_filled_component(mesh, faces) -> np.ndarray:
+    """Regularisation (ii) of the selection rule (SPEC.md section 11.1): the largest
+    edge-connected component of ``faces`` with its holes filled.
+
+    1. ``K``: the edge-connected component of ``faces`` (two faces are joined when they share
+       an edge) with the most faces; ties: the one that holds the lowest face id.
+    2. The complement of ``K`` splits into edge-connected components. On a mesh with a boundary
+       (a remembered patch) those that hold a face with a boundary edge are *outside*; on a
+       closed mesh the largest one is (ties: the one holding the lowest face id). Every other
+       component is a hole of ``K`` and is added to it.
+
+    On a disk of a disk (or of a closed genus-0 mesh) this is the identity.
+
+    Parameters
+    ----------
+    mesh : QuadMesh or (m, 4) int
+        The patch (an open mesh) or the closed mesh; an array is read as an open patch.
+    faces : (p,) int
+        Distinct face ids, ``p >= 1``.
+
+    Returns
+    -------
+    faces : (q,) int64, sorted.
+    """
+    if not isinstance(mesh, QuadMesh):
+        F = np.asarray(mesh, dtype=np.int64)
+        mesh = QuadMesh(np.zeros((int(F.max()) + 1 if F.size else 0, 3)), F, closed=False)
+    m = mesh.n_faces
+    faces = np.unique(np.asarray(faces, dtype=np.int64))
+    inside = np.zeros(m, dtype=bool)
+    inside[faces] = True
+    _, lab = _face_labels(mesh, inside)
+    keep = lab == _first_largest(lab, faces)
+    rest = np.flatnonzero(~keep)
+    if rest.size:
+        _, lab = _face_labels(mesh, keep)
+        border = np.flatnonzero(mesh.twin < 0) // 4
+        if border.size:
+            border = border[~keep[border]]
+            outside = np.isin(lab, np.unique(lab[border])) & ~keep
+        else:
+            outside = lab == _first_largest(lab, rest)
+        keep = keep | ~outside
+    return np.flatnonzero(keep).astype(np.int64)
+
+
+def face_sizes_uv(uv, F) -> np.ndarray:
+    """The local face size in (u, v): the square root of each quad's absolute shoelace area.
+
+    Parameters
+    ----------
+    uv : (n, 2) float
+    F : (m, 4) int
+
+    Returns
+    -------
+    sizes : (m,) float64, positive (at least ``1e-150``).
+    """
+    q = np.asarray(uv, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
+    x, y = q[..., 0], q[..., 1]
+    area = 0.5 * np.abs((x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
+    return np.sqrt(np.maximum(area, 1e-300))
+
+
+def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0) -> float:
+    """How far a loop keeps from every face centre, in units of each face's own size.
+
+    ``min_f dist(c_f, loop) / size_f`` over all faces, capped at ``cap``: a
+    loop with clearance ``x`` selects the same faces while no centre moves by
+    more than ``x`` times its face's size (decomposition prefers loops with a
+    large clearance, so that programs survive small changes of the geometry).
+
+    Parameters
+    ----------
+    centres : (m, 2) float
+        Face centres (u, v).
+    sizes : (m,) float
+        Face sizes (:func:`face_sizes_uv`).
+    loop_uv : (L, 2) float
+        The closed loop (its edges are the segments ``p_t -> p_{t+1 mod L}``).
+    cap : float
+        Centres farther than ``cap * size`` do not matter; they are skipped by a box test.
+
+    Returns
+    -------
+    clearance : float, in ``[0, cap]``.
+    """
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    s = np.asarray(sizes, dtype=np.float64).reshape(-1)
+    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    if not len(c):
+        return float(cap)
+    reach = cap * float(s.max())
+    near = ((c >= P.min(axis=0) - reach) & (c <= P.max(axis=0) + reach)).all(axis=1)
+    c, s = c[near], s[near]
+    best = float(cap)
+    A, B = P[None], np.roll(P, -1, axis=0)[None]
+    rows = _rows_per_chunk(len(P))
+    for k in range(0, len(c), rows):
+        d = _point_segment_distance(c[k:k + rows, None, :], A, B).min(axis=1)
+        best = min(best, float((d / s[k:k + rows]).min()))
+    return best
 
 
 def selection_boundary_uv(uv, F, faces, uv_centres=None, *, check: bool = True) -> np.ndarray:
@@ -695,16 +973,12 @@ def _barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 
 def _locate(points: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Best triangle of ``tri (t, 3, 2)`` for each of ``points (q, 2)``: the one with the largest
-    smallest barycentric coordinate (lowest index on ties), and that coordinate."""
-    best = np.zeros(len(points), dtype=np.int64)
-    score = np.full(len(points), -np.inf)
-    rows = _rows_per_chunk(3 * len(tri))
-    for s in range(0, len(points), rows):
-        bc = _barycentric(points[s:s + rows, None, :], tri[None]).min(axis=2)
-        best[s:s + rows] = np.argmax(bc, axis=1)
-        score[s:s + rows] = bc[np.arange(len(bc)), best[s:s + rows]]
-    return best, score
+    """The triangle of ``tri (t, 3, 2)`` for each of ``points (q, 2)`` by
+    :func:`teemesh.geometry.records.locate` (the lowest-numbered one containing it, else the one
+    whose smallest barycentric coordinate is largest), and that smallest coordinate."""
+    t = len(tri)
+    best, lam = locate(tri.reshape(-1, 2), np.arange(3 * t, dtype=np.int64).reshape(t, 3), points, clamp=False)
+    return best, lam.min(axis=1)
 
 
 def _polygon_disk(F: np.ndarray, faces: np.ndarray) -> None:

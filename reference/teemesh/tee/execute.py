@@ -8,10 +8,12 @@ the start reference vertex at ``(1, 0)``. Each step
 1. takes its base patch: the seed's start patch (first step), the previous
    cap (continuation; the reference vertex is the cap copy of the previous
    one, so the orientation is kept), or the union of the faces its selections
-   pick (:func:`teemesh.geometry.selection.select_faces` in each remembered
-   map); a selected patch's reference vertex is the boundary vertex, among
-   those of the first selection's remembered patch, whose (u, v) there is
-   nearest the first id of the first loop (ties: the lowest vertex id);
+   pick (:func:`select`: the centres inside each selection's last loop, placed
+   by zoom, in its remembered map, regularised to a disk as SPEC.md 11.1
+   says; the union likewise); a selected patch's reference vertex is the
+   boundary vertex, among those of the first selection's remembered patch
+   that holds one, whose (u, v) there is nearest the first point of that
+   selection's last loop (ties: the lowest vertex id);
 2. applies codebook record ``k`` (:func:`teemesh.geometry.records.apply_extrusion`);
 3. when remembered, stores the extended base patch (cap and loop faces) with
    its harmonic map, the reference vertex at ``(1, 0)``.
@@ -29,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TeemeshError
-from ..geometry.generic import ids_to_points
+from ..geometry.generic import zoom_points
 from ..geometry.harmonic import parametrize_patch
 from ..geometry.patches import submesh
 from ..geometry.records import ExtrusionRecord, apply_extrusion
-from ..geometry.selection import select_faces
+from ..geometry.selection import largest_filled_component, select_faces
 from ..mesh.extrude import ExtrusionResult, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..mesh.shapes import cube, pillow
@@ -42,7 +44,8 @@ from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Program
 from .plan import plan
 
-__all__ = ["BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum", "build"]
+__all__ = ["BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum", "remember", "select",
+           "build"]
 
 
 class BuildError(TeemeshError):
@@ -112,7 +115,22 @@ class Remembered:
     uv_centres: np.ndarray
 
 
-def _remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
+def remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
+    """Remember the patch ``faces`` of ``mesh``: its harmonic map with ``ref`` at ``(1, 0)``.
+
+    Parameters
+    ----------
+    mesh : QuadMesh
+    faces : (q,) int
+        A disk of faces (an extended base patch, or the seed minus its start patch).
+    ref : int
+        A vertex on the patch boundary.
+
+    Raises
+    ------
+    TeemeshError
+        When the patch cannot be mapped.
+    """
     faces = np.sort(np.asarray(faces, dtype=np.int64))
     Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
     pm = parametrize_patch(Vp, Fp, ref=int(np.searchsorted(ids, ref)))
@@ -127,13 +145,46 @@ class BuildResult:
     steps: tuple[ExtrusionResult, ...]
 
 
-def _select(mesh: QuadMesh, memory: dict, selections, pos) -> tuple[np.ndarray, int]:
-    """Union of the selected faces, and the reference vertex by the nearest-start rule."""
+def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> tuple[np.ndarray, int]:
+    """A step's base patch and reference vertex from its selections (SPEC.md section 11).
+
+    Each selection picks the faces of its remembered patch whose centre lies
+    inside its last loop, placed by :func:`teemesh.geometry.generic.zoom_points`
+    (no centre inside: the face nearest the loop's vertex centroid; not a disk:
+    its largest component with holes filled, :func:`select_faces` with
+    ``regularise``); the base patch is their union, regularised the same way on
+    the mesh. The reference vertex is the boundary vertex, among those of the
+    first selection's patch that holds one, whose (u, v) there is nearest the
+    first point of that selection's last loop (ties: the lowest id).
+
+    Parameters
+    ----------
+    mesh : QuadMesh
+        The mesh being built.
+    memory : dict
+        Extrusion number -> :class:`Remembered`.
+    selections : sequence of teemesh.tee.nodes.Selection
+    pos : Pos, optional
+        Where to report a failure.
+
+    Returns
+    -------
+    faces : (p,) int64, sorted
+    ref : int
+
+    Raises
+    ------
+    BuildError
+        ``TEE-E090`` (a regularised selection is no disk; not on a disk patch) or
+        ``TEE-E091`` (the regularised union is no disk: it covers the whole mesh; or no
+        selection's patch holds a boundary vertex of it).
+    """
     chosen = []
     for sel in selections:
         rem = memory[sel.pref]
         try:
-            local = select_faces(rem.uv, rem.F, ids_to_points(sel.ids), uv_centres=rem.uv_centres)
+            local = select_faces(rem.uv, rem.F, zoom_points(sel.loops), uv_centres=rem.uv_centres,
+                                 validate=not sel.zoom, regularise=True)
         except TeemeshError as e:
             raise _fail("TEE-E090", f"gp P{sel.pref} sv ...: {e.message}", sel.pos or pos,
                         "the loop must enclose the centres of a disk of faces of that extrusion") from None
@@ -141,16 +192,23 @@ def _select(mesh: QuadMesh, memory: dict, selections, pos) -> tuple[np.ndarray, 
     faces = np.unique(np.concatenate(chosen))
     try:
         faces, bnd = patch_boundary(mesh, faces)
-    except TeemeshError as e:
-        raise _fail("TEE-E091", f"the selected faces are not a disk: {e.message}", pos) from None
-    first = memory[selections[0].pref]
+    except TeemeshError:
+        try:
+            faces, bnd = patch_boundary(mesh, largest_filled_component(mesh, faces))
+        except TeemeshError as e:
+            raise _fail("TEE-E091", f"the selected faces are not a disk: {e.message}", pos,
+                        "the selections must not cover the whole mesh") from None
     boundary = np.unique(mesh.tail(bnd))
-    known = np.isin(boundary, first.ids)
-    cand = boundary[known]
-    if len(cand) == 0:
-        raise _fail("TEE-E091", "no boundary vertex of the selected patch lies in the first selection's patch", pos)
-    start = ids_to_points(selections[0].ids[:1])[0]
-    d = np.linalg.norm(first.uv[np.searchsorted(first.ids, cand)] - start, axis=1)
+    for sel in selections:
+        rem = memory[sel.pref]
+        cand = boundary[np.isin(boundary, rem.ids)]
+        if len(cand):
+            break
+    else:
+        raise _fail("TEE-E091", "no boundary vertex of the selected patch lies in a selection's patch", pos,
+                    "the faces were extruded again since they were remembered")
+    start = zoom_points(sel.loops)[0]
+    d = np.linalg.norm(rem.uv[np.searchsorted(rem.ids, cand)] - start, axis=1)
     return faces, int(cand[np.flatnonzero(d == d.min())[0]])
 
 
@@ -196,7 +254,7 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
             raise _fail("TEE-E094", f"the reference vertex {seed.ref} is not on the start patch boundary",
                         head.seed.pos)
         rest = np.setdiff1d(np.arange(mesh.n_faces), start)
-        memory = {0: _remember(mesh, rest, seed.ref)}
+        memory = {0: remember(mesh, rest, seed.ref)}
     except TeemeshError as e:
         if isinstance(e, BuildError):
             raise
@@ -207,7 +265,7 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         if step.extrusion >= len(codebook):
             raise _fail("TEE-E060", f"E{step.extrusion}: the codebook has {len(codebook)} records", step.pos)
         if step.base == "selection":
-            patch, ref = _select(mesh, memory, step.selections, step.pos)
+            patch, ref = select(mesh, memory, step.selections, step.pos)
         try:
             res = apply_extrusion(mesh, patch, codebook[step.extrusion], ref)
         except TeemeshError as e:
@@ -219,7 +277,7 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         done.append(res)
         if step.remember:
             try:
-                memory[step.number] = _remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref)
+                memory[step.number] = remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref)
             except TeemeshError as e:
                 raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
         patch = res.cap_faces

@@ -64,8 +64,9 @@ def random_header(rng, codebook: bool | None = None) -> Header:
 
 
 def random_program(rng, n_steps: int | None = None, *, p_select: float = 0.3, p_remember: float = 0.3,
-                   max_loop: int = 12, header: Header | None = None) -> Program:
-    """A random valid program with ``n_steps`` steps (default: 0..12)."""
+                   p_zoom: float = 0.0, max_loop: int = 12, header: Header | None = None) -> Program:
+    """A random valid program with ``n_steps`` steps (default: 0..12); each selection gets
+    1..2 zoom loops with probability ``p_zoom``."""
     header = header if header is not None else random_header(rng)
     K = header.codebook.size if header.codebook else 100_000
     n_steps = rng.randint(0, 12) if n_steps is None else n_steps
@@ -74,7 +75,9 @@ def random_program(rng, n_steps: int | None = None, *, p_select: float = 0.3, p_
     for n in range(1, n_steps + 1):
         sels = ()
         if rng.random() < p_select:
-            sels = tuple(Selection(rng.choice(remembered), random_loop(rng, max_loop))
+            sels = tuple(Selection(rng.choice(remembered), random_loop(rng, max_loop),
+                                   tuple(random_loop(rng, max_loop) for _ in range(rng.randint(1, 2)))
+                                   if rng.random() < p_zoom else ())
                          for _ in range(rng.randint(1, 3)))
         rem = n if rng.random() < p_remember else None
         steps.append(Step(sels, rng.randrange(K), rem))

@@ -78,21 +78,37 @@ class Header:
 
 @dataclass(frozen=True, slots=True)
 class Selection:
-    """``gp P<pref> sv <ids>...``: a closed loop on the generic extrusion.
+    """``gp P<pref> sv <ids>... (sv <ids>...)*``: closed loops on the generic extrusion.
 
     Attributes
     ----------
     pref : int
         Number of the remembered extrusion to select from (0: the seed).
     ids : tuple of int
-        Generic-extrusion ids, the loop written without repeating its start.
+        Generic-extrusion ids of the first loop, written without repeating its start.
+    zoom : tuple of tuple of int
+        The later ``sv`` loops (SPEC.md section 11.2): each is placed in the
+        window of the loop before it, and only the last loop of the selection
+        selects faces. Empty for a single-loop selection.
     """
 
     pref: int
     ids: tuple[int, ...]
+    zoom: tuple[tuple[int, ...], ...] = ()
     pos: Pos | None = _pos()
     pref_pos: Pos | None = _pos()
     id_pos: tuple[Pos, ...] = _pos(())
+    zoom_pos: tuple[tuple[Pos, ...], ...] = _pos(())
+
+    @property
+    def loops(self) -> tuple[tuple[int, ...], ...]:
+        """Every loop in order: ``(ids,) + zoom``."""
+        return (self.ids,) + self.zoom
+
+    @property
+    def loop_pos(self) -> tuple[tuple[Pos, ...], ...]:
+        """Positions of the ids of each loop (empty tuples when unknown)."""
+        return (self.id_pos,) + (self.zoom_pos if len(self.zoom_pos) == len(self.zoom) else ((),) * len(self.zoom))
 
 
 @dataclass(frozen=True, slots=True)

@@ -4,7 +4,8 @@
 
     body      := step*
     step      := selection* extrude remember?
-    selection := 'gp' PREF 'sv' ID ID ID+
+    selection := 'gp' PREF loop loop*
+    loop      := 'sv' ID ID ID+
     extrude   := ETOK
     remember  := PREF 'Re'
 
@@ -99,7 +100,8 @@ class _BodyParser:
             sels.append(sel)
             if i >= n or kinds[i] not in _SYNC:
                 self.error("TEE-E044", i, f"selection loop followed by {self.show(i)}",
-                           "a selection is followed by another gp or by the E<k> it is the base patch of")
+                           "a selection loop is followed by a zoom loop (sv), another gp or the E<k> "
+                           "it is the base patch of")
                 return self.skip(i)
         # kinds[i] is E
         k, epos = self.values[i], self.pos(i)
@@ -124,7 +126,7 @@ class _BodyParser:
         return i
 
     def selection(self, i: int):
-        """Parse ``gp P<n> sv ids...`` at ``i``; ``(None, resume)`` on error."""
+        """Parse ``gp P<n> sv ids... (sv ids...)*`` at ``i``; ``(None, resume)`` on error."""
         kinds, n = self.kinds, self.n
         gpos = self.pos(i)
         i += 1
@@ -138,25 +140,30 @@ class _BodyParser:
             self.error("TEE-E042", i, f"expected sv after gp P{pref}, got {self.show(i)}",
                        f"write gp P{pref} sv <id> <id> <id> ...")
             return None, self.skip(i)
-        svi = i
-        i += 1
-        j = i
-        while j < n and kinds[j] == ID:
-            j += 1
-        if j - i < 3:
-            if j < n and kinds[j] == BAD:
-                self.ok = False
+        loops, where = [], []
+        while i < n and kinds[i] == SV:
+            svi = i
+            i += 1
+            j = i
+            while j < n and kinds[j] == ID:
+                j += 1
+            if j - i < 3:
+                if j < n and kinds[j] == BAD:
+                    self.ok = False
+                    return None, self.skip(j)
+                self.error("TEE-E043", svi, f"selection loop has {j - i} id{'s' if j - i != 1 else ''}; "
+                           "at least 3 are needed", "a loop on the generic extrusion needs 3 or more ids")
                 return None, self.skip(j)
-            self.error("TEE-E043", svi, f"selection loop has {j - i} id{'s' if j - i != 1 else ''}; "
-                       "at least 3 are needed", "a loop on the generic extrusion needs 3 or more ids")
-            return None, self.skip(j)
-        if j - i > self.limits.max_loop_ids:
-            self.sink.add("TEE-E083", self.pos(i + self.limits.max_loop_ids),
-                          f"selection loop has {j - i} ids, more than {self.limits.max_loop_ids}",
-                          "simplify the loop or raise --max-loop-ids")
-        sel = Selection(pref, tuple(self.values[i:j]), pos=gpos, pref_pos=ppos,
-                        id_pos=tuple(map(Pos, self.lines[i:j], self.cols[i:j])))
-        return sel, j
+            if j - i > self.limits.max_loop_ids:
+                self.sink.add("TEE-E083", self.pos(i + self.limits.max_loop_ids),
+                              f"selection loop has {j - i} ids, more than {self.limits.max_loop_ids}",
+                              "simplify the loop or raise --max-loop-ids")
+            loops.append(tuple(self.values[i:j]))
+            where.append(tuple(map(Pos, self.lines[i:j], self.cols[i:j])))
+            i = j
+        sel = Selection(pref, loops[0], tuple(loops[1:]), pos=gpos, pref_pos=ppos, id_pos=where[0],
+                        zoom_pos=tuple(where[1:]))
+        return sel, i
 
 
 @dataclass(slots=True)

@@ -4,7 +4,7 @@ The state machine: extrusions are numbered 1, 2, ... in order; extrusion 0
 is the seed's start patch and is always remembered; ``P<n> Re`` right after
 the n-th ``E`` remembers it; ``gp P<n>`` may only name a remembered
 extrusion; ``E<k>`` needs ``k < K`` when the codebook size K is known; each
-``sv`` loop is a simple polygon of distinct in-range ids.
+``sv`` loop (zoom loops included) is a simple polygon of distinct in-range ids.
 
 Diagnostics of one file are reported in source order of discovery by
 class; :class:`~teemesh.tee.diagnostics.Sink` sorts them.
@@ -67,11 +67,10 @@ def validate_header(header: Header, sink: Sink, *, codebook_size: int | None = N
     return K
 
 
-def _loop_problems(sel, out: list) -> bool:
-    """Cheap loop checks (E063, E064, E065); True if the loop is fine so far."""
-    ids, where = sel.ids, sel.id_pos
+def _loop_problems(ids, where, fallback: Pos, out: list) -> bool:
+    """Cheap checks of one loop (E063, E064, E065); True if the loop is fine so far."""
     L = len(ids)
-    pos = (lambda t: where[t]) if len(where) == L else (lambda t: sel.pos or Pos(1, 1))
+    pos = (lambda t: where[t]) if len(where) == L else (lambda t: fallback)
     bad = False
     for t, v in enumerate(ids):
         if v >= N_IDS:
@@ -135,8 +134,9 @@ def validate_body(steps: tuple[Step, ...] | list[Step], sink: Sink, *, codebook_
                 why = "is not extruded yet" if n > count else "was not remembered (no P%d Re after it)" % n
                 found.append((sel.pref_pos or sel.pos or Pos(1, 1), "TEE-E062", f"gp P{n}: extrusion {n} {why}",
                               "gp names an extrusion remembered earlier with P<n> Re, or P0 (the seed)"))
-            if len(sel.ids) <= limits.max_loop_ids and _loop_problems(sel, found):
-                to_check.append(sel)
+            for ids, where in zip(sel.loops, sel.loop_pos):
+                if len(ids) <= limits.max_loop_ids and _loop_problems(ids, where, sel.pos or Pos(1, 1), found):
+                    to_check.append((ids, where, sel.pos or Pos(1, 1)))
         count += 1
         if codebook_size is not None and step.extrusion >= codebook_size:
             found.append((step.pos or Pos(1, 1), "TEE-E060",
@@ -158,26 +158,25 @@ def validate_body(steps: tuple[Step, ...] | list[Step], sink: Sink, *, codebook_
     return tuple(remembered)
 
 
-def _simplicity(sels) -> list:
-    """``TEE-E066`` for the loops of ``sels`` that are not simple polygons."""
+def _simplicity(loops) -> list:
+    """``TEE-E066`` for the loops ``(ids, id positions, fallback position)`` that are not simple polygons."""
     import numpy as np
 
     from teemesh.geometry.generic import ids_to_points   # numpy/scipy only when needed
+    from teemesh.geometry.selection import first_crossings
 
-    from .polygon import first_crossings
-
-    lengths = [len(s.ids) for s in sels]
-    pts = ids_to_points(np.fromiter((v for s in sels for v in s.ids), dtype=np.int64, count=sum(lengths)))
+    lengths = [len(ids) for ids, _, _ in loops]
+    pts = ids_to_points(np.fromiter((v for ids, _, _ in loops for v in ids), dtype=np.int64, count=sum(lengths)))
     res = first_crossings(pts, lengths)
     out = []
-    for sel, r in zip(sels, res):
+    for (ids, where, fallback), r in zip(loops, res):
         if r is None:
             continue
         i, j = r
-        L = len(sel.ids)
-        e = lambda t: f"{sel.ids[t]}-{sel.ids[(t + 1) % L]}"
+        L = len(ids)
+        e = lambda t: f"{ids[t]}-{ids[(t + 1) % L]}"
         how = "overlaps" if (j == i + 1 or (i == 0 and j == L - 1)) else "intersects"
-        pos = sel.id_pos[i] if len(sel.id_pos) == L else (sel.pos or Pos(1, 1))
+        pos = where[i] if len(where) == L else fallback
         out.append((pos, "TEE-E066", f"selection loop is not simple: edge {e(i)} {how} edge {e(j)}",
                     "reorder the ids so the loop does not cross or touch itself"))
     return out

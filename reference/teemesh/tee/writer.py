@@ -41,8 +41,9 @@ def write_step(step: Step) -> str:
     """One step as one line (without its LF)."""
     parts = []
     for sel in step.selections:
-        parts.append(f"gp P{sel.pref} sv")
-        parts.append(" ".join(map(str, sel.ids)))
+        parts.append(f"gp P{sel.pref}")
+        for loop in sel.loops:
+            parts.append("sv " + " ".join(map(str, loop)))
     parts.append(f"E{step.extrusion}")
     if step.remember is not None:
         parts.append(f"P{step.remember} Re")

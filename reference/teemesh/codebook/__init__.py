@@ -1,0 +1,16 @@
+"""Codebooks for decomposed datasets (issue 6): parallel decomposition
+(:mod:`.parallel`), the paper's K-means clustering of extrusions
+(:mod:`.cluster`), programs rewritten with representatives (:mod:`.rewrite`,
+:mod:`.build`) and the reconstruction study (:mod:`.study`). The dataset
+folder's layout is in :mod:`.store`."""
+
+from .build import ClusteredCodebook, CodebookResult, build_codebook, cluster_dataset, mesh_features, programs_dir
+from .cluster import Clustering, cluster_features, generic_patch, record_features
+from .parallel import decompose_dataset, decompose_mesh
+from .rewrite import parse_program, rewrite_program
+from .store import CodebookError, DecomposedMesh, load_decomposed, read_manifest
+
+__all__ = ["decompose_dataset", "decompose_mesh", "build_codebook", "cluster_dataset", "mesh_features",
+           "programs_dir", "ClusteredCodebook", "CodebookResult", "Clustering", "cluster_features", "generic_patch",
+           "record_features", "parse_program", "rewrite_program", "CodebookError", "DecomposedMesh",
+           "load_decomposed", "read_manifest"]

@@ -1,0 +1,219 @@
+"""A clustered codebook for a decomposed dataset (``teemesh codebook build``).
+
+The training split's records are clustered (:mod:`teemesh.codebook.cluster`);
+the representatives, in the order of the meshes and their records, are the
+codebook. Every program of every split is rewritten with representative
+indices (:mod:`teemesh.codebook.rewrite`); a held-out record takes the
+representative of its nearest centroid.
+
+``CB.npz`` is :func:`teemesh.geometry.records.save_records` output whose meta
+holds the provenance: ``format`` (``teemesh.codebook/1``), ``manifest_sha256``,
+``k`` (asked), ``size``, ``seed``, ``method``, ``checksum`` (the records
+checksum TEE headers reference), ``records`` (training records clustered),
+``base_patch`` and ``sources`` (``[mesh name, own record index]`` of each
+representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``)
+and ``index.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..geometry.records import records_checksum, save_records
+from ..mesh.io import atomic_write
+from ..tee.writer import write
+from .cluster import GENERIC_PATCH_N, cluster_features, record_features
+from .rewrite import parse_program, rewrite_program
+from .store import CodebookError, load_decomposed, read_manifest
+
+__all__ = ["CODEBOOK_FORMAT", "ClusteredCodebook", "mesh_features", "cluster_dataset", "CodebookResult",
+           "build_codebook", "programs_dir"]
+
+CODEBOOK_FORMAT = "teemesh.codebook/1"
+
+
+@dataclass(frozen=True)
+class ClusteredCodebook:
+    """Clustered records of a decomposed dataset (in memory).
+
+    Attributes
+    ----------
+    records : list of ExtrusionRecord
+        The codebook: the representatives.
+    checksum : str
+        ``sha256:<hex>`` of ``records``.
+    k : int
+        Clusters asked for.
+    method : str
+        See :class:`teemesh.codebook.cluster.Clustering`.
+    fitted : int
+        Training records clustered.
+    sources : list of (str, int)
+        Mesh name and own record index of each codebook record.
+    mappings : dict of str to (K_own,) int64
+        For each mesh, the codebook index of each of its own records.
+    """
+
+    records: list
+    checksum: str
+    k: int
+    method: str
+    fitted: int
+    sources: list
+    mappings: dict
+
+    @property
+    def size(self) -> int:
+        return len(self.records)
+
+
+def mesh_features(meshes) -> dict:
+    """``name -> (K_own, d) float64`` feature rows of each mesh's records
+    (:func:`teemesh.codebook.cluster.record_features`), computed in one pass."""
+    allrec = [r for m in meshes for r in m.records]
+    X = record_features(allrec)
+    out, lo = {}, 0
+    for m in meshes:
+        out[m.name] = X[lo:lo + len(m.records)]
+        lo += len(m.records)
+    return out
+
+
+def cluster_dataset(meshes, features: dict, k: int, *, seed: int = 0) -> ClusteredCodebook:
+    """Cluster the training meshes' records into a codebook and map every mesh's records onto it.
+
+    Parameters
+    ----------
+    meshes : list of DecomposedMesh
+    features : dict
+        As :func:`mesh_features` returns for ``meshes``.
+    k : int
+    seed : int
+    """
+    train = [m for m in meshes if m.split == "train"]
+    if not train:
+        raise CodebookError("no decomposed mesh in the training split", hint="the codebook is fitted on it")
+    X = np.vstack([features[m.name] for m in train])
+    owner = [(m.name, i) for m in train for i in range(len(m.records))]
+    offset = dict(zip([m.name for m in train], np.cumsum([0] + [len(m.records) for m in train])[:-1].tolist()))
+    cl = cluster_features(X, k, seed=seed)
+    reps = np.unique(cl.representatives)                 # fitted-row order: mesh order, then record order
+    by_name = {m.name: m for m in train}
+    records = [by_name[owner[r][0]].records[owner[r][1]] for r in reps]
+    mappings = {}
+    for m in meshes:
+        if m.name in offset:
+            rows = offset[m.name] + np.arange(len(m.records))
+            rep = cl.representatives[cl.labels[rows]]
+        else:
+            rep = cl.assign(features[m.name])
+        mappings[m.name] = np.searchsorted(reps, rep).astype(np.int64)
+    return ClusteredCodebook(records, records_checksum(records), int(k), cl.method, len(X),
+                             [owner[r] for r in reps], mappings)
+
+
+@dataclass(frozen=True)
+class CodebookResult:
+    """What :func:`build_codebook` wrote.
+
+    Attributes
+    ----------
+    path, programs : Path
+        The codebook file and the programs folder.
+    codebook : ClusteredCodebook
+    meta : dict
+        The codebook file's meta.
+    index : dict
+        ``programs/index.json``.
+    """
+
+    path: Path
+    programs: Path
+    codebook: ClusteredCodebook
+    meta: dict
+    index: dict
+
+
+def programs_dir(out) -> Path:
+    """``CB.programs`` beside ``CB.npz``."""
+    out = Path(out)
+    return out.with_name(out.stem + ".programs")
+
+
+def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False) -> CodebookResult:
+    """Cluster a decomposed dataset into ``k`` records and rewrite its programs.
+
+    Parameters
+    ----------
+    data_dir : path
+        A dataset folder decomposed by :func:`decompose_dataset`.
+    k : int
+        Clusters (``k >=`` the training records: every record is kept).
+    out : path
+        The codebook NPZ; the programs go to :func:`programs_dir` ``(out)``.
+    seed : int
+        K-means seed.
+    force : bool
+        Replace an existing codebook and programs folder.
+
+    Raises
+    ------
+    CodebookError
+    """
+    out = Path(out)
+    progdir = programs_dir(out)
+    if not force:
+        for p in (out, progdir):
+            if p.exists():
+                raise CodebookError(f"{p} exists", hint="pass --force to overwrite it")
+    if k < 1:
+        raise CodebookError(f"--k must be positive, got {k}")
+    if not out.parent.is_dir():
+        raise CodebookError(f"{out.parent} is not a folder")
+    manifest = read_manifest(data_dir)
+    meshes = load_decomposed(data_dir, manifest)
+    cb = cluster_dataset(meshes, mesh_features(meshes), k, seed=seed)
+    meta = {"format": CODEBOOK_FORMAT, "manifest_sha256": manifest.get("sha256"), "k": int(k), "size": cb.size,
+            "seed": int(seed), "method": cb.method, "checksum": cb.checksum, "records": cb.fitted,
+            "base_patch": f"top {GENERIC_PATCH_N}x{GENERIC_PATCH_N} side of grid_box({GENERIC_PATCH_N})",
+            "sources": [[name, int(i)] for name, i in cb.sources]}
+    entries, texts = [], {}
+    for m in meshes:
+        files = []
+        for fname, text in m.programs:
+            prog = rewrite_program(parse_program(text, path=fname), cb.mappings[m.name], cb.checksum, cb.size)
+            texts[fname] = write(prog)
+            files.append(fname)
+        entries.append({"name": m.name, "split": m.split, "files": files})
+    index = {"codebook": cb.checksum, "k": cb.size, "k_requested": int(k), "seed": int(seed),
+             "manifest_sha256": manifest.get("sha256"), "programs": entries}
+    _write_folder(progdir, texts, index)
+    save_records(out, cb.records, meta=meta)
+    return CodebookResult(out, progdir, cb, meta, index)
+
+
+def _write_folder(progdir: Path, texts: dict, index: dict) -> None:
+    """Fill a fresh folder beside ``progdir`` and swap it in, so a reader never sees a half-written one."""
+    tmp = Path(tempfile.mkdtemp(dir=progdir.parent, prefix="." + progdir.name + "."))
+    try:
+        tmp.chmod(0o755)
+        for fname, text in texts.items():
+            atomic_write(tmp / fname, text.encode("utf-8"), overwrite=False)
+        atomic_write(tmp / "index.json", (json.dumps(index, indent=1, sort_keys=True) + "\n").encode(),
+                     overwrite=False)
+        old = None
+        if progdir.exists():
+            old = progdir.with_name(tmp.name + ".old")
+            progdir.rename(old)
+        tmp.rename(progdir)
+        if old is not None:
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -1,0 +1,56 @@
+"""Rewrite a decomposed program to a clustered codebook: each ``E<k>`` becomes
+its record's representative, selections and ``P<n> Re`` stay as they are,
+and the header names the new codebook and the built-in pillow seed."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..tee import check
+from ..tee.nodes import Codebook, Header, Program, Seed
+from .store import CodebookError
+
+__all__ = ["parse_program", "rewrite_program"]
+
+
+def parse_program(text: str, *, path: str | None = None) -> Program:
+    """The program of a decomposed TEE text; :class:`CodebookError` if it does not check."""
+    res = check(text, path=path)
+    if not res.valid:
+        d = res.diagnostics[0]
+        raise CodebookError(f"{path or 'program'}:{d.line}:{d.col}: {d.message}",
+                            hint="decompose the dataset again")
+    return res.program
+
+
+def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str, size: int) -> Program:
+    """``program`` with ``E<k>`` replaced by ``E<mapping[k]>`` and the header
+    ``%codebook sha256:<codebook_sha256> <size>`` / ``%seed pillow``.
+
+    Parameters
+    ----------
+    program : Program
+        A decomposed program (``%seed pillow``, or ``%seed mesh`` on a pillow
+        with start face 0 and reference vertex 0, as :func:`decompose_dataset` writes).
+    mapping : (K_own,) int64
+        Index in the new codebook of each record of the program's own codebook.
+    codebook_sha256 : str
+        64 hex digits (or ``sha256:<hex>``) of the new codebook's records checksum.
+    size : int
+        Records in the new codebook.
+    """
+    seed = program.header.seed
+    if seed.kind == "mesh" and (tuple(seed.faces) != (0,) or seed.ref != 0):
+        raise CodebookError(f"the program starts on faces {list(seed.faces)}, reference {seed.ref} of its seed "
+                            "mesh, not on the pillow's face 0 and vertex 0")
+    mapping = np.asarray(mapping, dtype=np.int64)
+    steps = []
+    for st in program.steps:
+        if not 0 <= st.extrusion < len(mapping):
+            raise CodebookError(f"E{st.extrusion} is outside the program's own codebook of {len(mapping)} records")
+        steps.append(replace(st, extrusion=int(mapping[st.extrusion])))
+    head = Header(program.header.version, Seed("pillow"),
+                  Codebook(codebook_sha256.removeprefix("sha256:"), int(size)))
+    return Program(head, tuple(steps))

@@ -1,0 +1,331 @@
+"""``teemesh sample``, ``teemesh complete`` and ``teemesh evaluate``: using a trained TEE model.
+
+    teemesh sample --model M --n N --out DIR [--json] [--codebook CB] [--temperature T] [--top-k K]
+                   [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B] [--force]
+    teemesh complete MESH.obj --faces 10,11,12 [--ref-vertex 7] --model M -o OUT.obj [--codebook CB]
+                   [--seed S] [--attempts N] [--prefix TEXT] [--json] [--force]
+    teemesh evaluate DIR --data DATA [--split test] [--points N] [--seed S] [--gallery PNG] [--json] [--force]
+
+``sample`` writes ``DIR/sample_XXX.tee`` for every sample (failures keep
+their text), ``DIR/sample_XXX.obj`` for those built into FEQ meshes,
+``DIR/samples.json`` (the ``--json`` object plus one record per sample) and
+``DIR/gallery.png``. ``complete`` writes the edited mesh and, beside it,
+``OUT.tee`` (the program, with ``%seed mesh``). ``evaluate`` compares the
+built samples of a ``sample`` folder with a dataset's held-out split
+(:mod:`teemesh.learn.evaluate`) and draws each sample beside its nearest
+training shape. Exit status: 0 done, 1 an input that fails (a mesh that is
+not FEQ, no completion attempt that builds), 2 unreadable input or bad usage.
+torch and transformers are imported only when a command runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import TeemeshError
+
+__all__ = ["register"]
+
+_SAMPLES_FORMAT = "teemesh.samples/1"
+
+
+def _sampling_flags(p, *, n: bool) -> None:
+    p.add_argument("--model", required=True, metavar="M", help="folder written by `teemesh train`")
+    p.add_argument("--codebook", metavar="CB", help="the model's codebook (.npz or .json), to build the samples")
+    if n:
+        p.add_argument("--n", type=int, default=16, help="number of samples (default 16)")
+    p.add_argument("--temperature", type=float, default=1.0, help="0.5 to 1.5 (default 1.0)")
+    p.add_argument("--top-k", type=int, default=50, help="5 to 100 (default 50)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-new-tokens", type=int, metavar="N", help="default: the model's context length")
+    p.add_argument("--max-loop-ids", type=int, default=16, metavar="N", help="most ids per sv loop (default 16)")
+    p.add_argument("--max-selections", type=int, default=3, metavar="N",
+                   help="most selections before one extrusion (default 3)")
+    p.add_argument("--max-extrusions", type=int, default=256, metavar="N", help="most extrusions (default 256)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sample", help="sample TEE programs from a trained model and build them",
+                              description="Sample programs (grammar-and-state constrained unless --unconstrained), "
+                                          "parse, validate and build each.")
+    _sampling_flags(p, n=True)
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--unconstrained", action="store_true", help="sample without the constraint (for comparison)")
+    p.add_argument("--batch-size", type=int, default=16, help="sequences generated together (default 16)")
+    p.set_defaults(func=_cmd_sample)
+
+    c = subparsers.add_parser("complete", help="grow a feature from a base patch of a mesh with a trained model",
+                              description="The model continues from user-chosen faces of an FEQ mesh.")
+    c.add_argument("mesh", metavar="MESH.obj")
+    c.add_argument("--faces", required=True, metavar="F,F,...", help="the base patch (a disk of faces)")
+    c.add_argument("--ref-vertex", type=int, metavar="V", help="reference vertex on the patch boundary")
+    c.add_argument("-o", "--output", required=True, metavar="OUT.obj")
+    c.add_argument("--attempts", type=int, default=8, help="samples drawn; the first that builds is kept (default 8)")
+    c.add_argument("--prefix", default="", metavar="TEXT", help="body text the program starts with, e.g. 'E12'")
+    _sampling_flags(c, n=False)
+    c.set_defaults(func=_cmd_complete)
+
+    e = subparsers.add_parser("evaluate", help="MMD, coverage, 1-NNA and novelty of sampled shapes",
+                              description="Compare the built samples of a `teemesh sample` folder with a dataset.")
+    e.add_argument("samples", metavar="DIR", help="folder written by `teemesh sample`")
+    e.add_argument("--data", required=True, metavar="DATA", help="dataset folder with manifest.json")
+    e.add_argument("--split", default="test", choices=("train", "val", "test"),
+                   help="reference split (default test: held out)")
+    e.add_argument("--points", type=int, default=1024, help="surface samples per shape (default 1024)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--gallery", metavar="PNG", help="samples beside their nearest training shapes "
+                                                   "(default DIR/nearest.png)")
+    e.add_argument("--json", action="store_true")
+    e.add_argument("--force", action="store_true", help="overwrite an existing gallery")
+    e.set_defaults(func=_cmd_evaluate)
+
+
+def _error(e: TeemeshError) -> int:
+    print(f"error: {e.message}", file=sys.stderr)
+    if e.hint:
+        print(f"  hint: {e.hint}", file=sys.stderr)
+    return 2
+
+
+def _usage(message: str, hint: str | None = None) -> int:
+    return _error(TeemeshError(message, hint=hint))
+
+
+def _load(args):
+    """``(model, tokenizer, meta, codebook or None)`` of the flags ``--model`` and ``--codebook``."""
+    from ..learn.model import load_model
+    from ..tee.checker import InputError, load_codebook
+
+    model, tokenizer, meta = load_model(args.model)
+    codebook = None
+    if args.codebook is not None:
+        try:
+            codebook = load_codebook(args.codebook)
+        except InputError as e:
+            raise TeemeshError(e.message, hint="pass the codebook the model was trained on") from None
+    return model, tokenizer, meta, codebook
+
+
+def _options(args) -> dict:
+    if args.max_loop_ids < 3 or args.max_selections < 1 or args.max_extrusions < 1:
+        raise TeemeshError("--max-loop-ids must be at least 3, --max-selections and --max-extrusions at least 1",
+                           hint="e.g. --max-loop-ids 16 --max-selections 3")
+    return {"max_loop_ids": args.max_loop_ids, "max_selections": args.max_selections,
+            "max_extrusions": args.max_extrusions}
+
+
+def _write_text(path: Path, text: str, force: bool) -> None:
+    from ..mesh.io import atomic_write
+
+    atomic_write(path, text.encode("utf-8"), force)
+
+
+def _gallery(meshes, labels, path: Path, force: bool) -> bool:
+    """A grid of renders; False when there is nothing to draw."""
+    if not meshes:
+        return False
+    from ..render import grid, render_mesh, write_png
+
+    images = [render_mesh(m.V, m.F, size=(200, 200)) for m in meshes]
+    write_png(path, grid(images, ncols=min(4, len(images)), labels=labels), overwrite=force)
+    return True
+
+
+def _cmd_sample(args) -> int:
+    from ..learn.sample import sample_programs
+    from ..mesh.io import write_mesh
+
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.force:
+        return _usage(f"{out} exists and is not empty", hint="pass --force to overwrite its files")
+    if args.batch_size < 1:
+        return _usage("--batch-size must be at least 1")
+    try:
+        options = _options(args)
+        model, tokenizer, meta, codebook = _load(args)
+        timing: dict = {}
+        results = sample_programs(model, tokenizer, meta, codebook, args.n, temperature=args.temperature,
+                                  top_k=args.top_k, seed=args.seed, constrained=not args.unconstrained,
+                                  max_new_tokens=args.max_new_tokens, batch_size=args.batch_size,
+                                  constraint_options=options if not args.unconstrained else None, timing=timing)
+    except TeemeshError as e:
+        return _error(e)
+    out.mkdir(parents=True, exist_ok=True)
+    records, built, labels = [], [], []
+    for i, r in enumerate(results):
+        name = f"sample_{i:03d}"
+        _write_text(out / f"{name}.tee", r.text, True)
+        rec = {"file": f"{name}.tee", "mesh": None, **r.to_dict()}
+        if r.mesh is not None:
+            write_mesh(out / f"{name}.obj", r.mesh.V, r.mesh.F, overwrite=True)
+            rec["mesh"] = f"{name}.obj"
+            built.append(r.mesh)
+            labels.append(f"{name} ({r.mesh.n_faces} faces)")
+        records.append(rec)
+    summary = {"format": _SAMPLES_FORMAT, "model": str(args.model), "codebook": meta.get("codebook"),
+               "k": meta.get("k"), "constrained": not args.unconstrained, "temperature": args.temperature,
+               "top_k": args.top_k, "seed": args.seed, "n": len(results),
+               "parsed": sum(r.parsed for r in results), "validated": sum(r.validated for r in results),
+               "built_feq": sum(r.built_feq for r in results) if codebook is not None else None,
+               "faces": [int(r.mesh.n_faces) for r in results if r.mesh is not None]}
+    has_gallery = _gallery(built[:16], labels[:16], out / "gallery.png", True)
+    _write_text(out / "samples.json", json.dumps({**summary, "samples": records}, indent=1, sort_keys=True) + "\n",
+                True)
+    tokens = timing.get("tokens", 0)
+    seconds = timing.get("seconds", 0.0)
+    shown = {**summary, "out": str(out), "gallery": str(out / "gallery.png") if has_gallery else None,
+             "tokens": tokens, "seconds": seconds, "tokens_per_second": tokens / seconds if seconds else None,
+             "constraint_share": timing.get("constraint_seconds", 0.0) / seconds if seconds else None}
+    if args.json:
+        print(json.dumps(shown, sort_keys=True))
+    else:
+        faces = summary["faces"]
+        built_text = ("not built (no --codebook)" if codebook is None else
+                      f"{summary['built_feq']} built into FEQ meshes"
+                      + (f" ({min(faces)}..{max(faces)} faces)" if faces else ""))
+        print(f"{summary['n']} samples ({'constrained' if summary['constrained'] else 'unconstrained'}): "
+              f"{summary['parsed']} parse, {summary['validated']} valid, {built_text} -> {out}")
+        if codebook is None:
+            print("  hint: pass --codebook CB to build the samples", file=sys.stderr)
+    return 0
+
+
+def _parse_faces(text: str) -> list[int]:
+    try:
+        return [int(f) for f in text.split(",") if f.strip()]
+    except ValueError:
+        raise TeemeshError(f"--faces {text!r}: not a list of face ids", hint="e.g. --faces 10,11,12") from None
+
+
+def _cmd_complete(args) -> int:
+    from ..learn.complete import complete
+    from ..mesh.feq import check_feq
+    from ..mesh.io import read_mesh, write_mesh
+
+    out = Path(args.output)
+    program_path = out.with_suffix(".tee")
+    for path in (out, program_path):
+        if path.exists() and not args.force:
+            return _usage(f"{path} exists", hint="pass --force to overwrite it")
+    if args.attempts < 1:
+        return _usage("--attempts must be at least 1")
+    try:
+        faces = _parse_faces(args.faces)
+        V, F = read_mesh(args.mesh)
+    except TeemeshError as e:
+        return _error(e)
+    report = check_feq(V, F)
+    if not report.feq:
+        print(f"{args.mesh}: not an FEQ mesh: {report.violation.kind}: {report.violation.message}", file=sys.stderr)
+        return 1
+    try:
+        if args.codebook is None:
+            raise TeemeshError("completion needs the model's codebook", hint="pass --codebook CB (.npz or .json)")
+        options = _options(args)
+        model, tokenizer, meta, codebook = _load(args)
+        res = complete(model, tokenizer, meta, codebook, report.mesh, faces, args.ref_vertex,
+                       temperature=args.temperature, top_k=args.top_k, seed=args.seed, attempts=args.attempts,
+                       prefix=args.prefix, max_new_tokens=args.max_new_tokens, constraint_options=options)
+    except TeemeshError as e:
+        return _error(e)
+    info = {"mesh": args.mesh, "faces": list(res.faces), "ref_vertex": res.ref, "attempts": len(res.attempts),
+            "built": res.mesh is not None, "output": str(out) if res.mesh is not None else None,
+            "program": str(program_path) if res.mesh is not None else None,
+            "result_faces": int(res.mesh.n_faces) if res.mesh is not None else None,
+            "errors": [a.error for a in res.attempts if a.error]}
+    if res.mesh is not None:
+        write_mesh(out, res.mesh.V, res.mesh.F, overwrite=args.force)
+        _write_text(program_path, res.text, args.force)
+    if args.json:
+        print(json.dumps(info, sort_keys=True))
+    elif res.mesh is not None:
+        print(f"{args.mesh}: grew {res.mesh.n_faces - report.mesh.n_faces} faces from {len(res.faces)} "
+              f"(attempt {len(res.attempts)} of {args.attempts}) -> {out}, program {program_path}")
+    else:
+        print(f"{args.mesh}: none of {len(res.attempts)} attempts built; first error: {info['errors'][0]}",
+              file=sys.stderr)
+    return 0 if res.mesh is not None else 1
+
+
+def _read_meshes(root: Path, files) -> list:
+    from ..mesh.io import read_mesh
+
+    return [read_mesh(root / f) for f in files]
+
+
+def _dataset(data: Path) -> list[dict]:
+    """The ``meshes`` entries of ``DATA/manifest.json`` (``name``, ``file``, ``split``)."""
+    try:
+        manifest = json.loads((data / "manifest.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise TeemeshError(f"{data}: no readable manifest.json ({e})",
+                           hint="give a folder written by `teemesh dataset`") from None
+    meshes = manifest.get("meshes") if isinstance(manifest, dict) else None
+    if not isinstance(meshes, list) or not all(isinstance(m, dict) and isinstance(m.get("file"), str)
+                                               and m.get("split") in ("train", "val", "test") for m in meshes):
+        raise TeemeshError(f"{data}/manifest.json: expected \"meshes\": [{{\"file\", \"split\", ...}}]",
+                           hint="give a folder written by `teemesh dataset`")
+    return meshes
+
+
+def _cmd_evaluate(args) -> int:
+    from ..learn.evaluate import evaluate_sets
+
+    root, data = Path(args.samples), Path(args.data)
+    gallery = Path(args.gallery) if args.gallery else root / "nearest.png"
+    if gallery.exists() and not args.force:
+        return _usage(f"{gallery} exists", hint="pass --force to overwrite it, or --gallery PNG")
+    if args.points < 16:
+        return _usage("--points must be at least 16")
+    try:
+        summary = json.loads((root / "samples.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        return _usage(f"{root}: no readable samples.json ({e})", hint="give a folder written by `teemesh sample`")
+    if not isinstance(summary, dict) or summary.get("format") != _SAMPLES_FORMAT:
+        return _usage(f"{root}/samples.json: not a {_SAMPLES_FORMAT} file", hint="run `teemesh sample` again")
+    try:
+        entries = _dataset(data)
+        files = [s["mesh"] for s in summary.get("samples", []) if s.get("mesh")]
+        samples = _read_meshes(root, files)
+        reference = _read_meshes(data, [m["file"] for m in entries if m["split"] == args.split])
+        train_entries = [m for m in entries if m["split"] == "train"]
+        train = _read_meshes(data, [m["file"] for m in train_entries])
+    except TeemeshError as e:
+        return _error(e)
+    if not samples:
+        return _usage(f"{root}: no built sample to evaluate", hint="sample with --codebook so samples are built")
+    if not reference:
+        return _usage(f"{data}: the {args.split} split is empty", hint="choose another --split")
+    res = evaluate_sets(samples, reference, train, n_points=args.points, seed=args.seed)
+    n = summary.get("n") or 0
+    res["validity"] = {key: (summary[key] / n if n and summary.get(key) is not None else None)
+                       for key in ("parsed", "validated", "built_feq")}
+    res.update(split=args.split, constrained=summary.get("constrained"), gallery=None)
+    near = res.pop("nearest_train")
+    if near is not None:
+        from ..render import grid, render_mesh, write_png
+
+        names = [m.get("name", m["file"]) for m in train_entries]
+        images, labels = [], []
+        for i in range(min(8, len(samples))):
+            j = near[i]
+            images += [render_mesh(*samples[i], size=(200, 200)), render_mesh(*train[j], size=(200, 200))]
+            labels += [files[i].removesuffix(".obj"), f"nearest: {names[j]}"]
+        write_png(gallery, grid(images, ncols=2, labels=labels), overwrite=args.force)
+        res["gallery"] = str(gallery)
+        res["nearest_train"] = [names[j] for j in near]
+    if args.json:
+        print(json.dumps(res, sort_keys=True))
+    else:
+        nov = res["novelty"]
+        print(f"{res['samples']} samples vs {res['reference']} {args.split} shapes: MMD {res['mmd']:.4g}, "
+              f"COV {res['cov']:.3f}, 1-NNA {res['nna']:.3f}"
+              + (f", novelty median {nov['median']:.4g}" if nov else "")
+              + f"; faces median {res['faces']['samples']['median']:.0f} vs {res['faces']['reference']['median']:.0f}")
+        if res["gallery"]:
+            print(f"gallery: {res['gallery']}")
+    return 0

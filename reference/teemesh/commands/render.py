@@ -1,0 +1,198 @@
+"""``teemesh render``: a PNG picture of a mesh, or the construction strip of a TEE program.
+
+    teemesh render MESH.obj -o out.png [--view AZ,EL] [--size W,H] [--loops] [--force]
+    teemesh render PROGRAM.tee --steps -o strip.png --codebook CB [--seed MESH] [--force]
+
+Exit status: 0 written, 1 the input fails its check (a program that is invalid
+or cannot be built, ``--loops`` on a mesh that is not a closed quad mesh), 2
+unreadable input or bad usage (including an existing output without ``--force``).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["register", "program_frames"]
+
+_DEFAULT_VIEW = (-35.0, 25.0)
+
+
+def _pair(text: str, kind, what: str):
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise ValueError(f"{what} must be two comma-separated numbers, got {text!r}")
+    return kind(parts[0]), kind(parts[1])
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("render", help="PNG picture of a mesh, or the construction strip of a program",
+                              description="Render MESH (.obj/.off/.ply) shaded with its quad edges, or with "
+                                          "--steps the shape a PROGRAM.tee builds, extrusion by extrusion.")
+    p.add_argument("input", metavar="MESH|PROGRAM.tee")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png")
+    p.add_argument("--view", default=f"{_DEFAULT_VIEW[0]:g},{_DEFAULT_VIEW[1]:g}", metavar="AZ,EL",
+                   help="azimuth and elevation in degrees, z up (default %(default)s)")
+    p.add_argument("--size", default=None, metavar="W,H",
+                   help="image size in pixels (default 480,480; with --steps: of each frame, default 200,200)")
+    p.add_argument("--loops", action="store_true", help="colour disjoint face loops (shortest first)")
+    p.add_argument("--no-edges", action="store_true", help="do not draw the quad edges")
+    p.add_argument("--ortho", action="store_true", help="orthographic instead of perspective camera")
+    p.add_argument("--steps", action="store_true", help="PROGRAM.tee: the construction strip")
+    p.add_argument("--codebook", metavar="CB", help="with --steps: the codebook (.npz or .json)")
+    p.add_argument("--seed", metavar="MESH", help="with --steps: the base mesh of a %%seed mesh program")
+    p.add_argument("--frames", type=int, default=16, metavar="N",
+                   help="with --steps: at most N frames (evenly spaced, last included; default %(default)s)")
+    p.add_argument("--ncols", type=int, default=8, metavar="N", help="with --steps: frames per row")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output")
+    p.set_defaults(func=_cmd_render)
+
+
+def _usage(message: str) -> int:
+    print(f"teemesh render: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _cmd_render(args) -> int:
+    from ..render import write_png
+
+    try:
+        view = _pair(args.view, float, "--view")
+        size = _pair(args.size, int, "--size") if args.size else ((200, 200) if args.steps else (480, 480))
+    except ValueError as e:
+        return _usage(f"{e} (e.g. --view -35,25 --size 640,480)")
+    if min(size) < 8 or max(size) > 8192:
+        return _usage("--size must be between 8 and 8192 pixels per side")
+    if args.frames < 1 or args.ncols < 1:
+        return _usage("--frames and --ncols must be at least 1")
+    is_program = Path(args.input).suffix.lower() == ".tee"
+    if args.steps != is_program:
+        return _usage("--steps renders a PROGRAM.tee" if args.steps else
+                      f"{args.input} is a TEE program: pass --steps --codebook CB to draw its construction")
+    if not is_program and (args.codebook or args.seed):
+        return _usage("--codebook and --seed go with PROGRAM.tee --steps")
+    if Path(args.output).exists() and not args.force:
+        return _usage(f"{args.output} exists (pass --force to overwrite it)")
+    if is_program:
+        status, image = _strip(args, view, size)
+    else:
+        status, image = _picture(args, view, size)
+    if image is None:
+        return status
+    write_png(args.output, image, overwrite=True)
+    print(f"{args.input} -> {args.output} ({image.shape[1]}x{image.shape[0]})")
+    return 0
+
+
+def _picture(args, view, size):
+    from ..errors import TeemeshError
+    from ..mesh.halfedge import QuadMesh
+    from ..mesh.io import read_mesh
+    from ..mesh.loops import face_loops
+    from ..render import loop_colors, render_mesh
+
+    try:
+        V, F = read_mesh(args.input)
+    except TeemeshError as e:
+        print(str(e), file=sys.stderr)
+        return 2, None
+    if len(F) == 0:
+        print(f"{args.input}: the mesh has no faces", file=sys.stderr)
+        return 1, None
+    colors = None
+    if args.loops:
+        try:
+            mesh = QuadMesh(V, F)
+            colors = loop_colors(face_loops(mesh), mesh.n_faces)
+        except TeemeshError as e:
+            print(f"{args.input}: --loops needs a closed quad mesh: {e.message}", file=sys.stderr)
+            return 1, None
+    try:
+        image = render_mesh(V, F, size=size, view=view, face_colors=colors, edges=not args.no_edges,
+                            perspective=not args.ortho)
+    except ValueError as e:
+        print(f"{args.input}: {e}", file=sys.stderr)
+        return 1, None
+    return 0, image
+
+
+def program_frames(program, codebook, seed=None):
+    """The meshes a program goes through: the seed's, then one per extrusion.
+
+    Parameters
+    ----------
+    program : teemesh.tee.nodes.Program
+        A checked program.
+    codebook : list of ExtrusionRecord
+    seed : teemesh.tee.execute.Seed, optional
+
+    Returns
+    -------
+    meshes : list of QuadMesh
+    new_faces, cap_faces : list of (k,) int64 or None
+        Per frame, the newest loop's faces and cap (``None`` for the seed).
+    labels : list of str
+        ``"seed"``, then ``"<step> E<k>"``.
+
+    Raises
+    ------
+    teemesh.tee.execute.BuildError
+    """
+    from ..tee.execute import build, builtin_seed
+    from ..tee.plan import plan
+
+    result = build(program, codebook, seed)        # %seed mesh without a seed raises here
+    start = seed.mesh if seed is not None else builtin_seed(program.header.seed.kind).mesh
+    steps = list(plan(program))
+    meshes = [start] + [s.mesh for s in result.steps]
+    new_faces = [None] + [s.loop.faces for s in result.steps]
+    cap_faces = [None] + [s.cap_faces for s in result.steps]
+    labels = ["seed"] + [f"{i + 1} E{st.extrusion}" for i, st in enumerate(steps)]
+    return meshes, new_faces, cap_faces, labels
+
+
+def _strip(args, view, size):
+    from ..render import construction_strip
+    from ..tee import check
+    from ..tee.checker import InputError, load_codebook, load_seed_mesh, read_source
+    from ..tee.execute import BuildError, Seed
+
+    if not args.codebook:
+        return _usage("--steps needs --codebook CB (the program's codebook, .npz or .json)"), None
+    try:
+        source = read_source(args.input)
+        cb = load_codebook(args.codebook)
+        seed_mesh = load_seed_mesh(args.seed) if args.seed else None
+    except (OSError, InputError) as e:
+        print(f"error: {getattr(e, 'message', e)}", file=sys.stderr)
+        return 2, None
+    res = check(source, path=args.input, codebook_size=len(cb.records), codebook_sha256=cb.sha256)
+    if not res.valid:
+        for d in res.diagnostics:
+            print(d.render(args.input), file=sys.stderr)
+        return 1, None
+    program = res.program
+    if program.header.seed.kind == "mesh" and seed_mesh is None:
+        return _usage(f"{args.input} starts from %seed mesh: pass --seed MESH (its base mesh)"), None
+    seed = Seed(seed_mesh, (), 0) if seed_mesh is not None else None
+    try:
+        meshes, new_faces, cap_faces, labels = program_frames(program, cb.records, seed)
+    except BuildError as e:
+        print(e.diagnostic.render(args.input), file=sys.stderr)
+        return 1, None
+    keep = _spread(len(meshes), args.frames)
+    image = construction_strip([(meshes[i].V, meshes[i].F) for i in keep], new_faces=[new_faces[i] for i in keep],
+                               cap_faces=[cap_faces[i] for i in keep], labels=[labels[i] for i in keep],
+                               size=size, view=view, ncols=args.ncols)
+    return 0, image
+
+
+def _spread(n: int, k: int) -> list[int]:
+    """At most ``k`` of ``range(n)``, evenly spaced, first and last included."""
+    if n <= k:
+        return list(range(n))
+    if k == 1:
+        return [n - 1]
+    return sorted(set(np.rint(np.linspace(0, n - 1, k)).astype(int).tolist()))

@@ -1,0 +1,322 @@
+"""Selections that recover a face set from a remembered patch (decomposition, pass 2).
+
+:func:`encode_faces` writes a set of faces ``G`` of a remembered extended
+base patch as ``gp`` selections whose union is exactly ``G`` (SPEC.md
+section 11):
+
+1. one loop: the boundary of ``G`` in the patch's harmonic map, pulled
+   towards the selected face centres by the fractions :data:`SHRINK` and
+   quantised to generic-extrusion ids, then thinned (every other id dropped
+   while the loop still selects the same faces, then single ids), so a
+   selection costs tokens for its shape, not for its number of faces;
+2. if that fails because the faces are too small for the generic grid, or
+   if the loop passes closer than :data:`CLEARANCE` face sizes to some face
+   centre (it would select other faces once the geometry moves a little:
+   :func:`teemesh.geometry.selection.loop_clearance`),
+   **zoom**: a *frame* loop (a quantised square around the target) is put
+   before it, so the next loop is placed in the frame's window (SPEC.md
+   section 11.2) and the grid is finer by the ratio of the window radii;
+   up to :data:`MAX_ZOOM` frames; of the exact loops found on the way, the
+   one with the largest clearance is kept (the first level that reaches
+   :data:`CLEARANCE` ends the search), and thinning keeps its clearance
+   (up to :data:`CLEARANCE`);
+3. if ``G`` is large *and* fine (zooming cannot help once the target fills
+   its window), ``G`` is split at the median face centre along its longer
+   (u, v) extent and each edge-connected piece is covered the same way; a
+   piece's selection may pick more faces of ``G`` than the piece (pieces
+   overlap), never a face outside ``G``; a single face whose boundary
+   cannot be followed (a long sliver in (u, v)) is selected by a small
+   square around its centre, zoomed into the gap to the nearest other
+   centre.
+
+Candidate loops are tested on the face centres in their bounding box only
+(the normative rule of :func:`teemesh.geometry.selection.select_faces`: a
+centre outside the box is outside the loop), then for the disk condition on
+the patch; the synthesis then runs the executor's own
+:func:`teemesh.tee.execute.select` on the selections.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import NotDiskError, SelectionError
+from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
+from ..geometry.selection import check_loop, face_sizes_uv, loop_clearance, points_in_loop, removal_keeps_simple
+from ..mesh.extrude import patch_boundary
+from ..mesh.halfedge import QuadMesh
+from ..tee.execute import Remembered
+
+__all__ = ["SHRINK", "MAX_ZOOM", "CLEARANCE", "PatchIndex", "encode_faces"]
+
+#: Fractions by which a loop's vertices are pulled from the boundary towards
+#: the centres of their selected faces before quantisation (tried in order).
+SHRINK = (0.0, 0.25, 0.4, 0.55)
+#: Most frame loops before the selecting loop of one selection.
+MAX_ZOOM = 8
+#: The clearance (:func:`teemesh.geometry.selection.loop_clearance`, in face sizes) a selecting
+#: loop should keep from every face centre: zoom goes on until a loop has it, and thinning never
+#: takes a loop below it, so that a program still selects the same faces when the geometry moves
+#: a little (a clustered codebook's records). The boundary through a disk's vertices keeps half a
+#: face size from square faces.
+CLEARANCE = 0.25
+#: A frame must place the target within this fraction of its window radius.
+_FILL = 0.92
+
+
+class PatchIndex:
+    """A remembered patch as an open :class:`QuadMesh` in (u, v), with its face centres sorted by u.
+
+    Parameters
+    ----------
+    rem : Remembered
+    """
+
+    def __init__(self, rem: Remembered):
+        self.rem = rem
+        self.mesh = QuadMesh(np.c_[rem.uv, np.zeros(len(rem.uv))], rem.F, closed=False)
+        self.sizes = face_sizes_uv(rem.uv, rem.F)
+        self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
+        self._xs = rem.uv_centres[self._by_x, 0]
+
+    def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
+        a, b = np.searchsorted(self._xs, lo[0], side="left"), np.searchsorted(self._xs, hi[0], side="right")
+        cand = self._by_x[a:b]
+        y = self.rem.uv_centres[cand, 1]
+        return np.sort(cand[(y >= lo[1]) & (y <= hi[1])])
+
+    def clearance(self, pts: np.ndarray) -> float:
+        """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
+        return loop_clearance(self.rem.uv_centres, self.sizes, pts)
+
+    def local(self, faces: np.ndarray) -> np.ndarray:
+        """Global face ids -> local rows; raises :class:`SelectionError` for faces outside the patch."""
+        faces = np.asarray(faces, dtype=np.int64)
+        rf = self.rem.faces
+        loc = np.searchsorted(rf, faces)
+        if (loc >= len(rf)).any() or not np.array_equal(rf[np.minimum(loc, len(rf) - 1)], faces):
+            raise SelectionError("not_in_patch", "faces outside the remembered patch")
+        return loc
+
+    def components(self, local: np.ndarray) -> list[np.ndarray]:
+        """Edge-connected components of the local faces ``local`` (each sorted); ``O(p log p)``."""
+        local = np.sort(local)
+        he = (4 * local[:, None] + np.arange(4)).ravel()
+        tw = self.mesh.twin[he]
+        nb = np.where(tw >= 0, tw // 4, -1)
+        pos = np.minimum(np.searchsorted(local, nb), len(local) - 1)
+        keep = (nb >= 0) & (local[pos] == nb)
+        p = len(local)
+        rows = np.repeat(np.arange(p), 4)[keep]
+        _, lab = connected_components(coo_matrix((np.ones(len(rows)), (rows, pos[keep])), shape=(p, p)),
+                                      directed=False)
+        return [local[lab == c] for c in np.unique(lab)]
+
+
+def _boundary(pi: PatchIndex, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Counter-clockwise boundary of a disk of local faces: (u, v) ``(L, 2)`` and the pull targets ``(L, 2)``."""
+    rem = pi.rem
+    try:
+        _, bnd = patch_boundary(pi.mesh, local)
+    except NotDiskError as e:
+        raise SelectionError("not_disk", f"the faces are not a disk: {e.detail}") from None
+    verts = pi.mesh.tail(bnd)
+    loop = rem.uv[verts]
+    Q = np.roll(loop, -1, axis=0)
+    if np.sum(loop[:, 0] * Q[:, 1] - Q[:, 0] * loop[:, 1]) < 0:
+        verts = np.r_[verts[:1], verts[:0:-1]]
+        loop = rem.uv[verts]
+    uniq, inv = np.unique(rem.F[local].ravel(), return_inverse=True)
+    acc = np.zeros((len(uniq), 2))
+    np.add.at(acc, inv.ravel(), np.repeat(rem.uv_centres[local], 4, axis=0))
+    at = np.searchsorted(uniq, verts)
+    return loop, acc[at] / np.bincount(inv.ravel(), minlength=len(uniq))[at, None]
+
+
+def _selects(pi: PatchIndex, pts: np.ndarray, need: np.ndarray, allowed: np.ndarray) -> np.ndarray | None:
+    """Local faces whose centre is inside the placed loop ``pts`` (sorted) if they include every
+    ``need`` face (sorted local ids) and only ``allowed`` faces (a boolean mask), else ``None``."""
+    c = pi.rem.uv_centres
+    box = pi.in_box(pts.min(axis=0), pts.max(axis=0))
+    got = box[points_in_loop(c[box], pts)]
+    if len(got) < len(need) or not allowed[got].all() or not np.isin(need, got, assume_unique=True).all():
+        return None
+    return got
+
+
+def _frame(c: np.ndarray, r: float, m: np.ndarray, rho: float):
+    """Ids of a square frame loop in the window ``(c, r)`` whose own window holds the disk ``(m, rho)``
+    within :data:`_FILL`, and that window; ``None`` when none is found."""
+    mL, rhoL = (m - c) / r, rho / r
+    ang = np.pi / 4 + np.pi / 2 * np.arange(4)
+    for grow in (0.05, 0.08, 0.12, 0.18, 0.27, 0.4):
+        R = rhoL / _FILL * 1.05 + grow
+        ids = quantize_loop(mL + R * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+        if len(ids) < 3:
+            continue
+        try:
+            check_loop(ids_to_points(ids))
+        except SelectionError:
+            continue
+        c2, r2 = window(c + r * ids_to_points(ids))
+        if np.linalg.norm(m - c2) + rho <= _FILL * r2:
+            return tuple(int(i) for i in ids), c2, r2
+    return None
+
+
+def _try(pi: PatchIndex, prefix: list, ids: tuple, need: np.ndarray, allowed: np.ndarray):
+    """The faces the selection ``prefix + [ids]`` picks if it is valid and fits ``need``/``allowed``."""
+    if len(ids) < 3:
+        return None
+    try:
+        check_loop(ids_to_points(ids))
+    except SelectionError:
+        return None
+    got = _selects(pi, zoom_points(prefix + [ids]), need, allowed)
+    if got is None:
+        return None
+    try:
+        return patch_boundary(pi.mesh, got)[0]          # select_faces' disk rule on the cached patch
+    except NotDiskError:
+        return None
+
+
+def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.ndarray, allowed: np.ndarray,
+          floor: float = 0.0):
+    """Fewer ids for the same job: drop every other id while the loop still works, then single ids
+    (first to last, one pass) whose corner triangle holds no face centre (so the selection cannot
+    change; it is checked again all the same), each time keeping a clearance of at least ``floor``;
+    returns ``(loops, faces)``."""
+    while len(ids) > 3:
+        half = _try(pi, prefix, ids[::2], need, allowed)
+        if half is None or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
+            break
+        ids, got = ids[::2], half
+    c = pi.rem.uv_centres
+    pts = zoom_points(prefix + [ids])
+    t = 0
+    while t < len(ids) and len(ids) > 3:
+        tri = pts[[t - 1, t, (t + 1) % len(ids)]]
+        box = pi.in_box(tri.min(axis=0), tri.max(axis=0))
+        cand = ids[:t] + ids[t + 1:]
+        if box.size and points_in_loop(c[box], tri).any():
+            t += 1
+            continue
+        if not removal_keeps_simple(ids_to_points(ids), t):
+            t += 1
+            continue
+        placed = zoom_points(prefix + [cand])
+        same = _selects(pi, placed, need, allowed)
+        if same is None or not np.array_equal(same, got) or pi.clearance(placed) < floor:
+            t += 1
+            continue
+        ids, pts = cand, placed
+    return tuple(prefix) + (ids,), got
+
+
+def _encode_one(pi: PatchIndex, local: np.ndarray, allowed: np.ndarray):
+    """Loops of one selection that picks ``S`` with ``local`` within ``S`` within ``allowed``; ``None`` if none."""
+    loop, pull = _boundary(pi, local)
+    return _zoom_encode(pi, loop, pull, np.sort(local), allowed)
+
+
+def _encode_centre(pi: PatchIndex, face: int, allowed: np.ndarray):
+    """One face by a small square around its centre, well inside the gap to the nearest other centre
+    (the rule selects by centres, so a face that is a long sliver in (u, v) is still reachable)."""
+    c = pi.rem.uv_centres
+    d = np.linalg.norm(c - c[face], axis=1)
+    d[face] = np.inf
+    rho = 0.3 * float(d.min()) if len(c) > 1 else 0.5
+    square = c[face] + rho * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
+    return _zoom_encode(pi, square, np.repeat(c[face][None], 4, axis=0), np.array([face]), allowed)
+
+
+def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.ndarray, allowed: np.ndarray):
+    """:func:`_encode_one` for a target loop ``loop (L, 2)`` in (u, v), with pull targets ``pull``."""
+    m = (loop.min(axis=0) + loop.max(axis=0)) / 2.0
+    rho = float(np.linalg.norm(loop - m, axis=1).max())
+    prefix: list[tuple[int, ...]] = []
+    c, r = np.zeros(2), 1.0
+    best = None                                      # (clearance, frames, ids, faces) of the best exact loop
+    for _ in range(MAX_ZOOM + 1):
+        for t in SHRINK:
+            ids = tuple(int(i) for i in quantize_loop(((1 - t) * loop + t * pull - c) / r))
+            got = _try(pi, prefix, ids, need, allowed)
+            if got is not None:
+                x = pi.clearance(zoom_points(prefix + [ids]))
+                if best is None or x > best[0]:
+                    best = (x, list(prefix), ids, got)
+        if best is not None and best[0] >= CLEARANCE:
+            break
+        fr = _frame(c, r, m, rho)
+        if fr is None or fr[2] > 0.7 * r:            # the target fills its window: zooming cannot help
+            break
+        prefix.append(fr[0])
+        c, r = fr[1], fr[2]
+    if best is None:
+        return None
+    x, prefix, ids, got = best
+    return _thin(pi, prefix, ids, got, need, allowed, floor=min(CLEARANCE, x))
+
+
+def encode_faces(pi: PatchIndex, faces: np.ndarray) -> list[tuple[tuple[tuple[int, ...], ...], np.ndarray]]:
+    """Selections on one remembered patch whose union is exactly ``faces``.
+
+    Parameters
+    ----------
+    pi : PatchIndex
+        The remembered patch.
+    faces : (q,) int64
+        Global face ids, sorted, all in the patch.
+
+    Returns
+    -------
+    list of (loops, selected)
+        ``loops``: the id loops of one ``gp`` selection (frames first);
+        ``selected``: the global faces it picks, sorted. The first entry's
+        selection covers the first piece tried (the whole set when one
+        selection suffices).
+
+    Raises
+    ------
+    SelectionError
+        When a single face cannot be selected (the map folds there).
+    """
+    local = pi.local(faces)
+    allowed = np.zeros(len(pi.rem.F), dtype=bool)
+    allowed[local] = True
+    covered = np.zeros_like(allowed)
+    out = []
+    todo = [np.sort(local)]
+    while todo:
+        piece = todo.pop(0)
+        if covered[piece].all():
+            continue
+        res = None
+        try:
+            res = _encode_one(pi, piece, allowed)
+        except SelectionError:
+            if len(piece) == 1:
+                raise
+        if res is None and len(piece) == 1:
+            res = _encode_centre(pi, int(piece[0]), allowed)
+        if res is not None:
+            loops, got = res
+            covered[got] = True
+            out.append((loops, pi.rem.faces[got]))
+            continue
+        if len(piece) == 1:
+            raise SelectionError("not_recoverable", f"face {int(pi.rem.faces[piece[0]])} cannot be selected "
+                                 f"even with {MAX_ZOOM} zoom loops", where={"faces": [int(pi.rem.faces[piece[0]])]})
+        cen = pi.rem.uv_centres[piece]
+        axis = int(np.argmax(np.ptp(cen, axis=0)))
+        order = np.argsort(cen[:, axis], kind="stable")
+        half = len(piece) // 2
+        parts = []
+        for part in (piece[order[:half]], piece[order[half:]]):
+            parts.extend(pi.components(part))
+        todo = parts + todo
+    return out

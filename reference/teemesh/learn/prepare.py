@@ -1,0 +1,250 @@
+"""Programs to token files, nanoGPT style (``teemesh prepare``).
+
+Input: a programs folder in the codebook layout (``CB.programs/``):
+``index.json = {"codebook": "sha256:...", "k": K, "programs": [{"name", "split",
+"files": [...]}]}`` and the ``.tee`` files it lists (every topological order of
+a mesh is one more sample: the paper's augmentation). Output folder ``PREP/``:
+
+- ``train.bin``, ``val.bin``: every sample of the split (BOS, body tokens, EOS;
+  :func:`~teemesh.learn.tokenizer.encode_sample`) concatenated, as raw
+  little-endian ``uint16`` (``uint32`` when the vocabulary needs it), readable
+  with ``np.memmap(path, dtype=meta["dtype"], mode="r")``;
+- ``meta.json``: see :func:`prepare`;
+- ``tokenizer/``: the tokenizer (``save_pretrained``).
+
+Programs of the ``test`` split are held out: counted, never tokenised.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from ..progress import progress
+from . import LearnError
+from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
+
+__all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "load_split", "load_prepared"]
+
+FORMAT = "teemesh.prepare/1"
+#: Splits written to token files (``test`` is held out).
+SPLITS = ("train", "val")
+_CHECKSUM = re.compile(r"^sha256:[0-9a-f]{64}$")
+_HEADER_KEYS = ("%TEE", "%codebook", "%seed")
+
+
+def read_programs(programs_dir) -> tuple[dict, list[dict]]:
+    """Read ``index.json`` and every program it lists.
+
+    Parameters
+    ----------
+    programs_dir : path-like
+        A folder in the codebook's ``CB.programs/`` layout.
+
+    Returns
+    -------
+    index : dict
+        ``index.json`` as read.
+    programs : list of dict
+        One per file, in index order: ``{"name", "split", "file", "header", "body"}``;
+        ``header`` is the program's directive lines joined by ``\\n``.
+
+    Raises
+    ------
+    LearnError
+        Missing or malformed ``index.json``, a listed file that is missing,
+        or a header whose ``%codebook`` disagrees with the index.
+    """
+    root = Path(programs_dir)
+    index_path = root / "index.json"
+    hint = "give the programs folder written by `teemesh codebook build` (CB.programs/ with index.json)"
+    if not index_path.is_file():
+        raise LearnError(f"{root}: no index.json", hint=hint)
+    try:
+        index = json.loads(index_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise LearnError(f"{index_path}: unreadable: {e}", hint=hint) from None
+    if not (isinstance(index, dict) and isinstance(index.get("programs"), list)
+            and isinstance(index.get("codebook"), str) and _CHECKSUM.match(index["codebook"])
+            and isinstance(index.get("k"), int) and index["k"] >= 1):
+        raise LearnError(f"{index_path}: expected {{\"codebook\": \"sha256:<64 hex>\", \"k\": K >= 1, "
+                         "\"programs\": [...]}", hint=hint)
+    out = []
+    for entry in index["programs"]:
+        if not (isinstance(entry, dict) and isinstance(entry.get("name"), str)
+                and entry.get("split") in ("train", "val", "test") and isinstance(entry.get("files"), list)
+                and all(isinstance(f, str) for f in entry["files"])):
+            raise LearnError(f"{index_path}: bad program entry {entry!r}",
+                             hint="each needs \"name\", \"split\" (train|val|test) and \"files\" (a list)")
+        for name in entry["files"]:
+            path = root / name
+            try:
+                text = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as e:
+                raise LearnError(f"{path}: unreadable: {e}", hint="run `teemesh codebook build` again") from None
+            header = [ln.split("#")[0].strip() for ln in text.splitlines() if ln.lstrip().startswith("%")]
+            cb = [ln.split() for ln in header if ln.startswith("%codebook")]
+            if cb and (len(cb[0]) != 3 or cb[0][1] != index["codebook"] or cb[0][2] != str(index["k"])):
+                raise LearnError(f"{path}: %codebook disagrees with index.json ({index['codebook']} {index['k']})",
+                                 hint="the programs folder mixes codebooks; rebuild it")
+            out.append({"name": entry["name"], "split": entry["split"], "file": name,
+                        "header": "\n".join(header), "body": body_text(text)})
+    return index, out
+
+
+def _tokenizer_for(kind: str, base_model, k: int, programs: list[dict]):
+    if base_model is not None:
+        from .model import load_base_tokenizer
+
+        return load_base_tokenizer(base_model), "base"
+    if kind == "digit":
+        return make_tokenizer("digit"), "digit"
+    if kind == "word":
+        max_e = max((sum(w.startswith("E") for w in p["body"].split()) for p in programs), default=1)
+        return make_tokenizer("word", words=word_vocabulary(k, max(max_e, 1))), "word"
+    raise LearnError(f"unknown tokenizer {kind!r}", hint="use --tokenizer digit or --tokenizer word")
+
+
+def _sha256(data: bytes) -> str:
+    return "sha256:" + hashlib.sha256(data).hexdigest()
+
+
+def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, force: bool = False) -> dict:
+    """Tokenise a programs folder into ``out/{train.bin, val.bin, meta.json, tokenizer/}``.
+
+    Parameters
+    ----------
+    programs_dir : path-like
+        ``CB.programs/`` (see :func:`read_programs`).
+    out : path-like
+        Output folder; created. An existing non-empty folder is refused
+        unless ``force``.
+    tokenizer : {"digit", "word"}
+        TEE tokenizer kind (ignored with ``base_model``).
+    base_model : path-like, optional
+        A local checkpoint folder or ``.gguf`` file whose own tokenizer is used
+        (``meta["tokenizer"] == "base"``).
+    force : bool
+
+    Returns
+    -------
+    dict
+        The ``meta.json`` object: ``format``, ``tokenizer`` (digit|word|base),
+        ``base_model`` (absolute path or null), ``vocab_size``, ``dtype``,
+        ``bos_token_id``, ``eos_token_id``, ``pad_token_id``, ``codebook``,
+        ``k``, ``header`` (the directive lines shared by the programs, to
+        rebuild a generated program), ``max_sample_tokens``, ``source``,
+        ``index_sha256`` and ``splits`` = ``{split: {"meshes", "samples",
+        "words", "tokens", "sha256"}}`` (``words``: TEE words plus one EOS per
+        sample; ``tokens``/``sha256`` of the ``.bin``; the ``test`` split only
+        counts meshes, samples and words).
+
+    Raises
+    ------
+    LearnError
+        Bad input (see :func:`read_programs`), no training program, a word
+        the tokenizer does not know, differing headers, or an existing ``out``.
+    """
+    from ..mesh.io import atomic_write
+
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
+        raise LearnError(f"{out} exists", hint="pass --force to overwrite it, or choose another --out")
+    index, programs = read_programs(programs_dir)
+    if not any(p["split"] == "train" for p in programs):
+        raise LearnError(f"{programs_dir}: no program in the train split",
+                         hint="the dataset's split_fractions must give train some meshes")
+    headers = {p["header"] for p in programs}
+    if len(headers) > 1:
+        raise LearnError(f"{programs_dir}: programs have {len(headers)} different headers",
+                         hint="one programs folder must share one codebook and one seed")
+    tok, kind = _tokenizer_for(tokenizer, base_model, index["k"], programs)
+    vocab_size = len(tok)
+    dtype = np.uint16 if vocab_size <= 65536 else np.uint32
+    unk = tok.unk_token_id if kind != "base" else None
+    streams = {s: [] for s in SPLITS}
+    stats = {s: {"meshes": set(), "samples": 0, "words": 0} for s in (*SPLITS, "test")}
+    longest = 0
+    for p in progress(programs, desc="prepare", unit="program"):
+        st = stats[p["split"]]
+        st["meshes"].add(p["name"])
+        st["samples"] += 1
+        st["words"] += len(p["body"].split()) + 1
+        if p["split"] == "test":
+            continue
+        ids = encode_sample(tok, p["body"])
+        if unk is not None and unk in ids:
+            bad = [w for w in p["body"].split() if unk in tok.encode(w, add_special_tokens=False)]
+            raise LearnError(f"{p['file']}: word {bad[0]!r} is not in the {kind} vocabulary",
+                             hint="the program is not valid TEE for this codebook; check it with tee-check")
+        longest = max(longest, len(ids))
+        streams[p["split"]].append(np.asarray(ids, dtype=dtype))
+    out.mkdir(parents=True, exist_ok=True)
+    splits = {}
+    for s in (*SPLITS, "test"):
+        entry = {k: (len(v) if k == "meshes" else v) for k, v in stats[s].items()}
+        if s in streams:
+            arr = np.concatenate(streams[s]) if streams[s] else np.zeros(0, dtype=dtype)
+            data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
+            atomic_write(out / f"{s}.bin", data, overwrite=True)
+            entry.update(tokens=int(arr.size), sha256=_sha256(data))
+        splits[s] = entry
+    if (out / "tokenizer").is_dir():  # no stale files of another tokenizer
+        shutil.rmtree(out / "tokenizer")
+    tok.save_pretrained(str(out / "tokenizer"))
+    bos, eos = sample_markers(tok)
+    meta = {
+        "format": FORMAT, "tokenizer": kind,
+        "base_model": None if base_model is None else os.path.abspath(base_model),
+        "vocab_size": vocab_size, "dtype": np.dtype(dtype).name,
+        "bos_token_id": int(bos), "eos_token_id": int(eos),
+        "pad_token_id": None if tok.pad_token_id is None else int(tok.pad_token_id),
+        "codebook": index["codebook"], "k": index["k"], "header": headers.pop(),
+        "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
+        "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
+    }
+    atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=True)
+    return meta
+
+
+def load_prepared(prep_dir) -> dict:
+    """``meta.json`` of a prepared folder, checked.
+
+    Raises
+    ------
+    LearnError
+        Not a folder written by :func:`prepare`.
+    """
+    path = Path(prep_dir) / "meta.json"
+    hint = "give the folder written by `teemesh prepare`"
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise LearnError(f"{path}: unreadable: {e}", hint=hint) from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise LearnError(f"{path}: not a {FORMAT} meta.json", hint=hint)
+    return meta
+
+
+def load_split(prep_dir, split: str, meta: dict | None = None) -> np.ndarray:
+    """The token stream of one split, memory-mapped.
+
+    Returns
+    -------
+    (n,) uint16 or uint32
+        Read-only (an empty array for an empty split).
+    """
+    meta = load_prepared(prep_dir) if meta is None else meta
+    path = Path(prep_dir) / f"{split}.bin"
+    dtype = np.dtype(meta["dtype"]).newbyteorder("<")
+    if not path.is_file():
+        raise LearnError(f"{path}: missing", hint="run `teemesh prepare` again")
+    if path.stat().st_size == 0:
+        return np.zeros(0, dtype=dtype)
+    return np.memmap(path, dtype=dtype, mode="r")

@@ -1,0 +1,447 @@
+"""Training a causal language model on TEE token files (``teemesh train``).
+
+One readable loop in the manner of nanoGPT's ``train.py``: random windows of
+``block_size`` tokens from ``PREP/train.bin`` (window offsets drawn for step
+``s`` from ``numpy.random.default_rng([seed, s, process])``, so the data
+order is fixed by the seed and a resumed run sees the same batches), AdamW
+with linear warm-up and cosine decay, gradient clipping, a validation loss
+every ``eval_interval`` steps.
+
+The model is a small ``LlamaForCausalLM`` built from a ``LlamaConfig`` by
+default, or a local base model (``base_model``: full fine-tuning, or LoRA
+through ``peft`` with ``lora``). The loop runs through ``accelerate``'s
+``Accelerator``: plain ``python`` / ``teemesh train`` uses one device (the
+GPU when there is one, else the CPU); ``accelerate launch -m teemesh train ...``
+runs data-parallel on several GPUs unchanged (each process draws its own
+windows; the main process logs, checkpoints and saves).
+
+Checkpoints (``MODEL/checkpoint.pt``: model and optimizer state, step,
+history, config) are written every ``checkpoint_interval`` steps to a temp
+file that replaces the old one atomically; ``resume`` continues from it
+after a kill, losing at most the current interval, and reproduces the
+uninterrupted run. The result, in ``MODEL/``: ``save_pretrained`` weights and
+config (loadable by ``AutoModelForCausalLM.from_pretrained``), the tokenizer,
+``teemesh.json`` (see :func:`train`), ``history.json`` and ``loss.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..progress import progress
+from . import LearnError
+from .prepare import load_prepared, load_split
+
+__all__ = ["MODEL_FORMAT", "TrainConfig", "add_arguments", "config_from_args", "train", "model_size"]
+
+MODEL_FORMAT = "teemesh.model/1"
+_CHECKPOINT = "checkpoint.pt"
+# fields that may differ between an interrupted run and its resumption
+_RUNTIME_FIELDS = {"resume", "force", "threads", "quiet"}
+
+
+def _opt(default, help: str):
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass
+class TrainConfig:
+    """Settings of one training run (every field is a ``teemesh train`` flag, ``_`` -> ``-``).
+
+    The default model (``hidden_size=128``, 4 layers, 4 heads, MLP 256:
+    about 0.66M parameters with the digit tokenizer) trains to a useful TEE
+    generator in a few minutes on 2 CPU cores.
+    """
+
+    prep: str = _opt("", "folder written by `teemesh prepare`")
+    out: str = _opt("", "output model folder")
+    base_model: str | None = _opt(None, "local checkpoint folder or .gguf file to fine-tune "
+                                        "(default: the one `teemesh prepare --base-model` used)")
+    lora: bool = _opt(False, "fine-tune the base model with LoRA adapters (needs peft), merged at the end")
+    lora_r: int = _opt(8, "LoRA rank")
+    hidden_size: int = _opt(128, "small Llama: hidden size")
+    layers: int = _opt(4, "small Llama: decoder layers")
+    heads: int = _opt(4, "small Llama: attention heads")
+    intermediate_size: int = _opt(256, "small Llama: MLP size")
+    block_size: int = _opt(1024, "tokens per training window (the model's context length)")
+    batch_size: int = _opt(4, "windows per step (per process)")
+    steps: int = _opt(150, "optimiser steps")
+    lr: float = _opt(3e-3, "peak learning rate (use about 1e-4 for a pretrained base model)")
+    min_lr: float = _opt(3e-4, "learning rate at the end of the cosine decay")
+    warmup: int = _opt(20, "linear warm-up steps")
+    weight_decay: float = _opt(0.1, "AdamW weight decay of the matrices")
+    grad_clip: float = _opt(1.0, "clip the gradient norm to this (0: off)")
+    eval_interval: int = _opt(25, "steps between validation losses")
+    eval_windows: int = _opt(32, "most validation windows per evaluation")
+    checkpoint_interval: int = _opt(25, "steps between checkpoints (0: none)")
+    seed: int = _opt(0, "seed of the initial weights and of the data order")
+    threads: int | None = _opt(None, "torch threads (default: the CPU cores this process may use)")
+    mixed_precision: str = _opt("no", "accelerate mixed precision on GPUs: no, fp16 or bf16")
+    resume: bool = _opt(False, "continue from MODEL/checkpoint.pt after an interruption")
+    force: bool = _opt(False, "start over in an existing MODEL folder")
+    quiet: bool = _opt(False, "print nothing but errors")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add one flag per :class:`TrainConfig` field (``prep`` positional, ``--out`` required)."""
+    parser.add_argument("prep", metavar="PREP", help=fields(TrainConfig)[0].metadata["help"])
+    parser.add_argument("--out", required=True, metavar="MODEL", help=fields(TrainConfig)[1].metadata["help"])
+    for f in fields(TrainConfig)[2:]:
+        flag = "--" + f.name.replace("_", "-")
+        text = f.metadata["help"]
+        if f.type == "bool":
+            parser.add_argument(flag, action="store_true", help=text)
+        elif f.name in ("base_model", "threads"):
+            parser.add_argument(flag, type=int if f.name == "threads" else str, default=None,
+                                metavar="PATH" if f.name == "base_model" else "N", help=text)
+        elif f.name == "mixed_precision":
+            parser.add_argument(flag, choices=("no", "fp16", "bf16"), default=f.default, help=text)
+        else:
+            kind = {"int": int, "float": float}[f.type]
+            parser.add_argument(flag, type=kind, default=f.default, metavar="N" if kind is int else "X",
+                                help=f"{text} (default %(default)s)")
+
+
+def config_from_args(args) -> TrainConfig:
+    """The :class:`TrainConfig` of parsed ``teemesh train`` arguments."""
+    return TrainConfig(**{f.name: getattr(args, f.name) for f in fields(TrainConfig)})
+
+
+def _check(cfg: TrainConfig) -> None:
+    positive = ("hidden_size", "layers", "heads", "intermediate_size", "block_size", "batch_size", "steps",
+                "eval_interval", "eval_windows", "lora_r")
+    for name in positive:
+        if getattr(cfg, name) < 1:
+            raise LearnError(f"--{name.replace('_', '-')} must be at least 1, got {getattr(cfg, name)}",
+                             hint="see teemesh train --help")
+    for name in ("warmup", "checkpoint_interval"):
+        if getattr(cfg, name) < 0:
+            raise LearnError(f"--{name.replace('_', '-')} must not be negative", hint="see teemesh train --help")
+    if cfg.hidden_size % (2 * cfg.heads):
+        raise LearnError(f"--hidden-size {cfg.hidden_size} is not a multiple of 2 x --heads {cfg.heads} "
+                         "(rotary embeddings need an even head size)", hint="e.g. --hidden-size 128 --heads 4")
+    if not (cfg.lr > 0 and 0 <= cfg.min_lr <= cfg.lr):
+        raise LearnError("need 0 <= --min-lr <= --lr and --lr > 0", hint="e.g. --lr 3e-3 --min-lr 3e-4")
+    if cfg.lora and cfg.base_model is None:
+        raise LearnError("--lora fine-tunes a base model", hint="pass --base-model PATH (or prepare with it)")
+
+
+def _lr(cfg: TrainConfig, step: int) -> float:
+    """Learning rate of step ``step`` (0-based): linear warm-up, then cosine to ``min_lr``."""
+    if step < cfg.warmup:
+        return cfg.lr * (step + 1) / cfg.warmup
+    t = (step - cfg.warmup) / max(1, cfg.steps - cfg.warmup)
+    return cfg.min_lr + 0.5 * (cfg.lr - cfg.min_lr) * (1.0 + math.cos(math.pi * min(1.0, t)))
+
+
+def _windows(data: np.ndarray, length: int, batch: int, seed: int, step: int, process: int) -> np.ndarray:
+    """``(batch, length) int64``: windows at offsets drawn for this step."""
+    rng = np.random.default_rng([seed, step, process])
+    starts = rng.integers(0, data.size - length + 1, size=batch)
+    return np.stack([np.asarray(data[s:s + length], dtype=np.int64) for s in starts])
+
+
+def _val_windows(data: np.ndarray, length: int, most: int) -> np.ndarray:
+    """``(w, length) int64``: the first ``most`` non-overlapping windows of the validation stream."""
+    w = min(most, data.size // length) if length else 0
+    return np.asarray(data[:w * length], dtype=np.int64).reshape(w, length)
+
+
+def model_size(model) -> int:
+    """Number of parameters."""
+    return int(sum(p.numel() for p in model.parameters()))
+
+
+def _build_model(cfg: TrainConfig, meta: dict):
+    """``(model, base)``: a fresh small Llama, or the base model (LoRA-wrapped with ``cfg.lora``)."""
+    import torch
+    from transformers import LlamaConfig, LlamaForCausalLM
+
+    torch.manual_seed(cfg.seed)
+    if cfg.base_model is None:
+        config = LlamaConfig(
+            vocab_size=meta["vocab_size"], hidden_size=cfg.hidden_size, intermediate_size=cfg.intermediate_size,
+            num_hidden_layers=cfg.layers, num_attention_heads=cfg.heads, num_key_value_heads=cfg.heads,
+            max_position_embeddings=cfg.block_size, bos_token_id=meta["bos_token_id"],
+            eos_token_id=meta["eos_token_id"], pad_token_id=meta["pad_token_id"], tie_word_embeddings=True)
+        return LlamaForCausalLM(config), None
+    from .model import load_base_model
+
+    model = load_base_model(cfg.base_model)
+    rows = model.get_input_embeddings().num_embeddings
+    if rows < meta["vocab_size"]:
+        raise LearnError(f"{cfg.base_model}: {rows} token embeddings, but {cfg.prep} has a vocabulary of "
+                         f"{meta['vocab_size']}", hint="prepare with --base-model set to this same model")
+    if cfg.lora:
+        try:
+            from peft import LoraConfig, get_peft_model
+        except ImportError:
+            raise LearnError("--lora needs peft", hint="pip install peft, or drop --lora for full fine-tuning") from None
+        model = get_peft_model(model, LoraConfig(r=cfg.lora_r, lora_alpha=2 * cfg.lora_r, lora_dropout=0.0,
+                                                 target_modules=["q_proj", "k_proj", "v_proj", "o_proj"],
+                                                 task_type="CAUSAL_LM"))
+    return model, cfg.base_model
+
+
+def _atomic_torch_save(obj, path: Path) -> None:
+    import torch
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _comparable(cfg: dict) -> dict:
+    return {k: v for k, v in cfg.items() if k not in _RUNTIME_FIELDS}
+
+
+def _evaluate(model, val: np.ndarray, batch: int, device) -> float | None:
+    """Mean token NLL (nats) over the validation windows, or None without any."""
+    import torch
+
+    if len(val) == 0:
+        return None
+    model.eval()
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for i in range(0, len(val), batch):
+            x = torch.from_numpy(val[i:i + batch]).to(device)
+            loss = model(input_ids=x, labels=x).loss
+            n = x.shape[0] * (x.shape[1] - 1)
+            total += float(loss) * n
+            count += n
+    model.train()
+    return total / count
+
+
+def _plot_losses(history: dict, path: Path) -> bool:
+    """Write the loss curve PNG; False when matplotlib is missing."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    from ..mesh.io import atomic_write
+    import io
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    ax.plot(history["step"], history["train_loss"], lw=0.8, label="train")
+    if history["val_step"]:
+        ax.plot(history["val_step"], history["val_loss"], "o-", label="validation")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss (nats / token)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    atomic_write(path, buf.getvalue(), overwrite=True)
+    return True
+
+
+def _save_final(model, tokenizer, out: Path, info: dict, history: dict) -> None:
+    """save_pretrained into a temp folder, then move each file into ``out`` (atomic per file)."""
+    from ..mesh.io import atomic_write
+
+    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".final-"))
+    try:
+        model.save_pretrained(str(tmp))
+        tokenizer.save_pretrained(str(tmp))
+        for p in sorted(tmp.iterdir()):
+            os.chmod(p, 0o644)
+            os.replace(p, out / p.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    atomic_write(out / "history.json", (json.dumps(history) + "\n").encode(), overwrite=True)
+    atomic_write(out / "teemesh.json", (json.dumps(info, indent=1, sort_keys=True) + "\n").encode(),
+                 overwrite=True)
+
+
+def _prepare_out(cfg: TrainConfig) -> Path:
+    out = Path(cfg.out)
+    if out.exists() and not out.is_dir():
+        raise LearnError(f"{out} exists and is not a folder", hint="choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not (cfg.force or cfg.resume):
+        raise LearnError(f"{out} exists", hint="pass --resume to continue its run, or --force to start over")
+    if cfg.resume and not (out / _CHECKPOINT).exists() and (out / "teemesh.json").exists():
+        raise LearnError(f"{out}: its training finished already (no checkpoint to resume)",
+                         hint="pass --force instead of --resume to train it again")
+    if cfg.force and not cfg.resume and (out / _CHECKPOINT).exists():
+        (out / _CHECKPOINT).unlink()
+    return out
+
+
+def train(cfg: TrainConfig, *, on_step=None) -> dict:
+    """Train (or fine-tune) a causal LM on a prepared folder and save it in ``cfg.out``.
+
+    Parameters
+    ----------
+    cfg : TrainConfig
+    on_step : callable, optional
+        Called as ``on_step(step, loss)`` after each optimiser step (1-based
+        ``step``), after any checkpoint of that step; tests raise from it to
+        simulate a kill.
+
+    Returns
+    -------
+    dict
+        The ``MODEL/teemesh.json`` object: ``format``, ``codebook``, ``k``,
+        ``tokenizer`` (digit|word|base), ``header``, ``max_length`` (context
+        length), ``max_sample_tokens``, ``bos_token_id``, ``eos_token_id``,
+        ``pad_token_id``, ``base_model``, ``lora``, ``parameters``, ``steps``,
+        ``train_loss`` (mean of the last 10 steps), ``val_loss`` (nats/token,
+        null without a validation split), ``val_nats_per_word``,
+        ``tokens_per_second`` (training), ``seconds``, ``device``,
+        ``resumed_from`` (step or null) and ``config``.
+
+    Raises
+    ------
+    LearnError
+        Bad settings, an unusable prepared folder or base model, an existing
+        ``out`` without ``force``/``resume``, or a checkpoint written with
+        other settings.
+    """
+    import torch
+    from accelerate import Accelerator
+    from transformers import AutoTokenizer
+    from transformers.utils import logging as hf_logging
+
+    from ..progress import enabled
+
+    if not enabled():
+        hf_logging.disable_progress_bar()
+    meta = load_prepared(cfg.prep)
+    if cfg.base_model is None and meta["tokenizer"] == "base":
+        cfg = dataclasses.replace(cfg, base_model=meta["base_model"])
+    elif cfg.base_model is not None:
+        cfg = dataclasses.replace(cfg, base_model=os.path.abspath(cfg.base_model))
+    if cfg.base_model is not None and meta["tokenizer"] != "base":
+        raise LearnError(f"{cfg.prep} was prepared with the {meta['tokenizer']} tokenizer, not the base model's",
+                         hint="run `teemesh prepare ... --base-model PATH` for fine-tuning")
+    _check(cfg)
+    out = _prepare_out(cfg)
+    torch.set_num_threads(cfg.threads or len(os.sched_getaffinity(0)))
+    train_data = load_split(cfg.prep, "train", meta)
+    val_data = load_split(cfg.prep, "val", meta)
+    if train_data.size < 2:
+        raise LearnError(f"{cfg.prep}: the train split has {train_data.size} tokens", hint="prepare more programs")
+    length = min(cfg.block_size, int(train_data.size))
+    val = _val_windows(val_data, min(length, int(val_data.size)), cfg.eval_windows)
+    tokenizer = AutoTokenizer.from_pretrained(str(Path(cfg.prep) / "tokenizer"), local_files_only=True)
+
+    accelerator = Accelerator(mixed_precision=cfg.mixed_precision)
+    main = accelerator.is_main_process
+    model, base = _build_model(cfg, meta)
+    n_params = model_size(model)
+    decay = [p for p in model.parameters() if p.requires_grad and p.dim() >= 2]
+    no_decay = [p for p in model.parameters() if p.requires_grad and p.dim() < 2]
+    optimizer = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
+                                   {"params": no_decay, "weight_decay": 0.0}], lr=cfg.lr, betas=(0.9, 0.95))
+    model, optimizer = accelerator.prepare(model, optimizer)
+    history = {"step": [], "train_loss": [], "val_step": [], "val_loss": []}
+    start, resumed_from = 0, None
+    ckpt_path = out / _CHECKPOINT
+    if cfg.resume and ckpt_path.exists():
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        mine, theirs = _comparable(dataclasses.asdict(cfg)), _comparable(state["config"])
+        diff = sorted(k for k in mine if mine[k] != theirs.get(k))
+        if diff:
+            raise LearnError(f"{ckpt_path} was written with other settings: "
+                             + ", ".join(f"{k} {theirs.get(k)!r} -> {mine[k]!r}" for k in diff),
+                             hint="resume with the same flags, or --force to start over")
+        accelerator.unwrap_model(model).load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        start = resumed_from = int(state["step"])
+        history = state["history"]
+    elif cfg.resume and main and not cfg.quiet:
+        print(f"{out}: no checkpoint yet, starting from step 0", file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+
+    model.train()
+    device = accelerator.device
+    seconds, tokens = 0.0, 0
+    bar = progress(total=cfg.steps, desc="train", unit="step")
+    bar.update(start)
+    for step in range(start, cfg.steps):
+        t0 = time.perf_counter()
+        for group in optimizer.param_groups:
+            group["lr"] = _lr(cfg, step)
+        x = torch.from_numpy(_windows(train_data, length, cfg.batch_size, cfg.seed, step,
+                                      accelerator.process_index)).to(device)
+        loss = model(input_ids=x, labels=x).loss
+        accelerator.backward(loss)
+        if cfg.grad_clip > 0:
+            accelerator.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+        value = float(loss.detach())
+        seconds += time.perf_counter() - t0
+        tokens += x.numel() * accelerator.num_processes
+        done = step + 1
+        history["step"].append(done)
+        history["train_loss"].append(value)
+        if done % cfg.eval_interval == 0 or done == cfg.steps:
+            v = _evaluate(model, val, cfg.batch_size, device)
+            if v is not None:
+                history["val_step"].append(done)
+                history["val_loss"].append(v)
+        bar.update(1)
+        bar.set_postfix(loss=f"{value:.3f}", val=f"{history['val_loss'][-1]:.3f}" if history["val_loss"] else "-")
+        if cfg.checkpoint_interval and done % cfg.checkpoint_interval == 0 and done < cfg.steps:
+            accelerator.wait_for_everyone()
+            if main:
+                _atomic_torch_save({"model": accelerator.unwrap_model(model).state_dict(),
+                                    "optimizer": optimizer.state_dict(), "step": done, "history": history,
+                                    "config": dataclasses.asdict(cfg)}, ckpt_path)
+        if on_step is not None:
+            on_step(done, value)
+    bar.close()
+    accelerator.wait_for_everyone()
+    final = accelerator.unwrap_model(model)
+    if cfg.lora:
+        final = final.merge_and_unload()
+    tail = history["train_loss"][-10:]
+    val_loss = history["val_loss"][-1] if history["val_loss"] else None
+    words = meta["splits"]["val"].get("words")
+    info = {
+        "format": MODEL_FORMAT, "codebook": meta["codebook"], "k": meta["k"], "tokenizer": meta["tokenizer"],
+        "header": meta["header"], "max_length": length, "max_sample_tokens": meta["max_sample_tokens"],
+        "bos_token_id": meta["bos_token_id"], "eos_token_id": meta["eos_token_id"],
+        "pad_token_id": meta["pad_token_id"], "base_model": base, "lora": cfg.lora, "parameters": n_params,
+        "steps": cfg.steps, "train_loss": float(np.mean(tail)) if tail else None, "val_loss": val_loss,
+        "val_nats_per_word": (None if val_loss is None or not words
+                              else val_loss * meta["splits"]["val"]["tokens"] / words),
+        "tokens_per_second": tokens / seconds if seconds else None, "seconds": seconds,
+        "device": str(device), "resumed_from": resumed_from, "config": dataclasses.asdict(cfg),
+    }
+    if main:
+        final.generation_config.bos_token_id = meta["bos_token_id"]
+        final.generation_config.eos_token_id = meta["eos_token_id"]
+        final.generation_config.pad_token_id = meta["pad_token_id"] if meta["pad_token_id"] is not None \
+            else meta["eos_token_id"]
+        _save_final(final, tokenizer, out, info, history)
+        _plot_losses(history, out / "loss.png")
+        if ckpt_path.exists():
+            ckpt_path.unlink()
+    return info
