@@ -108,19 +108,29 @@ class Collapse:
         return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
 
 
+def _try_collapse(mesh: QuadMesh, leaf, why: list[str]):
+    """Collapse ``leaf`` keeping the side opposite its base patch: ``(CollapseResult, base faces, tag)``,
+    or ``None`` with the reason appended to ``why`` when the result is not manifold or the base no disk."""
+    keep = "a" if leaf.side == "b" else "b"
+    tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
+    try:
+        col = collapse(mesh, leaf.loop, keep=keep)
+        base = col.face_map[leaf.faces]
+        patch_boundary(col.mesh, base)
+    except (CollapseError, NotDiskError, InvalidMeshError) as e:
+        why.append(f"{tag}: {getattr(e, 'message', e)}")
+        return None
+    return col, base, tag
+
+
 def _valid_collapses(mesh: QuadMesh, why: list[str]):
     """Collapses of the leaves of :func:`leaf_loops`, in its order, that leave a manifold mesh and a
     disk base patch (the non-FEQ search); rejected leaves are described in ``why``."""
     for leaf in leaf_loops(mesh):
-        keep = "a" if leaf.side == "b" else "b"
-        tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
-        try:
-            col = collapse(mesh, leaf.loop, keep=keep)
-            base = col.face_map[leaf.faces]
-            patch_boundary(col.mesh, base)
-        except (CollapseError, NotDiskError, InvalidMeshError) as e:
-            why.append(f"{tag}: {getattr(e, 'message', e)}")
+        tried = _try_collapse(mesh, leaf, why)
+        if tried is None:
             continue
+        col, base, _ = tried
         yield Collapse(mesh, col.mesh, leaf.loop, leaf.side, leaf.faces, col.vertex_map, col.face_map,
                        np.sort(base), leaf.area)
 
@@ -230,15 +240,10 @@ def _incremental_collapses(state: _State, book: LoopBook, why: list[str]):
     mesh = state.mesh
     leaves, _ = _leaves(state, book)
     for leaf in leaves:
-        keep = "a" if leaf.side == "b" else "b"
-        tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
-        try:
-            col = collapse(mesh, leaf.loop, keep=keep)
-            base = col.face_map[leaf.faces]
-            patch_boundary(col.mesh, base)
-        except (CollapseError, NotDiskError, InvalidMeshError) as e:
-            why.append(f"{tag}: {getattr(e, 'message', e)}")
+        tried = _try_collapse(mesh, leaf, why)
+        if tried is None:
             continue
+        col, base, tag = tried
         nxt = _after(state, book, _Collapsed(col.mesh, col.face_map, leaf.loop.faces, leaf.loop.id))
         if not is_pillow(col.mesh):
             sa = nxt.loops(book).self_adjacent()

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 from . import LearnError
@@ -163,10 +166,6 @@ def gguf_to_checkpoint(gguf_path, out, *, force: bool = False) -> Path:
     LearnError
         Unloadable file, or ``out`` exists without ``force``.
     """
-    import os
-    import shutil
-    import tempfile
-
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
         raise LearnError(f"{out} exists", hint="pass force=True to overwrite it")
@@ -176,7 +175,14 @@ def gguf_to_checkpoint(gguf_path, out, *, force: bool = False) -> Path:
     model = load_base_model(gguf_path)
     tokenizer = load_base_tokenizer(gguf_path)
     out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".convert-"))
+    save_pretrained_atomic(model, tokenizer, out)
+    return out
+
+
+def save_pretrained_atomic(model, tokenizer, out: Path) -> None:
+    """``save_pretrained`` of model and tokenizer into a temp folder inside ``out``, then each file
+    moved into ``out`` with ``os.replace`` (atomic per file; a kill leaves old or new files, never torn)."""
+    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".save-"))
     try:
         model.save_pretrained(str(tmp))
         tokenizer.save_pretrained(str(tmp))
@@ -185,7 +191,6 @@ def gguf_to_checkpoint(gguf_path, out, *, force: bool = False) -> Path:
             os.replace(p, out / p.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return out
 
 
 def smollm2_gguf() -> Path | None:

@@ -31,7 +31,6 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -263,16 +262,9 @@ def _plot_losses(history: dict, path: Path) -> bool:
 def _save_final(model, tokenizer, out: Path, info: dict, history: dict) -> None:
     """save_pretrained into a temp folder, then move each file into ``out`` (atomic per file)."""
     from ..mesh.io import atomic_write
+    from .model import save_pretrained_atomic
 
-    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".final-"))
-    try:
-        model.save_pretrained(str(tmp))
-        tokenizer.save_pretrained(str(tmp))
-        for p in sorted(tmp.iterdir()):
-            os.chmod(p, 0o644)
-            os.replace(p, out / p.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    save_pretrained_atomic(model, tokenizer, out)
     atomic_write(out / "history.json", (json.dumps(history) + "\n").encode(), overwrite=True)
     atomic_write(out / "teemesh.json", (json.dumps(info, indent=1, sort_keys=True) + "\n").encode(),
                  overwrite=True)
