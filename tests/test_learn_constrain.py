@@ -160,3 +160,47 @@ def test_number_tests_are_string_prefix_tests(vals, probe, small):
     words = [str(v) for v in vals]
     assert nums.prefix(d, n).tolist() == [any(w.startswith(p) for w in words) for p in probe]
     assert nums.complete(d, n).tolist() == [p in words for p in probe]
+    assert [nums.has(p) for p in probe] == [p in words for p in probe]
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), missing=st.integers(0, N_IDS - 1), below=st.booleans())
+def test_id_tables_by_subtraction_match_the_direct_tables(seed, missing, below):
+    from teemesh.learn.constrain import _Numbers, _prefix_index
+
+    rng = np.random.default_rng(seed)
+    vals = np.setdiff1d(np.arange(N_IDS), rng.choice(N_IDS, size=missing, replace=False))
+    if below:
+        vals = vals[vals < rng.integers(1, N_IDS + 1)]
+    if not vals.size:
+        return
+    nums = _Numbers(vals)
+    idx, valid, offsets = _prefix_index(nums.digits)
+    table = np.zeros(offsets[-1], dtype=bool)
+    table[idx[vals][valid[vals]]] = True
+    member = np.zeros(int(vals[-1]) + 1, dtype=bool)
+    member[vals] = True
+    assert np.array_equal(nums.table, table) and np.array_equal(nums.member, member)
+    words = [str(v) for v in rng.integers(0, N_IDS + 10, 50)] + ["0", "00", "012", "", "1234567890"]
+    d = np.array([int(w) if w else 0 for w in words])
+    n = np.array([len(w) for w in words])
+    assert [nums.has(w) for w in words] == nums.complete(d, n).tolist()
+
+
+def test_the_batch_mask_allows_each_rows_tokens():
+    torch = pytest.importorskip("torch")
+    P = TokenPieces(DIGIT, [2])
+    c = TeeConstraint(P, 25, max_new_tokens=60, prompt_length=1)
+    ref = TeeConstraint(P, 25, max_new_tokens=60)
+    rng = np.random.default_rng(0)
+    rows = [ConstraintState() for _ in range(5)]
+    ids = torch.ones((5, 1), dtype=torch.long)
+    for step in range(40):
+        out = c(ids, torch.zeros((5, len(DIGIT))))
+        picks = []
+        for r in range(5):
+            allowed = ref.allowed(rows[r], 60 - step)
+            assert np.flatnonzero(torch.isfinite(out[r]).numpy()).tolist() == sorted(allowed.tolist())
+            picks.append(int(rng.choice(allowed)))
+            rows[r] = ref.feed(rows[r], picks[-1])
+        ids = torch.cat([ids, torch.tensor(picks)[:, None]], dim=1)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import re
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -191,6 +191,14 @@ def _prefix_index(digits: int):
     return idx, levels <= nd, offsets
 
 
+@lru_cache(maxsize=None)
+def _full_counts(digits: int):
+    """How many values below ``span = min(N_IDS, 10**digits)`` share each prefix: ``((t,) int64, span)``."""
+    idx, valid, offsets = _prefix_index(digits)
+    v = np.arange(min(N_IDS, 10 ** digits))
+    return np.bincount(idx[v][valid[v]], minlength=offsets[-1]), v.size
+
+
 class _Numbers:
     """The values a number may take, ``vals`` sorted ``(s,) int64``; vectorised tests on digit strings.
 
@@ -206,10 +214,30 @@ class _Numbers:
         self.table = None
         if 0 < self.digits <= _TABLE_DIGITS:
             idx, valid, self.offsets = _prefix_index(self.digits)
-            self.table = np.zeros(self.offsets[-1], dtype=bool)
-            self.table[idx[self.vals][valid[self.vals]]] = True
-            self.member = np.zeros(int(self.vals[-1]) + 1, dtype=bool)
-            self.member[self.vals] = True
+            top = int(self.vals[-1]) + 1
+            counts, span = _full_counts(self.digits)
+            if top <= span and self.vals.size > span // 2:
+                # most values below ``span`` (a loop's appendable ids): subtract the prefixes of the missing ones
+                member = np.zeros(span, dtype=bool)
+                member[self.vals] = True
+                miss = np.flatnonzero(~member)
+                self.table = (counts - np.bincount(idx[miss][valid[miss]], minlength=counts.size)) > 0
+                self.member = member[:top]
+            else:
+                self.table = np.zeros(self.offsets[-1], dtype=bool)
+                self.table[idx[self.vals][valid[self.vals]]] = True
+                self.member = np.zeros(top, dtype=bool)
+                self.member[self.vals] = True
+
+    def has(self, word: str) -> bool:
+        """Whether the digit string ``word`` is a value of the set (scalar :meth:`complete`)."""
+        if not word or len(word) > _MAX_DIGITS or (len(word) > 1 and word[0] == "0"):
+            return False
+        v = int(word)
+        if self.table is not None:
+            return v < len(self.member) and bool(self.member[v])
+        k = int(np.searchsorted(self.vals, v))
+        return k < self.vals.size and int(self.vals[k]) == v
 
     def _bad(self, d, n):
         return (n < 1) | (n > _MAX_DIGITS) | ((n > 1) & (d < 10 ** np.maximum(n - 1, 0)))
@@ -326,6 +354,13 @@ def _closing_clear(loop: tuple[int, ...]) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=None)
+def _columns() -> tuple[np.ndarray, np.ndarray]:
+    """The generic points as contiguous ``(N_IDS,) float64`` x and y columns (faster elementwise work)."""
+    X = generic_points()
+    return np.ascontiguousarray(X[:, 0]), np.ascontiguousarray(X[:, 1])
+
+
 @lru_cache(maxsize=4096)
 def appendable_ids(loop: tuple[int, ...]) -> np.ndarray:
     """Ids ``v`` that may follow the ids of ``loop``: ``(s,) int64``, sorted.
@@ -347,7 +382,7 @@ def appendable_ids(loop: tuple[int, ...]) -> np.ndarray:
     if L >= 2:
         P = X[list(loop)]
         xy = lambda Q: (Q[..., 0], Q[..., 1])
-        p0, p1, q, pq, V = xy(P[0]), xy(P[1]), xy(P[-1]), xy(P[-2]), xy(X)
+        p0, p1, q, pq, V = xy(P[0]), xy(P[1]), xy(P[-1]), xy(P[-2]), _columns()
         ok &= ~_fold(pq, q, V)                 # at the old last point
         ok &= ~_fold(q, V, p0)                 # at v
         ok &= ~_fold(V, p0, p1)                # at the first point
@@ -430,6 +465,7 @@ class TeeConstraint:
         self.seconds = 0.0
         self._sets: dict = {}
         self._cache: dict = {}
+        self._extensions: dict = {}
         self._seen = 0
 
     # -- what may come next --
@@ -482,10 +518,7 @@ class TeeConstraint:
         w, k = st.pending, st.kind
         if k in _KEYWORDS:
             return w == k
-        digits = w if k == "I" else w[1:]
-        if not digits:
-            return False
-        return bool(self._numbers(st, k).complete(np.array([int(digits)]), np.array([len(digits)]))[0])
+        return self._numbers(st, k).has(w if k == "I" else w[1:])
 
     def _starts(self, st: ConstraintState, kinds, lead: bool, out: list) -> None:
         """Pieces (with or without leading whitespace) that start a word of one of ``kinds``."""
@@ -535,10 +568,13 @@ class TeeConstraint:
             return
         digits = w if kind == "I" else w[1:]
         pv, pl = (int(digits), len(digits)) if digits else (0, 0)
-        n = pl + g.lens
-        sel = (g.lens > 0) & (n <= _MAX_DIGITS)
-        d = pv * 10 ** g.lens[sel] + g.vals[sel]
-        out.append(g.ids[sel][self._numbers(st, kind).prefix(d, n[sel])])
+        ext = self._extensions.get(pl)
+        if ext is None:      # the bare digit pieces that fit after pl digits: ids, values, lengths, 10**len
+            n = pl + g.lens
+            sel = (g.lens > 0) & (n <= _MAX_DIGITS)
+            ext = self._extensions[pl] = (g.ids[sel], g.vals[sel], n[sel], 10 ** g.lens[sel])
+        ids, vals, n, scale = ext
+        out.append(ids[self._numbers(st, kind).prefix(pv * scale + vals, n)])
 
     def allowed(self, st: ConstraintState, remaining: int) -> np.ndarray:
         """Token ids allowed next, ``(a,) int64`` (with ``remaining`` tokens of budget left)."""
@@ -585,7 +621,7 @@ class TeeConstraint:
     # -- consuming tokens --
     def _after(self, st: ConstraintState) -> ConstraintState:
         """The state once the pending word is complete (a new object)."""
-        nxt = replace(st, pending=None, kind=None, at_start=False)
+        nxt = ConstraintState(st.phase, st.count, st.remembered, st.selections, st.loop, None, None, False, st.done)
         w, kind = st.pending, st.kind
         if kind == "E":
             nxt.phase, nxt.count, nxt.selections, nxt.loop = AFTER_E, st.count + 1, 0, ()
@@ -669,13 +705,16 @@ class TeeConstraint:
         self._seen = width
         remaining = self.max_new - (width - self.prompt_length)
         mask = np.ones(tuple(scores.shape), dtype=bool)
+        rows = []
         for r, toks in enumerate(new):
             st = self.states[r]
             for t in toks:
                 st = self.feed(st, t)
             self.states[r] = st
-            ids = self.allowed(st, remaining)
-            mask[r, ids[ids < mask.shape[1]]] = False
+            rows.append(self.allowed(st, remaining))
+        cols = np.concatenate(rows)
+        keep = cols < mask.shape[1]
+        mask[np.repeat(np.arange(len(rows)), [a.size for a in rows])[keep], cols[keep]] = False
         scores[torch.from_numpy(mask).to(scores.device)] = float("-inf")     # index_put: faster than masked_fill
         self.seconds += time.perf_counter() - t0
         return scores

@@ -123,7 +123,7 @@ CODES: dict[str, CodeInfo] = {
     "TEE-E090": _c("selection-not-disk", "executor", False,
                    "a gp P<n> selection whose faces, regularised (section 11.3), are not a disk of the extended base patch of extrusion n (reserved: a conforming executor never reports it)"),
     "TEE-E091": _c("union-not-disk", "executor", False,
-                   "the union of the faces a step's selections pick, regularised (section 11.3), is not a disk of the mesh (it covers the whole mesh), or no selection gives its reference vertex"),
+                   "the union of the faces a step's selections pick, regularised (section 11.3), is not a disk of the mesh (it covers the whole mesh)"),
     "TEE-E092": _c("degenerate-patch", "executor", False,
                    "a codebook record cannot be applied to the base patch, or an extrusion cannot be remembered (degenerate geometry)"),
     "TEE-E093": _c("codebook-unreadable", "executor", False,

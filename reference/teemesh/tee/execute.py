@@ -155,7 +155,8 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
     ``regularise``); the base patch is their union, regularised the same way on
     the mesh. The reference vertex is the boundary vertex, among those of the
     first selection's patch that holds one, whose (u, v) there is nearest the
-    first point of that selection's last loop (ties: the lowest id).
+    first point of that selection's last loop (ties: the lowest id); when no
+    selection's patch holds one, the lowest-id boundary vertex.
 
     Parameters
     ----------
@@ -176,8 +177,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
     ------
     BuildError
         ``TEE-E090`` (a regularised selection is no disk; not on a disk patch) or
-        ``TEE-E091`` (the regularised union is no disk: it covers the whole mesh; or no
-        selection's patch holds a boundary vertex of it).
+        ``TEE-E091`` (the regularised union is no disk: it covers the whole mesh).
     """
     chosen = []
     for sel in selections:
@@ -205,8 +205,8 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
         if len(cand):
             break
     else:
-        raise _fail("TEE-E091", "no boundary vertex of the selected patch lies in a selection's patch", pos,
-                    "the faces were extruded again since they were remembered")
+        # every selected face was extruded again since it was remembered: no (u, v) to compare
+        return faces, int(boundary[0])
     start = zoom_points(sel.loops)[0]
     d = np.linalg.norm(rem.uv[np.searchsorted(rem.ids, cand)] - start, axis=1)
     return faces, int(cand[np.flatnonzero(d == d.min())[0]])
