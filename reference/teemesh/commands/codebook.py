@@ -13,7 +13,8 @@ without ``--force``.
 from __future__ import annotations
 
 import json
-import sys
+
+from ._common import fail, no_action
 
 __all__ = ["register"]
 
@@ -23,7 +24,7 @@ def register(subparsers) -> None:
                               description="Decompose every mesh of a dataset folder (manifest.json) in parallel, "
                                           "then cluster the extrusions into a codebook of K records and rewrite "
                                           "the programs with it.")
-    p.set_defaults(func=lambda args: _no_action(p))
+    p.set_defaults(func=lambda args: no_action(p))
     sub = p.add_subparsers(dest="codebook_command", metavar="ACTION")
 
     d = sub.add_parser("decompose", help="DATA -> DATA/decomposed/ (programs, records, seed meshes, status)")
@@ -47,22 +48,12 @@ def register(subparsers) -> None:
     b.set_defaults(func=_cmd_build)
 
 
-def _no_action(parser) -> int:
-    parser.print_help(sys.stderr)
-    return 2
-
-
-def _fail(e) -> int:
-    print(str(e), file=sys.stderr)
-    return 2
-
-
 def _cmd_decompose(args) -> int:
     from ..codebook import decompose_dataset
     from ..errors import TeemeshError
 
     if args.workers < 1 or args.orders < 1:
-        return _fail("error: --workers and --orders must be positive")
+        return fail("error: --workers and --orders must be positive")
     client = None
     try:
         executor = None
@@ -70,16 +61,16 @@ def _cmd_decompose(args) -> int:
             try:
                 from distributed import Client
             except ImportError:
-                return _fail("error: --dask needs dask[distributed]\n  hint: pip install 'teemesh[dask]'")
+                return fail("error: --dask needs dask[distributed]\n  hint: pip install 'teemesh[dask]'")
             try:
                 client = Client(args.dask, timeout="20s")
             except (OSError, TimeoutError) as e:
-                return _fail(f"error: cannot reach the Dask scheduler {args.dask}: {e}")
+                return fail(f"error: cannot reach the Dask scheduler {args.dask}: {e}")
             executor = client.get_executor()
         summary = decompose_dataset(args.data, executor=executor, workers=args.workers, orders=args.orders,
                                     seed=args.seed)
     except TeemeshError as e:
-        return _fail(e)
+        return fail(e)
     finally:
         if client is not None:
             client.close()
@@ -103,7 +94,7 @@ def _cmd_build(args) -> int:
     try:
         res = build_codebook(args.data, args.k, args.output, seed=args.seed, force=args.force)
     except TeemeshError as e:
-        return _fail(e)
+        return fail(e)
     meta = {k: v for k, v in res.meta.items() if k != "sources"}
     if args.json:
         print(json.dumps({**meta, "path": str(res.path), "programs": str(res.programs)}, sort_keys=True))

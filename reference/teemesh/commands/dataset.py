@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import sys
 
+from ._common import usage
+
 __all__ = ["register"]
 
 
@@ -34,20 +36,15 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_dataset)
 
 
-def _usage(message: str) -> int:
-    print(f"teemesh dataset: error: {message}", file=sys.stderr)
-    return 2
-
-
 def _cmd_dataset(args) -> int:
     from ..datasets import DatasetError, generate_dataset, intake_folder
     from ..datasets.families import FAMILIES
     from ..errors import TeemeshError
 
     if (args.family is None) == (args.source is None):
-        return _usage("give either FAMILY or --from DIR\n  hint: teemesh dataset hands --n 500 --out data/hands/")
+        return usage("dataset", "give either FAMILY or --from DIR\n  hint: teemesh dataset hands --n 500 --out data/hands/")
     if args.family is not None and args.family not in FAMILIES:
-        return _usage(f"unknown family {args.family!r}\n  hint: choose one of {', '.join(sorted(FAMILIES))}")
+        return usage("dataset", f"unknown family {args.family!r}\n  hint: choose one of {', '.join(sorted(FAMILIES))}")
     try:
         if args.source is not None:
             manifest = intake_folder(args.source, args.out, seed=args.seed, levels=args.levels, force=args.force)

@@ -12,9 +12,10 @@ settings). torch and transformers are imported only when a command runs.
 from __future__ import annotations
 
 import json
-import sys
 
 from ..errors import TeemeshError
+
+from ._common import fail
 
 __all__ = ["register"]
 
@@ -52,11 +53,6 @@ def register(subparsers) -> None:
     c.set_defaults(func=_cmd_convert)
 
 
-def _fail(e: TeemeshError) -> int:
-    print(str(e), file=sys.stderr)
-    return 2
-
-
 def _cmd_prepare(args) -> int:
     from ..learn.prepare import prepare
 
@@ -64,7 +60,7 @@ def _cmd_prepare(args) -> int:
         meta = prepare(args.programs, args.out, tokenizer=args.tokenizer, base_model=args.base_model,
                        force=args.force)
     except TeemeshError as e:
-        return _fail(e)
+        return fail(e)
     if args.json:
         print(json.dumps(meta, sort_keys=True))
     else:
@@ -84,7 +80,7 @@ def _cmd_train(args) -> int:
     try:
         info = train(config_from_args(args))
     except TeemeshError as e:
-        return _fail(e)
+        return fail(e)
     if not PartialState().is_main_process:  # under `accelerate launch`, one report
         return 0
     if args.json:
@@ -103,6 +99,6 @@ def _cmd_convert(args) -> int:
     try:
         out = gguf_to_checkpoint(args.gguf, args.out, force=args.force)
     except TeemeshError as e:
-        return _fail(e)
+        return fail(e)
     print(f"{args.gguf} -> {out}")
     return 0

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._common import usage
+
 __all__ = ["register", "program_frames"]
 
 _DEFAULT_VIEW = (-35.0, 25.0)
@@ -50,11 +52,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_render)
 
 
-def _usage(message: str) -> int:
-    print(f"teemesh render: error: {message}", file=sys.stderr)
-    return 2
-
-
 def _cmd_render(args) -> int:
     from ..render import write_png
 
@@ -62,19 +59,19 @@ def _cmd_render(args) -> int:
         view = _pair(args.view, float, "--view")
         size = _pair(args.size, int, "--size") if args.size else ((200, 200) if args.steps else (480, 480))
     except ValueError as e:
-        return _usage(f"{e} (e.g. --view -35,25 --size 640,480)")
+        return usage("render", f"{e} (e.g. --view -35,25 --size 640,480)")
     if min(size) < 8 or max(size) > 8192:
-        return _usage("--size must be between 8 and 8192 pixels per side")
+        return usage("render", "--size must be between 8 and 8192 pixels per side")
     if args.frames < 1 or args.ncols < 1:
-        return _usage("--frames and --ncols must be at least 1")
+        return usage("render", "--frames and --ncols must be at least 1")
     is_program = Path(args.input).suffix.lower() == ".tee"
     if args.steps != is_program:
-        return _usage("--steps renders a PROGRAM.tee" if args.steps else
+        return usage("render", "--steps renders a PROGRAM.tee" if args.steps else
                       f"{args.input} is a TEE program: pass --steps --codebook CB to draw its construction")
     if not is_program and (args.codebook or args.seed):
-        return _usage("--codebook and --seed go with PROGRAM.tee --steps")
+        return usage("render", "--codebook and --seed go with PROGRAM.tee --steps")
     if Path(args.output).exists() and not args.force:
-        return _usage(f"{args.output} exists (pass --force to overwrite it)")
+        return usage("render", f"{args.output} exists (pass --force to overwrite it)")
     if is_program:
         status, image = _strip(args, view, size)
     else:
@@ -160,7 +157,7 @@ def _strip(args, view, size):
     from ..tee.execute import BuildError, Seed
 
     if not args.codebook:
-        return _usage("--steps needs --codebook CB (the program's codebook, .npz or .json)"), None
+        return usage("render", "--steps needs --codebook CB (the program's codebook, .npz or .json)"), None
     try:
         source = read_source(args.input)
         cb = load_codebook(args.codebook)
@@ -175,7 +172,7 @@ def _strip(args, view, size):
         return 1, None
     program = res.program
     if program.header.seed.kind == "mesh" and seed_mesh is None:
-        return _usage(f"{args.input} starts from %seed mesh: pass --seed MESH (its base mesh)"), None
+        return usage("render", f"{args.input} starts from %seed mesh: pass --seed MESH (its base mesh)"), None
     seed = Seed(seed_mesh, (), 0) if seed_mesh is not None else None
     try:
         meshes, new_faces, cap_faces, labels = program_frames(program, cb.records, seed)

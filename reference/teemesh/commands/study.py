@@ -16,12 +16,14 @@ import json
 import sys
 from pathlib import Path
 
+from ._common import no_action
+
 __all__ = ["register"]
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("study", help="studies on a decomposed dataset (reconstruction against K)")
-    p.set_defaults(func=lambda args: _no_action(p))
+    p.set_defaults(func=lambda args: no_action(p))
     sub = p.add_subparsers(dest="study_command", metavar="STUDY")
     r = sub.add_parser("reconstruction", help="rebuild meshes with clustered codebooks of each size K",
                        description="Cluster the training records for each K, rebuild training and held-out "
@@ -39,11 +41,6 @@ def register(subparsers) -> None:
     r.add_argument("--force", action="store_true", help="overwrite existing outputs")
     r.add_argument("--json", action="store_true", help="print the summary rows as JSON")
     r.set_defaults(func=_cmd_reconstruction)
-
-
-def _no_action(parser) -> int:
-    parser.print_help(sys.stderr)
-    return 2
 
 
 def _cmd_reconstruction(args) -> int:
