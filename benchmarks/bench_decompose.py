@@ -15,6 +15,12 @@ header ``%`` lines and ``#`` comments excluded) per face and per triangle
 4-5. The growth exponents are least-squares slopes of log time against log
 faces per family.
 
+Before and after TEE 1.1 (SPEC.md 10.6): every mesh is also decomposed for the
+TEE 1.0 selection map (the harmonic map of positions, ``version="1.0"``), and
+both programs are measured: *sv words per extrusion* (the words of the
+selections, ``gp P<n>`` and every ``sv`` with its ids, over the number of
+extrusions) and tokens per face; both programs must rebuild the mesh exactly.
+
 A case that cannot be decomposed is reported as FAILED; a case whose time,
 extrapolated from the previous case of its family (as faces^1.5),
 would exceed ``--budget`` seconds is skipped and marked so.
@@ -47,6 +53,12 @@ def tee_tokens(text: str) -> int:
                if ln.strip() and not ln.lstrip().startswith(("%", "#")))
 
 
+def sv_words(program) -> int:
+    """Words of a program's selections: ``gp P<n>`` and each ``sv`` with its ids."""
+    return sum(2 + sum(1 + len(loop) for loop in (sel.ids,) + tuple(sel.zoom))
+               for stp in program.steps for sel in stp.selections)
+
+
 def cases(quick: bool):
     grown = [10, 30, 60] if quick else [10, 30, 60, 120, 240]
     levels = [1, 2, 3, 4] if quick else [1, 2, 3, 4, 5, 6]
@@ -75,7 +87,8 @@ def main(argv=None):
     budget = a.budget if a.budget is not None else (60.0 if a.quick else 300.0)
     rows, last = [], {}
     print(f"{'mesh':<18}{'faces':>8}{'ext':>6}{'zoom':>6}{'pass1 s':>9}{'dec s':>9}{'us/face':>9}{'build s':>9}"
-          f"{'us/face':>9}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}  exact", flush=True)
+          f"{'us/face':>9}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}{'sv/ext':>8}{'1.0 sv/ext':>11}"
+          f"{'1.0 tok/face':>13}  exact", flush=True)
     for fam, name, make in cases(a.quick):
         mesh = make()
         F = mesh.n_faces
@@ -104,11 +117,17 @@ def main(argv=None):
         tb = time.perf_counter() - t0
         exact = compare_meshes(mesh, out, dec.vertex_map, dec.face_map)["exact"]
         tok = tee_tokens(dec.text)
+        old = decompose(mesh, version="1.0", verify=False)
+        exact = exact and compare_meshes(mesh, old.build().mesh, old.vertex_map, old.face_map)["exact"]
+        sv, sv10 = sv_words(dec.program) / len(dec.extrusions), sv_words(old.program) / len(old.extrusions)
+        tok10 = tee_tokens(old.text)
         last[fam] = (F, td)
         zoom = sum(len(sel.zoom) for stp in dec.program.steps for sel in stp.selections)
-        rows.append((fam, F, dict(ext=len(dec.extrusions), ta=ta, td=td, tb=tb, tok=tok, exact=exact)))
+        rows.append((fam, F, dict(ext=len(dec.extrusions), ta=ta, td=td, tb=tb, tok=tok, exact=exact, sv=sv,
+                                  sv10=sv10, tok10=tok10)))
         print(f"{name:<18}{F:>8}{len(dec.extrusions):>6}{zoom:>6}{ta:>9.3f}{td:>9.3f}{1e6 * td / F:>9.0f}{tb:>9.3f}"
-              f"{1e6 * tb / F:>9.0f}{tok:>8}{tok / F:>9.3f}{tok / (2 * F):>8.3f}  {exact}", flush=True)
+              f"{1e6 * tb / F:>9.0f}{tok:>8}{tok / F:>9.3f}{tok / (2 * F):>8.3f}{sv:>8.2f}{sv10:>11.2f}"
+              f"{tok10 / F:>13.3f}  {exact}", flush=True)
     done = [r for r in rows if isinstance(r[2], dict)]
     big = max(done, key=lambda r: r[1])
     ccs = [r for r in done if r[0] == "cc"]
@@ -136,6 +155,10 @@ def main(argv=None):
         tok_per_tri_grow=round(float(np.mean([r[2]["tok"] / (2 * r[1]) for r in grs])), 3) if grs else "na",
         tok_per_face_cc_max=round(ccs[-1][2]["tok"] / ccs[-1][1], 3) if ccs else "na",
         tok_per_face_grid_max=round(gbs[-1][2]["tok"] / gbs[-1][1], 3) if gbs else "na",
+        sv_per_ext=round(float(np.mean([r[2]["sv"] for r in done])), 3),
+        sv_per_ext_v10=round(float(np.mean([r[2]["sv10"] for r in done])), 3),
+        tok_per_face=round(float(np.mean([r[2]["tok"] / r[1] for r in done])), 3),
+        tok_per_face_v10=round(float(np.mean([r[2]["tok10"] / r[1] for r in done])), 3),
     )
     print("RESULT " + " ".join(f"{k}={v}" for k, v in res.items()))
 

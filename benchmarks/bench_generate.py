@@ -90,7 +90,7 @@ def sample_throughput(model, tok, pieces, batch: int, max_new: int, constrained:
         tokens += len(row)
         if constrained:
             body = tok.decode(row, skip_special_tokens=True)
-            valid += check(f"%TEE 1.0\n%seed pillow\n{body}\n", codebook_size=k).valid
+            valid += check(f"%TEE 1.1\n%seed pillow\n{body}\n", codebook_size=k).valid
     return {"tokens": tokens, "steps": out.shape[1] - 1, "seconds": seconds, "tok_s": tokens / seconds,
             "ms_per_step": 1e3 * seconds / max(1, out.shape[1] - 1),
             "constraint_s": proc.seconds if proc else 0.0, "valid": valid, "n": len(rows)}

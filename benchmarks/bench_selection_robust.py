@@ -103,7 +103,7 @@ def sample_count(n: int, seed: int) -> tuple[list[str], callable]:
         LlamaForCausalLM(cfg).save_pretrained(tmp)
         tok.save_pretrained(tmp)
         meta = {"format": MODEL_FORMAT, "codebook": sha, "k": len(records), "tokenizer": "digit", "max_length": 256,
-                "header": f"%TEE 1.0\n%codebook {sha} {len(records)}\n%seed pillow", "bos_token_id": 1,
+                "header": f"%TEE 1.1\n%codebook {sha} {len(records)}\n%seed pillow", "bos_token_id": 1,
                 "eos_token_id": 2, "pad_token_id": 0}
         Path(tmp, "teemesh.json").write_text(json.dumps(meta))
         model, tok, meta = load_model(tmp)

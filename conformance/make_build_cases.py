@@ -1,4 +1,4 @@
-"""Make the build cases of the TEE 1.0 conformance suite (SPEC.md section 8.5).
+"""Make the build cases of the TEE 1.1 conformance suite (SPEC.md section 8.5).
 
     python conformance/make_build_cases.py [--suite DIR]            # report what differs; exit 1 if anything does
     python conformance/make_build_cases.py [--suite DIR] --write    # (re)write the build cases and the manifest
@@ -193,6 +193,7 @@ class Spec:
     header: str | None = None           # a literal header (overrides seed/directive)
     seed_file: str | None = "auto"      # the seed file given to the build ("auto": the %seed mesh one)
     comment: str = ""
+    version: str = "1.1"                # %TEE version: "1.0" selects in the harmonic map (SPEC 11.1)
 
 
 class Maker:
@@ -205,7 +206,7 @@ class Maker:
     def header(self, spec: Spec) -> str:
         if spec.header is not None:
             return spec.header
-        lines = ["%TEE 1.0"]
+        lines = [f"%TEE {spec.version}"]
         if spec.directive:
             cb = self.books[spec.codebook]
             lines.append(f"%codebook sha256:{cb.sha256} {cb.size}")
@@ -230,8 +231,8 @@ class Maker:
         got = []
         orig = execute.remember
 
-        def spy(mesh, faces, ref):
-            rem = orig(mesh, faces, ref)
+        def spy(mesh, faces, ref, **kw):
+            rem = orig(mesh, faces, ref, **kw)
             got.append(rem)
             return rem
 
@@ -405,7 +406,7 @@ def specs(seed_faces) -> list[Spec]:
           comment="two opposite loop faces: equal components, the one with the lowest face id"),
         V("cube-seed-select-ring-filled", ["E0\n", S([Sel(0, (2, 3, 4, 5), shape="keyhole")], "E2")],
           comment="the four sides without the bottom: the hole is filled"),
-        V("mesh-grid3-select-largest", ["E7 P1 Re\n", S([Sel(1, (45, 49, 50, 51, 52), shape="star")], "E0")],
+        V("mesh-grid3-select-largest", ["E7 P1 Re\n", S([Sel(1, (45, 49, 50, 52, 53), shape="star")], "E0")],
           seed="grid3", start=block3, ref=g3_ref,
           comment="a face and a piece of four: the largest component, although it lacks the lowest id"),
         V("cube-union-disjoint-lowest", ["E0 P1 Re\n", S([Sel(0, (0,)), Sel(1, (1,))], "E0")],
@@ -429,8 +430,18 @@ def specs(seed_faces) -> list[Spec]:
         X("result-not-feq", "TEE-E095", ["# no extrusion: the result is the pillow, which is not FEQ\n"],
           seed="pillow"),
         X("codebook-checksum-mismatch", "TEE-E034", ["E0\n"],
-          header="%TEE 1.0\n%codebook sha256:" + "0" * 64 + " 13\n%seed cube\n"),
+          header="%TEE 1.1\n%codebook sha256:" + "0" * 64 + " 13\n%seed cube\n"),
     ]
+
+
+def tee10_specs(all_specs) -> list[Spec]:
+    """``tee10-<name>``: the valid cases with selections as ``%TEE 1.0`` files, which keep selecting in
+    the harmonic map of the remembered patch's positions (SPEC.md 11.1), the fallback cases included."""
+    out = []
+    for spec in all_specs:
+        if spec.valid and any(isinstance(item, Step) or "gp" in item for item in spec.body):
+            out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0"}))
+    return out
 
 
 # -- writing -----------------------------------------------------------------------------------
@@ -456,7 +467,8 @@ def generate(root: Path) -> dict:
     maker = Maker(books, seeds)
     fields = {}
     names = set()
-    for spec in specs(seed_faces):
+    cases = specs(seed_faces)
+    for spec in cases + tee10_specs(cases):
         assert spec.name not in names, spec.name
         names.add(spec.name)
         kind = "valid" if spec.valid else "invalid"
@@ -516,7 +528,7 @@ def _merged_manifest(suite: Path, fields: dict) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="write the files")
-    parser.add_argument("--suite", type=Path, default=HERE / "tee-1.0")
+    parser.add_argument("--suite", type=Path, default=HERE / "tee-1.1")
     args = parser.parse_args(argv)
     suite = args.suite
     with tempfile.TemporaryDirectory(prefix="tee-build-cases-") as tmp:

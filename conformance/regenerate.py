@@ -1,4 +1,4 @@
-"""Rebuild conformance/tee-1.0/manifest.json and the valid cases' expected outputs.
+"""Rebuild conformance/tee-1.1/manifest.json and the valid cases' expected outputs.
 
     python conformance/regenerate.py [--write] [--suite DIR]
 
@@ -19,7 +19,7 @@ from teemesh.tee.conformance import regenerate  # noqa: E402
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="write the files")
-    parser.add_argument("--suite", type=Path, default=HERE / "tee-1.0")
+    parser.add_argument("--suite", type=Path, default=HERE / "tee-1.1")
     args = parser.parse_args(argv)
     problems = regenerate(args.suite, write=args.write)
     for p in problems:

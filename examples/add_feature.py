@@ -28,7 +28,7 @@ out = Path(parser.parse_args().out)
 out.mkdir(parents=True, exist_ok=True)
 
 codebook = records_from_json((HERE / "boxes.codebook.json").read_text())
-tower = (f"%TEE 1.0\n%codebook {records_checksum(codebook)} {len(codebook)}\n%seed pillow\n"
+tower = (f"%TEE 1.1\n%codebook {records_checksum(codebook)} {len(codebook)}\n%seed pillow\n"
         "E0 E1\n")
 program = check(tower, codebook_size=len(codebook)).program
 (out / "tower.tee").write_text(tower)

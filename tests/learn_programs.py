@@ -15,7 +15,7 @@ from teemesh.mesh.shapes import grow
 
 K = 32
 CODEBOOK = "sha256:" + "ab" * 32
-HEADER = f"%TEE 1.0\n%codebook {CODEBOOK} {K}\n%seed pillow\n"
+HEADER = f"%TEE 1.1\n%codebook {CODEBOOK} {K}\n%seed pillow\n"
 
 
 def write_programs(folder, n_meshes: int = 5, extrusions: int = 6, orders: int = 3) -> Path:

@@ -40,7 +40,7 @@ def test_decompose_then_build_from_the_files(tmp_path, capsys):
     assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(out)]) == 0
     assert (tmp_path / "m.npz").exists() and (tmp_path / "m.seed.obj").exists()
     text = out.read_text()
-    assert text.startswith("%TEE 1.0\n%codebook sha256:") and "%seed mesh sha256:" in text
+    assert text.startswith("%TEE 1.1\n%codebook sha256:") and "%seed mesh sha256:" in text
     assert main(["build", str(out), "--codebook", str(tmp_path / "m.npz"), "--seed", str(tmp_path / "m.seed.obj"),
                  "-o", str(tmp_path / "back.obj")]) == 0
     V, F = read_mesh(tmp_path / "back.obj")
@@ -71,7 +71,7 @@ def test_build_on_an_existing_mesh(tmp_path):
 
 def test_build_reports_program_errors_with_positions(tmp_path, capsys):
     bad = tmp_path / "bad.tee"
-    bad.write_text("%TEE 1.0\n%seed pillow\nE0 E99\n")
+    bad.write_text("%TEE 1.1\n%seed pillow\nE0 E99\n")
     code = main(["build", str(bad), "--codebook", str(EXAMPLES / "boxes.codebook.json"), "-o", str(tmp_path / "o.obj")])
     assert code == 1 and f"{bad}:3:4: error[TEE-E060]" in capsys.readouterr().err
     assert not (tmp_path / "o.obj").exists()

@@ -283,7 +283,7 @@ def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
         orig_V, _ = read_mesh(data / f"{entry['name']}.obj")
         for f in entry["files"]:
             text = (tmp_path / "cb.programs" / f).read_text()
-            assert text.startswith(f"%TEE 1.0\n%codebook {meta['checksum']} {n_train}\n%seed pillow\n")
+            assert text.startswith(f"%TEE 1.1\n%codebook {meta['checksum']} {n_train}\n%seed pillow\n")
             got = _rebuild(data, out, entry["name"], text)       # the test mesh repeats a training mesh
             assert np.allclose(np.sort(got.V, axis=0), np.sort(orig_V, axis=0), atol=1e-9)
 

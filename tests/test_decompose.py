@@ -328,21 +328,24 @@ def test_catmull_clark_grown_meshes_round_trip(n, s, level):
     assert independent_match(mesh, out)["exact"]
 
 
-def test_catmull_clark_level_4_round_trips_with_zoom():
+def test_catmull_clark_level_4_round_trips():
     mesh = subdivided(5, 1, 4)
     assert mesh.n_faces == 6656
     dec, out, cmp = roundtrip(mesh)
     assert cmp["exact"], cmp
-    assert zoomed(dec) > 0                      # the tiny faces of large remembered patches need zoom
+    assert sum(len(stp.selections) for stp in dec.program.steps) > 0
 
 
-@pytest.mark.parametrize("n", [10, 16])
+@pytest.mark.parametrize("n", [10, 32])
 def test_grid_boxes_round_trip(n):
     mesh = grid_box(n)
     dec, out, cmp = roundtrip(mesh)
     assert cmp["exact"], cmp
     assert independent_match(mesh, out)["exact"]
-    assert zoomed(dec) > 0
+    if n == 32:
+        # the combinatorial map (SPEC 10.6) shrinks the faces far from a large patch's boundary
+        # below the generic grid: those selections zoom
+        assert zoomed(dec) > 0
 
 
 def test_zoomed_pieces_select_tiny_faces_exactly():

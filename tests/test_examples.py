@@ -95,7 +95,7 @@ def test_readme_ten_lines_of_python_run(tmp_path):
     proc = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True, timeout=120, cwd=tmp_path,
                           env={**os.environ, "TEEMESH_PROGRESS": "0"})
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.startswith("%TEE 1.0") and png_size(tmp_path / "creature.png") == (480, 480)
+    assert proc.stdout.startswith("%TEE 1.1") and png_size(tmp_path / "creature.png") == (480, 480)
 
 
 def test_readme_cli_at_a_glance_lists_every_command():

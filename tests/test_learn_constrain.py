@@ -11,7 +11,7 @@ from teemesh.geometry.selection import first_crossings
 from teemesh.learn.constrain import ConstraintState, TeeConstraint, TokenPieces, appendable_ids, token_pieces
 from teemesh.tee import check
 
-HEADER = "%TEE 1.0\n%seed pillow\n"
+HEADER = "%TEE 1.1\n%seed pillow\n"
 DIGIT = [None, None, None, None, " E", " P", " Re", " gp", " sv", " "] + list("0123456789")   # eos = 2
 WORD = ([None, None, None] + [f" E{k}" for k in range(40)] + [f" P{n}" for n in range(1, 9)]
         + [f" {i}" for i in range(N_IDS)] + [" Re", " gp", " sv"])

@@ -51,7 +51,7 @@ def _model_dir(path, kind, records, context=128):
     tok.save_pretrained(path)
     sha = records_checksum(records)
     meta = {"format": MODEL_FORMAT, "codebook": sha, "k": K, "tokenizer": kind, "max_length": context,
-            "header": f"%TEE 1.0\n%codebook {sha} {K}\n%seed pillow", "bos_token_id": 1, "eos_token_id": 2,
+            "header": f"%TEE 1.1\n%codebook {sha} {K}\n%seed pillow", "bos_token_id": 1, "eos_token_id": 2,
             "pad_token_id": 0}
     (path / "teemesh.json").write_text(json.dumps(meta))
     return path

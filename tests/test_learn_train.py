@@ -47,7 +47,7 @@ def prep(programs, tmp_path_factory):
 # ---- tokenizers -------------------------------------------------------------------------------
 
 def test_body_text_drops_header_and_comments():
-    text = "# c\n%TEE 1.0\n%seed pillow\nE0 E1 P2 Re # note\ngp P2 sv 3969 4033 651 625 E2#x\n"
+    text = "# c\n%TEE 1.1\n%seed pillow\nE0 E1 P2 Re # note\ngp P2 sv 3969 4033 651 625 E2#x\n"
     assert body_text(text) == "E0 E1 P2 Re gp P2 sv 3969 4033 651 625 E2"
 
 
@@ -106,7 +106,7 @@ def test_prepare_writes_token_files(prep, programs):
     index, progs = read_programs(programs)
     assert meta["tokenizer"] == "digit" and meta["vocab_size"] == 20 and meta["dtype"] == "uint16"
     assert meta["codebook"] == CODEBOOK and meta["k"] == K
-    assert meta["header"].splitlines() == ["%TEE 1.0", f"%codebook {CODEBOOK} {K}", "%seed pillow"]
+    assert meta["header"].splitlines() == ["%TEE 1.1", f"%codebook {CODEBOOK} {K}", "%seed pillow"]
     tok = AutoTokenizer.from_pretrained(prep / "tokenizer", local_files_only=True)
     for split in ("train", "val"):
         stream = load_split(prep, split, meta)

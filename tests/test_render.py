@@ -265,7 +265,7 @@ def test_cli_input_problems(tmp_path, capsys):
     assert main(["render", str(tmp_path / "missing.obj"), "-o", out]) == 2
     assert main(["render", str(EXAMPLES / "arm.tee"), "--steps", "-o", out]) == 2          # no codebook
     bad = tmp_path / "bad.tee"
-    bad.write_text("%TEE 1.0\n%codebook sha256:" + "0" * 64 + " 3\n%seed pillow\nE7\n")
+    bad.write_text("%TEE 1.1\n%codebook sha256:" + "0" * 64 + " 3\n%seed pillow\nE7\n")
     assert main(["render", str(bad), "--steps", "--codebook", str(EXAMPLES / "boxes.codebook.json"), "-o", out]) == 1
     tri = tmp_path / "tri.obj"
     tri.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n")

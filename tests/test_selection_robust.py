@@ -149,12 +149,12 @@ def run(text):
 
 def test_the_executor_regularises_each_selection_and_the_union():
     # a sliver at the rim of extrusion 1 (cap 0, loop faces 2..5) encloses no centre
-    out = run("%TEE 1.0\n%seed pillow\nE0 P1 Re\ngp P1 sv 3969 3970 3971 E0\n")
+    out = run("%TEE 1.1\n%seed pillow\nE0 P1 Re\ngp P1 sv 3969 3970 3971 E0\n")
     assert len(out.steps[1].cap_faces) == 1
     # two single faces that do not touch: the union keeps the lowest one, the reference vertex comes
     # from the selection that holds it
-    one = run("%TEE 1.0\n%seed cube\nE0 P1 Re E0 P2 Re\ngp P2 sv 841 871 901 931 E0\n")
-    both = run("%TEE 1.0\n%seed cube\nE0 P1 Re E0 P2 Re\ngp P1 sv 3969 4033 871 841 gp P2 sv 841 871 901 931 E0\n")
+    one = run("%TEE 1.1\n%seed cube\nE0 P1 Re E0 P2 Re\ngp P2 sv 841 871 901 931 E0\n")
+    both = run("%TEE 1.1\n%seed cube\nE0 P1 Re E0 P2 Re\ngp P1 sv 3969 4033 871 841 gp P2 sv 841 871 901 931 E0\n")
     assert both.steps[2].cap_faces.tolist() == one.steps[2].cap_faces.tolist() == [1]
     assert np.array_equal(both.mesh.V, one.mesh.V) and np.array_equal(both.mesh.F, one.mesh.F)
 

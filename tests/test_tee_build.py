@@ -20,7 +20,7 @@ from teemesh.tee.conformance import (Case, SuiteError, compare_meshes, load_suit
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "reference"
-SUITE = ROOT / "conformance" / "tee-1.0"
+SUITE = ROOT / "conformance" / "tee-1.1"
 DATA = SUITE / "data"
 CB = DATA / "codebook-main.json"
 SMALL = DATA / "codebook-small.json"
@@ -28,7 +28,7 @@ GRID3 = DATA / "seed-grid3.obj"
 CASES = load_suite(SUITE)
 BUILD = [c for c in CASES if c.mode == "build"]
 BY_NAME = {c.name: c for c in CASES}
-H = "%TEE 1.0\n%seed cube\n"
+H = "%TEE 1.1\n%seed cube\n"
 
 
 def case(name):
@@ -156,7 +156,7 @@ def test_codebook_gives_size_and_checksum(capsys, files):
     f = files("big.tee", H + "E13\n")
     code, out, _ = run(capsys, f, "--codebook", CB)
     assert code == 1 and "TEE-E060" in out and "13 records" in out
-    good = files("good.tee", f"%TEE 1.0\n%codebook sha256:{cb.sha256} 13\n%seed cube\nE12\n")
+    good = files("good.tee", f"%TEE 1.1\n%codebook sha256:{cb.sha256} 13\n%seed cube\nE12\n")
     assert run(capsys, good, "--codebook", CB)[0] == 0
     assert run(capsys, good, "--codebook", CB, "--build")[0] == 0
     code, out, _ = run(capsys, good, "--codebook", SMALL)
@@ -286,10 +286,10 @@ def test_protocol_build_subprocess_on_some_cases(capsys, monkeypatch):
     # the command-line protocol end to end on build cases, valid and invalid (one subprocess each)
     monkeypatch.setenv("PYTHONPATH", str(REFERENCE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = f"{shlex.quote(sys.executable)} -m teemesh.tee.conformance_impl"
-    code = runner(["--impl", cmd, "--filter", "*/geometry/*union*"])
+    code = runner(["--impl", cmd, "--filter", "*/geometry/*union-[cdo]*"])
     out = capsys.readouterr().out.splitlines()
-    assert code == 0 and out[-1] == "10 passed, 0 failed", out
-    assert "PASS invalid/geometry/union-covers-whole-mesh" in out and "PASS valid/geometry/mesh-grid3-union" in out
+    assert code == 0 and out[-1] == "7 passed, 0 failed", out
+    assert "PASS invalid/geometry/union-covers-whole-mesh" in out and "PASS valid/geometry/tee10-cube-union-disjoint-lowest" in out
 
 
 def test_runner_build_mode_with_the_reference(capsys):

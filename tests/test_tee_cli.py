@@ -12,7 +12,7 @@ import pytest
 from teemesh.tee.checker import main
 
 REFERENCE = Path(__file__).resolve().parents[1] / "reference"
-H = "%TEE 1.0\n%seed cube\n"
+H = "%TEE 1.1\n%seed cube\n"
 
 
 @pytest.fixture
@@ -52,7 +52,7 @@ def test_invalid_file_renders_diagnostics(capsys, files):
 
 def test_json_contract(capsys, files):
     a = files("a.tee", H + "E1 E2 P2 Re\n")
-    b = files("b.tee", b"%TEE 1.0\n%seed cube\n\xff")
+    b = files("b.tee", b"%TEE 1.1\n%seed cube\n\xff")
     code, out, _ = run(capsys, a, b, "--json")
     assert code == 1
     doc = json.loads(out)

@@ -12,7 +12,7 @@ from teemesh.tee import CODES
 from teemesh.tee.conformance import default_suite, load_suite, main, reference_build, reference_impl, regenerate
 
 ROOT = Path(__file__).resolve().parents[1]
-SUITE = ROOT / "conformance" / "tee-1.0"
+SUITE = ROOT / "conformance" / "tee-1.1"
 CASES = load_suite(SUITE)
 
 
@@ -35,7 +35,7 @@ def test_suite_size_and_coverage():
                         | {"TEE-E060", "TEE-E084"})
     # every token and header form appears in some valid case
     text = " ".join(c.path.read_bytes().decode("utf-8") for c in valid)
-    for form in ["%TEE 1.0", "%codebook sha256:", "%seed cube", "%seed pillow", "%seed mesh sha256:",
+    for form in ["%TEE 1.1", "%codebook sha256:", "%seed cube", "%seed pillow", "%seed mesh sha256:",
                  " faces ", " ref ", " Re", "gp P0", " sv ", "E0", "\r\n", "#", "\t"]:
         assert form in text, form
 

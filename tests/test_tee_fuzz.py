@@ -35,21 +35,21 @@ def assert_well_formed(source, res):
 @settings(max_examples=300)
 @given(st.binary(max_size=300))
 def test_random_bytes(data):
-    for src in (data, b"%TEE 1.0\n%seed cube\n" + data):
+    for src in (data, b"%TEE 1.1\n%seed cube\n" + data):
         assert_well_formed(src, check(src))
 
 
 @settings(max_examples=300)
 @given(st.text(max_size=200))
 def test_random_text(text):
-    for src in (text, "%TEE 1.0\n%seed cube\n" + text):
+    for src in (text, "%TEE 1.1\n%seed cube\n" + text):
         assert_well_formed(src, check(src))
 
 
 @settings(max_examples=300)
 @given(st.lists(st.sampled_from(VOCAB), max_size=60), st.booleans())
 def test_token_soup(words, header):
-    src = ("%TEE 1.0\n%seed cube\n" if header else "") + " ".join(words)
+    src = ("%TEE 1.1\n%seed cube\n" if header else "") + " ".join(words)
     res = check(src)
     assert_well_formed(src, res)
     assert parse(src).program == res.program

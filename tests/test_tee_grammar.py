@@ -4,7 +4,7 @@ import pytest
 
 from teemesh.tee import Selection, Step, check, parse
 
-H = "%TEE 1.0\n%seed cube\n"
+H = "%TEE 1.1\n%seed cube\n"
 
 
 def diags(src, **kw):

@@ -25,7 +25,7 @@ def diags(src, **kw):
     ("%TEE v1.0\n%seed cube\n", [("TEE-E021", 1, 6)]),
     ("%TEE 1.0 x\n%seed cube\n", [("TEE-E021", 1, 6)]),
     ("%TEE 2.0\n%seed cube\n", [("TEE-E022", 1, 6)]),
-    ("%TEE 1.1\n%seed cube\n", [("TEE-E022", 1, 6)]),
+    ("%TEE 1.2\n%seed cube\n", [("TEE-E022", 1, 6)]),
     ("%TEE 1.0\n%seed cube\n%author me\n", [("TEE-E023", 3, 1)]),
     ("%TEE 1.0\n%seed cube\n%\n%%\n", [("TEE-E023", 3, 1), ("TEE-E023", 4, 1)]),
     ("%TEE 1.0\n%Seed cube\n%seed cube\n", [("TEE-E023", 2, 1)]),

@@ -16,7 +16,7 @@ lark = pytest.importorskip("lark")
 
 ROOT = Path(__file__).resolve().parents[1]
 GRAMMAR = lark.Lark((ROOT / "grammar" / "tee.lark").read_text(encoding="utf-8"), parser="lalr")
-CASES = load_suite(ROOT / "conformance" / "tee-1.0")
+CASES = load_suite(ROOT / "conformance" / "tee-1.1")
 
 
 def lark_accepts(text: str) -> bool:

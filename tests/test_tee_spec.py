@@ -29,7 +29,7 @@ def table_rows(text: str) -> list[list[str]]:
 
 
 def test_title_and_sections():
-    assert SPEC.startswith("# TEE 1.0 — Text Encoded Extrusions, specification\n")
+    assert SPEC.startswith("# TEE 1.1 — Text Encoded Extrusions, specification\n")
     for n, title in enumerate(["Overview", "Lexical structure", "Grammar", "Header directives",
                                "Static semantics", "Limits", "Errors", "Conformance suite and protocol",
                                "Generic extrusion", "Geometry and numerics", "Selection rule",

@@ -118,7 +118,7 @@ def _cmd_decompose(args) -> int:
     seed_path = out.with_suffix(".seed.obj")
     _refuse_existing([out, codebook_path, seed_path], args.force)
     try:
-        dec = decompose(mesh, seed=args.seed, orders=args.orders)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
     except DecompositionError as e:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1
@@ -207,7 +207,7 @@ def _cmd_roundtrip(args) -> int:
         return status
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
-        dec = decompose(mesh, seed=args.seed, orders=args.orders)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
         programs, maps = list(dec.programs), list(dec.vertex_maps)
         exact, worst, means = True, 0.0, []
         diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
@@ -252,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--codebook", metavar="OUT.npz", help="codebook file (.npz or .json; default OUT.npz)")
     p.add_argument("--orders", type=int, default=1, help="random topological orders to write (OUT.orderK.tee)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random orders")
+    p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
+                   help="collapse the leaf with the smallest base area (default) or the fewest faces first")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=_cmd_decompose)
 
@@ -270,6 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", metavar="MESH")
     p.add_argument("--orders", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
+                   help="collapse the leaf with the smallest base area (default) or the fewest faces first")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_roundtrip)
     for module in _command_modules():

@@ -59,7 +59,8 @@ def _failed(name: str, error: str | None, faces: int | None = None) -> dict:
             "connectivity_exact": False, "max_error": None}
 
 
-def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, seed: int = 0) -> dict:
+def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, seed: int = 0,
+                   collapse_order: str = "area") -> dict:
     """Decompose one mesh (the task each worker runs; module-level, so it pickles).
 
     Parameters
@@ -68,6 +69,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     V : (n, 3) float64
     F : (m, 4) int64
     orders, seed : int
+    collapse_order : str
         As :func:`teemesh.decompose.decompose`.
 
     Returns
@@ -86,7 +88,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     status = _failed(name, None, int(len(F)))
     try:
         mesh = QuadMesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64))
-        dec = decompose(mesh, seed=seed, orders=orders)
+        dec = decompose(mesh, seed=seed, orders=orders, collapse_order=collapse_order)
         cmp = compare_meshes(dec.mesh, dec.rebuilt, dec.vertex_map, dec.face_map)
         texts = []
         for v in dec.variants:                 # unshared variants (another seed) cannot use the one npz
@@ -107,10 +109,10 @@ def _sha256_file(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int) -> bool:
+def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, collapse_order: str) -> bool:
     st = read_status(data_dir, name)
     return st is not None and st.get("source_sha256") == source_sha and st.get("orders") == orders \
-        and st.get("seed") == seed
+        and st.get("seed") == seed and st.get("collapse_order", "area") == collapse_order
 
 
 def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
@@ -138,7 +140,7 @@ def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
 
 
 def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: int = 1, orders: int = 1,
-                      seed: int = 0) -> dict:
+                      seed: int = 0, collapse_order: str = "area") -> dict:
     """Decompose every mesh of a dataset into ``DATA/decomposed/`` (see :mod:`teemesh.codebook.store`).
 
     Parameters
@@ -152,6 +154,8 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         Without ``executor``: 1 runs in this process, more start a process pool.
     orders, seed : int
         Extrusion orders per mesh and their seed (:func:`teemesh.decompose.decompose`).
+    collapse_order : {"area", "faces"}
+        Leaves collapsed smallest area or fewest faces first (:func:`teemesh.decompose.decompose`).
 
     Returns
     -------
@@ -175,7 +179,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
             sha = _sha256_file(path)
         except OSError as e:
             raise TeemeshError(f"{path}: cannot read a mesh of the manifest: {e.strerror or e}") from None
-        if _is_done(data, m["name"], sha, orders, seed):
+        if _is_done(data, m["name"], sha, orders, seed, collapse_order):
             skipped += 1
         else:
             todo.append((m, sha))
@@ -195,16 +199,18 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         while queue or pending:
             while queue and len(pending) < window:
                 m, sha = queue.pop()
-                extra = {"source_sha256": sha, "orders": orders, "seed": seed, "file": m["file"]}
+                extra = {"source_sha256": sha, "orders": orders, "seed": seed, "collapse_order": collapse_order,
+                         "file": m["file"]}
                 try:
                     V, F = read_mesh(data / m["file"])
                 except MeshIOError as e:
                     finish(m["name"], {"status": _failed(m["name"], str(e))}, extra)
                     continue
                 if pool is None:
-                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed), extra)
+                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed, collapse_order), extra)
                 else:
-                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed)] = (m["name"], extra)
+                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed, collapse_order)] = \
+                        (m["name"], extra)
             if pending:
                 done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
                 for fut in done:

@@ -35,6 +35,8 @@ def register(subparsers) -> None:
     d.add_argument("--orders", type=int, default=1, metavar="N",
                    help="extrusion orders per mesh (<name>.order<k>.tee; default %(default)s)")
     d.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random orders")
+    d.add_argument("--collapse-order", choices=("area", "faces"), default="area",
+                   help="collapse the leaf with the smallest base area (default) or the fewest faces first")
     d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     d.set_defaults(func=_cmd_decompose)
 
@@ -68,7 +70,7 @@ def _cmd_decompose(args) -> int:
                 return fail(f"error: cannot reach the Dask scheduler {args.dask}: {e}")
             executor = client.get_executor()
         summary = decompose_dataset(args.data, executor=executor, workers=args.workers, orders=args.orders,
-                                    seed=args.seed)
+                                    seed=args.seed, collapse_order=args.collapse_order)
     except TeemeshError as e:
         return fail(e)
     finally:

@@ -3,9 +3,10 @@
 A *leaf* is a face loop and a side of it such that every loop through a face
 of that side also passes through the loop's own faces (the side holds no
 complete other loop). :func:`search` repeatedly collapses the leaf with the
-smallest base-patch area (3D area of the side's faces; ties: fewer faces,
-lower loop id, side ``a`` before ``b``), backtracking depth-first from dead
-ends.
+smallest base-patch size (``order="area"``: the 3D area of the side's faces,
+the paper's rule; ``order="faces"``: their number, so that the order, like the
+loop ids, depends on the connectivity alone; ties: fewer faces, lower loop
+id, side ``a`` before ``b``), backtracking depth-first from dead ends.
 
 For an FEQ input the bookkeeping is incremental (:class:`LoopBook`): the
 face loops of a collapsed mesh are the loops of the mesh before minus the
@@ -32,7 +33,10 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["Leaf", "Collapse", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
+__all__ = ["ORDERS", "Leaf", "Collapse", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
+
+#: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
+ORDERS = ("area", "faces")
 
 
 def quad_areas(mesh: QuadMesh) -> np.ndarray:
@@ -40,24 +44,35 @@ def quad_areas(mesh: QuadMesh) -> np.ndarray:
     return 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
 
 
+def _check_order(order: str) -> None:
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+
+
 @dataclass(frozen=True)
 class Leaf:
-    """A leaf candidate: ``loop`` with its leaf side (``side`` in ``{"a", "b"}``, faces ``faces``)."""
+    """A leaf candidate: ``loop`` with its leaf side (``side`` in ``{"a", "b"}``, faces ``faces``).
+
+    ``area`` is the side's 3D area; ``size`` what leaves are sorted by (the
+    area, or the face count: :data:`ORDERS`)."""
 
     area: float
     loop: FaceLoop
     side: str
     faces: np.ndarray
+    size: float
 
     @property
     def key(self):
-        return (self.area, len(self.faces), self.loop.id, self.side)
+        return (self.size, len(self.faces), self.loop.id, self.side)
 
 
-def leaf_loops(mesh: QuadMesh) -> list[Leaf]:
+def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
     """Every (loop, side) whose side contains no complete other loop, sorted by
-    (base area, face count, loop id, side). Self-intersecting and
-    non-separating loops are skipped."""
+    (base size, face count, loop id, side); the size is the area or the face
+    count (``order``, :data:`ORDERS`). Self-intersecting and non-separating
+    loops are skipped."""
+    _check_order(order)
     loops = face_loops(mesh)
     fl = loops.face_loops
     area = quad_areas(mesh)
@@ -75,7 +90,8 @@ def leaf_loops(mesh: QuadMesh) -> list[Leaf]:
             if len(S) == 0:
                 continue
             if np.isin(np.unique(fl[S]), crossing).all():
-                out.append(Leaf(float(area[S].sum()), lp, name, S))
+                a = float(area[S].sum())
+                out.append(Leaf(a, lp, name, S, a if order == "area" else float(len(S))))
     out.sort(key=lambda c: c.key)
     return out
 
@@ -123,10 +139,10 @@ def _try_collapse(mesh: QuadMesh, leaf, why: list[str]):
     return col, base, tag
 
 
-def _valid_collapses(mesh: QuadMesh, why: list[str]):
+def _valid_collapses(mesh: QuadMesh, why: list[str], order: str = "area"):
     """Collapses of the leaves of :func:`leaf_loops`, in its order, that leave a manifold mesh and a
     disk base patch (the non-FEQ search); rejected leaves are described in ``why``."""
-    for leaf in leaf_loops(mesh):
+    for leaf in leaf_loops(mesh, order):
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
             continue
@@ -197,7 +213,7 @@ def _start(mesh: QuadMesh, book: LoopBook) -> _State:
     return _State(mesh, np.arange(mesh.n_faces), np.ones(L, dtype=bool), count, nface)
 
 
-def _leaves(state: _State, book: LoopBook) -> tuple[list[Leaf], FaceLoops]:
+def _leaves(state: _State, book: LoopBook, order: str = "area") -> tuple[list[Leaf], FaceLoops]:
     """The leaves of ``state``, sorted as :func:`leaf_loops` sorts them (loop ids of the input)."""
     loops = state.loops(book)
     area = quad_areas(state.mesh)
@@ -209,7 +225,8 @@ def _leaves(state: _State, book: LoopBook) -> tuple[list[Leaf], FaceLoops]:
         for s in (0, 1):
             if state.count[k, s] == 0 and state.nface[k, s] > 0:
                 S = np.flatnonzero(lab == s)
-                out.append(Leaf(float(area[S].sum()), lp, "a" if s == s_a else "b", S))
+                a = float(area[S].sum())
+                out.append(Leaf(a, lp, "a" if s == s_a else "b", S, a if order == "area" else float(len(S))))
     out.sort(key=lambda c: c.key)
     return out, loops
 
@@ -234,11 +251,11 @@ class _Collapsed:
     loop_id: int
 
 
-def _incremental_collapses(state: _State, book: LoopBook, why: list[str]):
+def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str):
     """As :func:`_valid_collapses`, on the incremental state, also rejecting a collapse that leaves a
     self-adjacent loop (the result stays FEQ); yields ``(Collapse, next state)``."""
     mesh = state.mesh
-    leaves, _ = _leaves(state, book)
+    leaves, _ = _leaves(state, book, order)
     for leaf in leaves:
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
@@ -256,12 +273,13 @@ def _incremental_collapses(state: _State, book: LoopBook, why: list[str]):
                         np.sort(base), leaf.area), nxt)
 
 
-def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True):
+def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str = "area"):
     """Depth-first search for a collapse sequence down to the pillow.
 
-    Leaves are tried smallest base area first; a dead end (no valid collapse
-    before the pillow) backtracks. ``strict`` (an FEQ input): incremental
-    bookkeeping, and every intermediate mesh stays FEQ.
+    Leaves are tried smallest base first (``order``: by area or by face count,
+    :data:`ORDERS`); a dead end (no valid collapse before the pillow)
+    backtracks. ``strict`` (an FEQ input): incremental bookkeeping, and every
+    intermediate mesh stays FEQ.
 
     Returns
     -------
@@ -270,16 +288,17 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True):
     stuck : None or (message, reasons, mesh)
         Why no sequence was found.
     """
+    _check_order(order)
     incremental = strict and not is_pillow(mesh)
     if incremental:
         book = LoopBook(mesh, face_loops(mesh))
 
         def moves(st, why):
-            return _incremental_collapses(st, book, why)
+            return _incremental_collapses(st, book, why, order)
         state = _start(mesh, book)
     else:
         def moves(st, why):
-            return ((c, c.after) for c in _valid_collapses(st, why))
+            return ((c, c.after) for c in _valid_collapses(st, why, order))
         state = mesh
     mesh_of = (lambda st: st.mesh) if incremental else (lambda st: st)
     path: list = []

@@ -70,6 +70,7 @@ from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
+from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Selection, Step
 from ..tee.nodes import Seed as SeedDirective
 from ..tee.writer import write
@@ -558,7 +559,7 @@ def _seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
 
 
 def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
-              max_backtracks: int = 64) -> Decomposition:
+              max_backtracks: int = 64, collapse_order: str = "area", version: str = VERSION) -> Decomposition:
     """Decompose a closed FEQ quad mesh into a TEE program that rebuilds it.
 
     Parameters
@@ -585,6 +586,13 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
         When no leaf can be collapsed before the pillow is reached (or the
         input is not FEQ), return the extrusions found so far with the
         remaining mesh as a ``%seed mesh`` instead of raising.
+    version : {"1.1", "1.0"}
+        The TEE version written: the selections target that version's
+        selection map (SPEC.md 10.6; 1.0 is the harmonic map of positions).
+    collapse_order : {"area", "faces"}
+        Which leaf pass 1 collapses first: the smallest base-patch area (the
+        paper's rule), or the fewest faces, so that the program's structure
+        depends on the connectivity alone (:mod:`teemesh.decompose.analysis`).
     max_backtracks : int
         Dead ends of the leaf search (a mesh, not yet the pillow, with no
         collapsible leaf) that may be undone before giving up.
@@ -607,7 +615,7 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
     mesh = report.mesh if report.mesh is not None else mesh
 
     # pass 1
-    collapses, stuck = search(mesh, max_backtracks, strict=report.feq)
+    collapses, stuck = search(mesh, max_backtracks, strict=report.feq, order=collapse_order)
     reason = None
     cur = collapses[-1].after if collapses else mesh
     if stuck is not None:
@@ -616,7 +624,9 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
             raise DecompositionError(msg, where={"collapses": len(collapses), "faces": cur.n_faces, "tried": why})
         reason = msg
     complete = is_pillow(cur)
-    dec = _synthesize(mesh, list(collapses), complete, reason, verify)
+    if version not in _ex.SELECTION_MAPS:
+        raise ValueError(f"version must be one of {sorted(_ex.SELECTION_MAPS)}, got {version!r}")
+    dec = _synthesize(mesh, list(collapses), complete, reason, verify, version)
     dag = ExtrusionDAG.from_extrusions(len(collapses), dec.extrusions) if dec.extrusions else ExtrusionDAG(0, ())
     dec.dag = dag
     dec.variants = [Variant(tuple(range(1, dag.n + 1)), dec.program, dec.codebook, dec.seed, dec.vertex_map,
@@ -630,7 +640,7 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
                 continue
             try:
                 cols = _replay(mesh, order, labels, cap_ref)
-                d = _synthesize(mesh, cols, True, None, verify)
+                d = _synthesize(mesh, cols, True, None, verify, version)
                 dec.variants.append(_share_codebook(dec, order, d, verify))
             except (DecompositionError, CollapseError, InvalidMeshError, NotDiskError) as e:
                 dec.variants.append(Variant(order, None, [], None, None, None, (), error=_loop_error(e)))
@@ -711,7 +721,8 @@ def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: boo
             return own
     return shared
 
-def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: bool) -> "Decomposition":
+def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: bool,
+                version: str = VERSION) -> "Decomposition":
     """Pass 2 for a collapse sequence (collapse order; the build order is its reverse)."""
     chain = collapses[::-1]                    # build order: chain[j-1] is extrusion j
     N = len(chain)
@@ -726,7 +737,7 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     if N == 0:
         seed_obj = _ex.Seed(cur, (0,), int(cur.F[0, 0]))
         sha = _ex.mesh_checksum(cur)[7:]
-        head = Header("1.0", SeedDirective("mesh", sha, (0,), int(cur.F[0, 0])), Codebook(records_checksum([])[7:], 0))
+        head = Header(version, SeedDirective("mesh", sha, (0,), int(cur.F[0, 0])), Codebook(records_checksum([])[7:], 0))
         return Decomposition(Program(head, ()), [], seed_obj, (), np.arange(mesh.n_vertices),
                              np.arange(mesh.n_faces), False, mesh, cur, cur, reason, ())
 
@@ -754,7 +765,7 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         if p not in memory:
             m, faces, r = states[p]
             try:
-                memory[p] = _ex.remember(m, faces, r)
+                memory[p] = _ex.remember(m, faces, r, selection_map=_ex.SELECTION_MAPS[version])
             except TeemeshError as e:
                 raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                          f"cannot be mapped): {_loop_error(e)}",
@@ -922,10 +933,10 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(steps_sel, start=1))
     cb = Codebook(records_checksum(records)[7:], len(records))
     if complete:
-        head = Header("1.0", SeedDirective("pillow"), cb)
+        head = Header(version, SeedDirective("pillow"), cb)
     else:
         sm = seed_obj.mesh
-        head = Header("1.0", SeedDirective("mesh", _ex.mesh_checksum(sm)[7:], tuple(seed_obj.faces), seed_obj.ref), cb)
+        head = Header(version, SeedDirective("mesh", _ex.mesh_checksum(sm)[7:], tuple(seed_obj.faces), seed_obj.ref), cb)
     dec = Decomposition(Program(head, steps), records, seed_obj, tuple(infos), psi, phi, complete, mesh, B,
                         None if complete else seed_obj.mesh, reason, tuple(collapses))
     if verify:

@@ -80,6 +80,7 @@ from .laplacian import (
 __all__ = [
     "WEIGHTS", "SOLVERS", "AREA_RTOL", "HarmonicSolver", "PatchMap", "circle_boundary", "signed_areas",
     "area_threshold", "laplacian", "harmonic_map", "injective_harmonic_map", "parametrize_patch",
+    "combinatorial_map",
     "cholmod_available",
 ]
 
@@ -635,6 +636,37 @@ def _patch_harmonic_map(V, F, Vt, T, boundary, buv, weights: str, solver: str) -
     return np.vstack([x, centres])
 
 
+def _patch_cycle(V, F, ref) -> tuple[QuadMesh, np.ndarray, np.ndarray, np.ndarray]:
+    """Validate a disk patch; its centre split ``(Vt, T)`` and boundary cycle starting at ``ref``."""
+    mesh = QuadMesh(V, F, closed=False)
+    n, m = mesh.n_vertices, mesh.n_faces
+    ncomp, label = mesh.face_components()
+    if ncomp != 1:
+        f = int(np.flatnonzero(label != label[0])[0])
+        raise InvalidMeshError("disconnected", f"the patch has {ncomp} components (face {f} is not connected to face 0)",
+                               where={"faces": [0, f]}, hint="a patch must be one disk of faces")
+    Vt, T = triangulate_quads(mesh.V, mesh.F)
+    boundary = boundary_loop(T, n + m)
+    chi = mesh.euler_characteristic
+    if chi != 1:
+        raise InvalidMeshError("not_disk", f"the patch has Euler characteristic {chi}, a disk has 1",
+                               where={"euler_characteristic": int(chi)}, hint="a patch must be a disk (no handles)")
+    if ref is not None:
+        if isinstance(ref, bool) or not isinstance(ref, (int, np.integer)):
+            raise ValueError(f"ref must be a vertex id (int), got {ref!r}")
+        hit = np.flatnonzero(boundary == ref)
+        if len(hit) == 0:
+            raise ValueError(f"ref vertex {int(ref)} is not on the patch boundary "
+                             f"(boundary vertices: {np.sort(boundary)[:10].tolist()}...)")
+        boundary = np.roll(boundary, -int(hit[0]))
+    return mesh, Vt, T, boundary
+
+
+def _patch_map(uv: np.ndarray, n: int, T: np.ndarray, boundary: np.ndarray, weights: str) -> PatchMap:
+    return PatchMap(uv=_readonly(uv[:n]), uv_centres=_readonly(uv[n:]), triangles=_readonly(T),
+                    boundary=_readonly(boundary.astype(np.int64)), weights=weights)
+
+
 def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "splu") -> PatchMap:
     """The paper's patch parametrisation: centre split, circle boundary, harmonic map.
 
@@ -669,27 +701,7 @@ def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "s
     """
     _check_choice(weights, ("auto",) + WEIGHTS, "weights")
     _check_choice(solver, SOLVERS, "solver")
-    mesh = QuadMesh(V, F, closed=False)
-    n, m = mesh.n_vertices, mesh.n_faces
-    ncomp, label = mesh.face_components()
-    if ncomp != 1:
-        f = int(np.flatnonzero(label != label[0])[0])
-        raise InvalidMeshError("disconnected", f"the patch has {ncomp} components (face {f} is not connected to face 0)",
-                               where={"faces": [0, f]}, hint="a patch must be one disk of faces")
-    Vt, T = triangulate_quads(mesh.V, mesh.F)
-    boundary = boundary_loop(T, n + m)
-    chi = mesh.euler_characteristic
-    if chi != 1:
-        raise InvalidMeshError("not_disk", f"the patch has Euler characteristic {chi}, a disk has 1",
-                               where={"euler_characteristic": int(chi)}, hint="a patch must be a disk (no handles)")
-    if ref is not None:
-        if isinstance(ref, bool) or not isinstance(ref, (int, np.integer)):
-            raise ValueError(f"ref must be a vertex id (int), got {ref!r}")
-        hit = np.flatnonzero(boundary == ref)
-        if len(hit) == 0:
-            raise ValueError(f"ref vertex {int(ref)} is not on the patch boundary "
-                             f"(boundary vertices: {np.sort(boundary)[:10].tolist()}...)")
-        boundary = np.roll(boundary, -int(hit[0]))
+    mesh, Vt, T, boundary = _patch_cycle(V, F, ref)
     buv = circle_boundary(Vt, boundary)
 
     def map_with(w: str) -> np.ndarray:
@@ -699,5 +711,52 @@ def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "s
         uv, used = _first_injective(map_with, T, area_threshold(buv, len(T)))
     else:
         uv, used = map_with(weights), weights
-    return PatchMap(uv=_readonly(uv[:n]), uv_centres=_readonly(uv[n:]), triangles=_readonly(T),
-                    boundary=_readonly(boundary.astype(np.int64)), weights=used)
+    return _patch_map(uv, mesh.n_vertices, T, boundary, used)
+
+
+def combinatorial_map(F, ref=None, *, solver: str = "splu") -> PatchMap:
+    """The selection map of TEE 1.1 (SPEC.md 11.1): a map of a disk patch that depends on ``F`` alone.
+
+    The patch is split at its face centres as in :func:`parametrize_patch`;
+    boundary vertex ``k`` of the cycle (counter-clockwise, ``k = 0`` the
+    reference vertex) goes to angle ``2 pi k / b`` on the unit circle (spaced by
+    count, not by length), and the interior solves the uniform (Tutte) Laplace
+    equation of the centre split, every triangle edge with weight 1. It is a
+    bijection onto the boundary polygon's interior (Tutte 1963), and the same
+    ``F`` gives the same bits whatever the vertex positions.
+
+    Parameters
+    ----------
+    F : (m, 4) int
+        Consistently oriented quads forming a disk, over vertices ``0..n-1``
+        (all used).
+    ref : int, optional
+        Boundary vertex mapped to ``(1, 0)``; default: the lowest boundary id.
+    solver : {"auto", "splu", "cholmod"}
+
+    Returns
+    -------
+    PatchMap
+        ``weights == "uniform"``.
+
+    Raises
+    ------
+    InvalidMeshError
+        As :func:`parametrize_patch` (except ``degenerate_face``, which no
+        connectivity causes).
+    ValueError
+        ``ref`` not a boundary vertex id; unknown ``solver``.
+    """
+    _check_choice(solver, SOLVERS, "solver")
+    F = np.asarray(F)
+    if F.ndim != 2 or F.shape[1:] != (4,) or not np.issubdtype(F.dtype, np.integer) or F.size == 0:
+        raise InvalidMeshError("bad_array", f"F must be a non-empty (m, 4) integer array, got shape {F.shape}")
+    n = int(F.max()) + 1 if F.min() >= 0 else 0
+    mesh, Vt, T, boundary = _patch_cycle(np.zeros((n, 3)), F, ref)
+    b = len(boundary)
+    theta = (2.0 * np.pi / b) * np.arange(b)
+    buv = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    m = mesh.n_faces
+    uv = harmonic_map(Vt, T, boundary, buv, weights="uniform", solver=solver,
+                      eliminate=np.arange(n, n + m, dtype=np.int64))
+    return _patch_map(uv, n, T, boundary, "uniform")

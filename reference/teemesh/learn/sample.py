@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from ..tee.header import VERSION
 from . import LearnError
 
 __all__ = ["SampleResult", "Generation", "program_header", "generate_bodies", "check_program", "sample_programs",
@@ -91,11 +92,11 @@ def program_header(meta: dict) -> str:
     """The header lines of a generated program, from the model's ``teemesh.json``.
 
     ``meta["header"]`` when present (the training programs' header), else
-    ``%TEE 1.0``, ``%codebook <meta["codebook"]> <meta["k"]>``, ``%seed pillow``.
+    ``%TEE 1.1``, ``%codebook <meta["codebook"]> <meta["k"]>``, ``%seed pillow``.
     """
     if meta.get("header"):
         return meta["header"].strip()
-    return f"%TEE 1.0\n%codebook {meta['codebook']} {meta['k']}\n%seed pillow"
+    return f"%TEE {VERSION}\n%codebook {meta['codebook']} {meta['k']}\n%seed pillow"
 
 
 def _check_settings(temperature: float, top_k: int, n: int) -> None:

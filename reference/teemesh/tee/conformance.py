@@ -12,7 +12,7 @@ check case and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
 name: reason`` line per case and, last, exactly ``N passed, M failed``.
 Exit status 0 iff nothing failed; 2 for bad usage or an unreadable suite.
 
-The suite (``conformance/tee-1.0``) is ``manifest.json`` plus
+The suite (``conformance/tee-1.1``) is ``manifest.json`` plus
 ``valid/<category>/<case>.tee`` with ``<case>.json`` (the expected
 ``{"valid": true, "extrusions": N, "remembered": [...]}``) and
 ``invalid/<category>/<case>.tee`` with ``<case>.json`` (``{"error":
@@ -91,8 +91,8 @@ class Case:
 
 
 def default_suite() -> Path:
-    """``conformance/tee-1.0`` of the source tree this package lives in."""
-    return Path(__file__).resolve().parents[3] / "conformance" / "tee-1.0"
+    """``conformance/tee-1.1`` of the source tree this package lives in."""
+    return Path(__file__).resolve().parents[3] / "conformance" / "tee-1.1"
 
 
 def load_suite(suite: Path) -> list[Case]:
@@ -441,7 +441,7 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
                     problems.append(f"{name}: expected output differs from the reference's")
         else:
             problems += _check_invalid_code(case, out["codes"])
-    manifest = json.dumps({"spec": "TEE 1.0", "cases": entries}, indent=1, sort_keys=True) + "\n"
+    manifest = json.dumps({"spec": "TEE 1.1", "cases": entries}, indent=1, sort_keys=True) + "\n"
     current = (suite / MANIFEST).read_text(encoding="utf-8") if (suite / MANIFEST).is_file() else None
     if current != manifest:
         if write:
@@ -490,7 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--impl", required=True, metavar="CMD",
                         help="'reference' (this package, in-process) or a command run as CMD check FILE "
                              "and CMD build FILE ...")
-    parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.0)")
+    parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.1)")
     parser.add_argument("--filter", metavar="PATTERN",
                         help="only cases whose name matches this shell pattern (or contains it, without wildcards)")
     parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")

@@ -78,7 +78,7 @@ CODES: dict[str, CodeInfo] = {
     "TEE-E020": _c("missing-version", "header", True,
                    "the first non-blank, non-comment line is not a %TEE directive (an empty file included)"),
     "TEE-E021": _c("malformed-version", "header", True, "%TEE without exactly one argument MAJOR.MINOR (decimal, no leading zeros)"),
-    "TEE-E022": _c("unsupported-version", "header", False, "a well-formed %TEE version other than 1.0"),
+    "TEE-E022": _c("unsupported-version", "header", False, "a well-formed %TEE version other than 1.0 and 1.1"),
     "TEE-E023": _c("unknown-directive", "header", True, "a directive other than %TEE, %codebook and %seed (names are case-sensitive)"),
     "TEE-E024": _c("duplicate-directive", "header", True, "a second %TEE, %codebook or %seed directive"),
     "TEE-E025": _c("indented-directive", "header", True, "a directive that does not start in column 1"),

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
-from ..geometry.harmonic import parametrize_patch
+from ..geometry.harmonic import combinatorial_map, parametrize_patch
 from ..geometry.patches import submesh
 from ..geometry.records import ExtrusionRecord, apply_extrusion
 from ..geometry.selection import largest_filled_component, select_faces
@@ -44,8 +44,14 @@ from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Program
 from .plan import plan
 
-__all__ = ["BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum", "remember", "select",
-           "build"]
+__all__ = ["SELECTION_MAPS", "BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum",
+           "remember", "select", "build"]
+
+#: The selection map of each TEE version (SPEC.md 11.1): ``"combinatorial"``
+#: (:func:`teemesh.geometry.harmonic.combinatorial_map`, connectivity alone) or
+#: ``"harmonic"`` (TEE 1.0: :func:`teemesh.geometry.harmonic.parametrize_patch`
+#: of the patch's positions).
+SELECTION_MAPS = {"1.0": "harmonic", "1.1": "combinatorial"}
 
 
 class BuildError(TeemeshError):
@@ -115,8 +121,8 @@ class Remembered:
     uv_centres: np.ndarray
 
 
-def remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
-    """Remember the patch ``faces`` of ``mesh``: its harmonic map with ``ref`` at ``(1, 0)``.
+def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str = "combinatorial") -> Remembered:
+    """Remember the patch ``faces`` of ``mesh``: its selection map with ``ref`` at ``(1, 0)``.
 
     Parameters
     ----------
@@ -125,6 +131,10 @@ def remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
         A disk of faces (an extended base patch, or the seed minus its start patch).
     ref : int
         A vertex on the patch boundary.
+    selection_map : {"combinatorial", "harmonic"}
+        A value of :data:`SELECTION_MAPS`: TEE 1.1's map of the patch's
+        connectivity (the positions are not read), or TEE 1.0's harmonic map
+        of its positions.
 
     Raises
     ------
@@ -132,8 +142,15 @@ def remember(mesh: QuadMesh, faces: np.ndarray, ref: int) -> Remembered:
         When the patch cannot be mapped.
     """
     faces = np.sort(np.asarray(faces, dtype=np.int64))
-    Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
-    pm = parametrize_patch(Vp, Fp, ref=int(np.searchsorted(ids, ref)))
+    if selection_map == "combinatorial":
+        ids, local = np.unique(mesh.F[faces], return_inverse=True)
+        Fp = local.reshape(len(faces), 4).astype(np.int64)
+        pm = combinatorial_map(Fp, ref=int(np.searchsorted(ids, ref)))
+    elif selection_map == "harmonic":
+        Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
+        pm = parametrize_patch(Vp, Fp, ref=int(np.searchsorted(ids, ref)))
+    else:
+        raise ValueError(f"selection_map must be one of {sorted(set(SELECTION_MAPS.values()))}, got {selection_map!r}")
     return Remembered(faces, ids, Fp, np.asarray(pm.uv), np.asarray(pm.uv_centres))
 
 
@@ -239,6 +256,10 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
     BuildError
     """
     head = program.header
+    if head.version not in SELECTION_MAPS:
+        raise _fail("TEE-E022", f"unsupported TEE version {head.version}", head.version_pos,
+                    f"write %TEE {max(SELECTION_MAPS)}")
+    smap = SELECTION_MAPS[head.version]
     if head.seed.kind == "mesh":
         if seed is None:
             raise _fail("TEE-E094", "%seed mesh needs the base mesh", head.seed.pos, "pass --seed MESH")
@@ -254,7 +275,7 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
             raise _fail("TEE-E094", f"the reference vertex {seed.ref} is not on the start patch boundary",
                         head.seed.pos)
         rest = np.setdiff1d(np.arange(mesh.n_faces), start)
-        memory = {0: remember(mesh, rest, seed.ref)}
+        memory = {0: remember(mesh, rest, seed.ref, selection_map=smap)}
     except TeemeshError as e:
         if isinstance(e, BuildError):
             raise
@@ -277,7 +298,8 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         done.append(res)
         if step.remember:
             try:
-                memory[step.number] = remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref)
+                memory[step.number] = remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref,
+                                                selection_map=smap)
             except TeemeshError as e:
                 raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
         patch = res.cap_faces

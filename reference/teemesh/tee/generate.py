@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+from .header import VERSION
 from .nodes import Codebook, Header, Program, Seed, Selection, Step
 
 __all__ = ["RINGS", "random_loop", "random_header", "random_program"]
@@ -60,7 +61,7 @@ def random_header(rng, codebook: bool | None = None) -> Header:
         seed = Seed("mesh", _hex(rng), faces, rng.randrange(1000))
     else:
         seed = Seed(kind)
-    return Header("1.0", seed, cb)
+    return Header(VERSION, seed, cb)
 
 
 def random_program(rng, n_steps: int | None = None, *, p_select: float = 0.3, p_remember: float = 0.3,

@@ -14,7 +14,11 @@ from .diagnostics import Pos, Sink
 from .lexer import Directive, LexResult, classify_number
 from .nodes import SEED_KINDS, Codebook, Header, Seed
 
-__all__ = ["parse_header", "VERSION_RE", "CHECKSUM_RE"]
+__all__ = ["parse_header", "VERSION", "VERSIONS", "VERSION_RE", "CHECKSUM_RE"]
+
+#: The version this package writes, and every version it reads (SPEC.md 4).
+VERSION = "1.1"
+VERSIONS = ("1.0", "1.1")
 
 VERSION_RE = re.compile(r"(0|[1-9][0-9]{0,8})\.(0|[1-9][0-9]{0,8})")
 CHECKSUM_RE = re.compile(r"sha256:([0-9a-f]{64})")
@@ -51,7 +55,7 @@ def _version(sink: Sink, d: Directive) -> str | None:
         pos = d.args[0][1] if d.args else d.pos
         got = "no argument" if not d.args else " ".join(a for a, _ in d.args)[:40]
         sink.add("TEE-E021", pos, f"malformed %TEE directive: expected a version MAJOR.MINOR, got {got}",
-                 "write %TEE 1.0")
+                 "write %TEE 1.1")
         return None
     return d.args[0][0]
 
@@ -139,11 +143,11 @@ def parse_header(lx: LexResult, sink: Sink) -> tuple[Header, bool]:
     """
     if not lx.first_is_tee:
         if lx.first is None:
-            sink.add("TEE-E020", Pos(1, 1), "empty file: no %TEE directive", "start the file with %TEE 1.0")
+            sink.add("TEE-E020", Pos(1, 1), "empty file: no %TEE directive", "start the file with %TEE 1.1")
         elif any(d.name == "%TEE" for d in lx.directives):
-            sink.add("TEE-E020", lx.first, "%TEE must be the first directive", "move %TEE 1.0 to the top")
+            sink.add("TEE-E020", lx.first, "%TEE must be the first directive", "move %TEE 1.1 to the top")
         else:
-            sink.add("TEE-E020", lx.first, "missing %TEE directive", "start the file with %TEE 1.0")
+            sink.add("TEE-E020", lx.first, "missing %TEE directive", "start the file with %TEE 1.1")
     seen: dict[str, Directive] = {}
     version = codebook = seed = None
     version_pos = None

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 from .diagnostics import Pos, Sink
 from .limits import DEFAULT_LIMITS, Limits
+from .header import VERSIONS
 from .nodes import Header, Program, Step
 
 __all__ = ["N_IDS", "validate_header", "validate_body", "validate"]
 
 #: Number of generic-extrusion ids (``teemesh.geometry.generic.N_IDS``).
 N_IDS = 4225
-_SUPPORTED = "1.0"
 
 
 def validate_header(header: Header, sink: Sink, *, codebook_size: int | None = None,
@@ -37,9 +37,9 @@ def validate_header(header: Header, sink: Sink, *, codebook_size: int | None = N
         The codebook size that bounds ``E<k>``: the header's, else
         ``codebook_size``, else None (unchecked).
     """
-    if header.version is not None and header.version != _SUPPORTED:
-        sink.add("TEE-E022", header.version_pos or Pos(1, 1),
-                 f"unsupported TEE version {header.version}", "this checker implements TEE 1.0: write %TEE 1.0")
+    if header.version is not None and header.version not in VERSIONS:
+        sink.add("TEE-E022", header.version_pos or Pos(1, 1), f"unsupported TEE version {header.version}",
+                 f"this checker implements TEE {' and '.join(VERSIONS)}: write %TEE {VERSIONS[-1]}")
     K = codebook_size
     cb = header.codebook
     if cb is not None:
