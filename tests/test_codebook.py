@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from teemesh.cli import main
 from teemesh.errors import TeemeshError
-from teemesh.codebook import (CodebookError, build_codebook, cluster_features, decompose_dataset, generic_patch,
-                              load_decomposed, read_manifest, record_features)
+from teemesh.codebook import (ROW_WEIGHTS, CodebookError, build_codebook, cluster_features, clustering_rows,
+                              decompose_dataset, generic_patch, load_decomposed, read_manifest, record_features)
 from teemesh.codebook.study import reference_for
 from teemesh.datasets.manifest import make_manifest, write_manifest
 from teemesh.geometry.records import load_records, record_extrusion
@@ -169,6 +169,22 @@ def test_features_of_a_record_made_on_the_generic_patch_are_its_cap():
     X = record_features([rec])
     assert X.shape == (1, 3 * 49)
     assert np.allclose(X[0], res.mesh.V[cap].ravel(), atol=1e-9)
+
+
+@settings(max_examples=25)
+@given(st.integers(0, 1000), st.floats(0.5, 2.0))
+def test_clustering_rows_separate_where_the_cap_goes_from_its_size_and_shape(seed, s):
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(2, 49, 3))
+    t = rng.normal(size=3)
+    moved = P[:1] + t                                             # the same cap elsewhere
+    grown = P[:1].mean(axis=1, keepdims=True) + s * (P[:1] - P[:1].mean(axis=1, keepdims=True))
+    R = clustering_rows(np.vstack([P.reshape(2, -1), moved.reshape(1, -1), grown.reshape(1, -1)]))
+    assert R.shape == (4, 3 + 147 + 1 + 147)
+    assert np.allclose(R[2, :3] - R[0, :3], t) and np.allclose(R[2, 3:], R[0, 3:])
+    assert np.allclose(R[3, :3], R[0, :3]) and np.allclose(R[3, 3:150], s * R[0, 3:150])
+    assert np.isclose(R[3, 150] - R[0, 150], ROW_WEIGHTS["log_size"] * 7 * np.log(s))
+    assert np.allclose(R[3, 151:], R[0, 151:])                   # the unit shape does not see the size
 
 
 @settings(max_examples=25)

@@ -5,12 +5,12 @@
 folder's layout is in :mod:`.store`."""
 
 from .build import ClusteredCodebook, CodebookResult, build_codebook, cluster_dataset, mesh_features, programs_dir
-from .cluster import Clustering, cluster_features, generic_patch, record_features
+from .cluster import ROW_WEIGHTS, Clustering, cluster_features, clustering_rows, generic_patch, record_features
 from .parallel import decompose_dataset, decompose_mesh
 from .rewrite import parse_program, rewrite_program
 from .store import CodebookError, DecomposedMesh, load_decomposed, read_manifest
 
 __all__ = ["decompose_dataset", "decompose_mesh", "build_codebook", "cluster_dataset", "mesh_features",
            "programs_dir", "ClusteredCodebook", "CodebookResult", "Clustering", "cluster_features", "generic_patch",
-           "record_features", "parse_program", "rewrite_program", "CodebookError", "DecomposedMesh",
+           "record_features", "clustering_rows", "ROW_WEIGHTS", "parse_program", "rewrite_program", "CodebookError", "DecomposedMesh",
            "load_decomposed", "read_manifest"]

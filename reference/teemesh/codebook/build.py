@@ -10,8 +10,8 @@ representative of its nearest centroid.
 holds the provenance: ``format`` (``teemesh.codebook/1``), ``manifest_sha256``,
 ``k`` (asked), ``size``, ``seed``, ``method``, ``checksum`` (the records
 checksum TEE headers reference), ``records`` (training records clustered),
-``base_patch`` and ``sources`` (``[mesh name, own record index]`` of each
-representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``)
+``base_patch``, ``row_weights`` (:data:`teemesh.codebook.cluster.ROW_WEIGHTS`)
+and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``)
 and ``index.json``.
 """
 
@@ -28,7 +28,7 @@ import numpy as np
 from ..geometry.records import records_checksum, save_records
 from ..mesh.io import atomic_write
 from ..tee.writer import write
-from .cluster import GENERIC_PATCH_N, cluster_features, record_features
+from .cluster import GENERIC_PATCH_N, ROW_WEIGHTS, cluster_features, clustering_rows, record_features
 from .rewrite import parse_program, rewrite_program
 from .store import CodebookError, load_decomposed, read_manifest
 
@@ -74,10 +74,11 @@ class ClusteredCodebook:
 
 
 def mesh_features(meshes) -> dict:
-    """``name -> (K_own, d) float64`` feature rows of each mesh's records
-    (:func:`teemesh.codebook.cluster.record_features`), computed in one pass."""
+    """``name -> (K_own, d) float64`` rows that K-means clusters, of each mesh's records
+    (:func:`teemesh.codebook.cluster.record_features`, weighted by
+    :func:`teemesh.codebook.cluster.clustering_rows`), computed in one pass."""
     allrec = [r for m in meshes for r in m.records]
-    X = record_features(allrec)
+    X = clustering_rows(record_features(allrec))
     out, lo = {}, 0
     for m in meshes:
         out[m.name] = X[lo:lo + len(m.records)]
@@ -182,6 +183,7 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
     meta = {"format": CODEBOOK_FORMAT, "manifest_sha256": manifest.get("sha256"), "k": int(k), "size": cb.size,
             "seed": int(seed), "method": cb.method, "checksum": cb.checksum, "records": cb.fitted,
             "base_patch": f"top {GENERIC_PATCH_N}x{GENERIC_PATCH_N} side of grid_box({GENERIC_PATCH_N})",
+            "row_weights": dict(ROW_WEIGHTS),
             "sources": [[name, int(i)] for name, i in cb.sources]}
     entries, texts = [], {}
     for m in meshes:
