@@ -75,7 +75,7 @@ from ..tee.nodes import Codebook, Header, Program, Selection, Step
 from ..tee.nodes import Seed as SeedDirective
 from ..tee.writer import write
 from .analysis import Collapse, is_pillow, quad_areas, search
-from .encode import CLEARANCE, PatchIndex, encode_faces
+from .encode import PatchIndex, encode_faces
 
 __all__ = ["DecompositionError", "Extrusion", "Decomposition", "ExtrusionDAG", "Variant", "decompose",
            "compare_meshes"]
@@ -795,7 +795,7 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                 if p not in index:
                     index[p] = PatchIndex(remembered(p))
                 try:
-                    parts = encode_faces(index[p], G, CLEARANCE[version])
+                    parts = encode_faces(index[p], G)
                 except (SelectionError, NotDiskError, InvalidMeshError) as e:
                     raise DecompositionError(
                         f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "

@@ -57,13 +57,11 @@ SHRINK = (0.0, 0.25, 0.4, 0.55)
 #: Most frame loops before the selecting loop of one selection.
 MAX_ZOOM = 8
 #: The clearance (:func:`teemesh.geometry.selection.loop_clearance`, in face sizes) a selecting
-#: loop should keep from every face centre, per TEE version: zoom goes on until a loop has it, and
-#: thinning never takes a loop below it. In TEE 1.0 the map moves with the geometry, so a loop
-#: keeps 0.25 face sizes to select the same faces when a clustered codebook's records move it a
-#: little (the boundary through a disk's vertices keeps half a face size from square faces); the
-#: TEE 1.1 map depends on the connectivity alone, so any exact loop will do (12% fewer body words
-#: on 3 hands and 3 trees).
-CLEARANCE = {"1.0": 0.25, "1.1": 0.0}
+#: loop should keep from every face centre: zoom goes on until a loop has it, and thinning never
+#: takes a loop below it, so that a program still selects the same faces when the geometry moves
+#: a little (a clustered codebook's records). The boundary through a disk's vertices keeps half a
+#: face size from square faces.
+CLEARANCE = 0.25
 #: A frame must place the target within this fraction of its window radius.
 _FILL = 0.92
 
@@ -219,13 +217,13 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     return tuple(prefix) + (ids,), got
 
 
-def _encode_one(pi: PatchIndex, local: np.ndarray, allowed: np.ndarray, clearance: float):
+def _encode_one(pi: PatchIndex, local: np.ndarray, allowed: np.ndarray):
     """Loops of one selection that picks ``S`` with ``local`` within ``S`` within ``allowed``; ``None`` if none."""
     loop, pull = _boundary(pi, local)
-    return _zoom_encode(pi, loop, pull, np.sort(local), allowed, clearance)
+    return _zoom_encode(pi, loop, pull, np.sort(local), allowed)
 
 
-def _encode_centre(pi: PatchIndex, face: int, allowed: np.ndarray, clearance: float):
+def _encode_centre(pi: PatchIndex, face: int, allowed: np.ndarray):
     """One face by a small square around its centre, well inside the gap to the nearest other centre
     (the rule selects by centres, so a face that is a long sliver in (u, v) is still reachable)."""
     c = pi.rem.uv_centres
@@ -233,11 +231,10 @@ def _encode_centre(pi: PatchIndex, face: int, allowed: np.ndarray, clearance: fl
     d[face] = np.inf
     rho = 0.3 * float(d.min()) if len(c) > 1 else 0.5
     square = c[face] + rho * np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
-    return _zoom_encode(pi, square, np.repeat(c[face][None], 4, axis=0), np.array([face]), allowed, clearance)
+    return _zoom_encode(pi, square, np.repeat(c[face][None], 4, axis=0), np.array([face]), allowed)
 
 
-def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.ndarray, allowed: np.ndarray,
-                 clearance: float):
+def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.ndarray, allowed: np.ndarray):
     """:func:`_encode_one` for a target loop ``loop (L, 2)`` in (u, v), with pull targets ``pull``."""
     m = (loop.min(axis=0) + loop.max(axis=0)) / 2.0
     rho = float(np.linalg.norm(loop - m, axis=1).max())
@@ -252,7 +249,7 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
                 x = pi.clearance(zoom_points(prefix + [ids]))
                 if best is None or x > best[0]:
                     best = (x, list(prefix), ids, got)
-        if best is not None and best[0] >= clearance:
+        if best is not None and best[0] >= CLEARANCE:
             break
         fr = _frame(c, r, m, rho)
         if fr is None or fr[2] > 0.7 * r:            # the target fills its window: zooming cannot help
@@ -262,11 +259,10 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
     if best is None:
         return None
     x, prefix, ids, got = best
-    return _thin(pi, prefix, ids, got, need, allowed, floor=min(clearance, x))
+    return _thin(pi, prefix, ids, got, need, allowed, floor=min(CLEARANCE, x))
 
 
-def encode_faces(pi: PatchIndex, faces: np.ndarray, clearance: float = CLEARANCE["1.1"]
-                 ) -> list[tuple[tuple[tuple[int, ...], ...], np.ndarray]]:
+def encode_faces(pi: PatchIndex, faces: np.ndarray) -> list[tuple[tuple[tuple[int, ...], ...], np.ndarray]]:
     """Selections on one remembered patch whose union is exactly ``faces``.
 
     Parameters
@@ -275,8 +271,6 @@ def encode_faces(pi: PatchIndex, faces: np.ndarray, clearance: float = CLEARANCE
         The remembered patch.
     faces : (q,) int64
         Global face ids, sorted, all in the patch.
-    clearance : float
-        The clearance a selecting loop should keep (:data:`CLEARANCE`).
 
     Returns
     -------
@@ -303,12 +297,12 @@ def encode_faces(pi: PatchIndex, faces: np.ndarray, clearance: float = CLEARANCE
             continue
         res = None
         try:
-            res = _encode_one(pi, piece, allowed, clearance)
+            res = _encode_one(pi, piece, allowed)
         except SelectionError:
             if len(piece) == 1:
                 raise
         if res is None and len(piece) == 1:
-            res = _encode_centre(pi, int(piece[0]), allowed, clearance)
+            res = _encode_centre(pi, int(piece[0]), allowed)
         if res is not None:
             loops, got = res
             covered[got] = True
