@@ -108,3 +108,10 @@ class SelectionError(_ReasonError):
     """
 
     code = "TM-SELECT"
+
+
+class ScaleError(_ReasonError):
+    """A mesh or record outside the range of coordinates the geometry is computed in
+    (:data:`teemesh.mesh.scale.SCALE_RANGE`); ``reason`` is ``too_large`` or ``too_small``."""
+
+    code = "TM-SCALE"
