@@ -104,13 +104,29 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
 
 
 def _sha256_file(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    from ..inputs import read_regular
+
+    return hashlib.sha256(read_regular(path, "mesh")).hexdigest()
 
 
 def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int) -> bool:
+    """The status matches the input and settings, and a decomposed mesh still has its files
+    (programs, seed mesh, and records that load with their checksum)."""
+    from ..geometry.records import RecordError, load_records
+    from ..inputs import InputFileError, contained
+
     st = read_status(data_dir, name)
-    return st is not None and st.get("source_sha256") == source_sha and st.get("orders") == orders \
-        and st.get("seed") == seed
+    if st is None or st.get("source_sha256") != source_sha or st.get("orders") != orders or st.get("seed") != seed:
+        return False
+    if not st.get("ok"):
+        return True
+    folder = decomposed_dir(data_dir)
+    try:
+        files = [contained(folder, f) for f in st.get("programs") or ()] + [folder / f"{name}.seed.obj"]
+        load_records(folder / f"{name}.npz")
+    except (InputFileError, RecordError, TypeError):
+        return False
+    return bool(st.get("programs")) and all(f.is_file() and f.stat().st_size > 0 for f in files)
 
 
 def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
@@ -161,6 +177,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         (``[{"name", "error"}]``), ``seconds`` and ``meshes_per_second`` (this run).
     """
     from ..errors import MeshIOError
+    from ..inputs import InputFileError
     from ..mesh.io import read_mesh
 
     if workers < 1 or orders < 1:
@@ -173,6 +190,8 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         path = data / m["file"]
         try:
             sha = _sha256_file(path)
+        except InputFileError as e:
+            raise TeemeshError(f"cannot read a mesh of the manifest: {e.message}") from None
         except OSError as e:
             raise TeemeshError(f"{path}: cannot read a mesh of the manifest: {e.strerror or e}") from None
         if _is_done(data, m["name"], sha, orders, seed):

@@ -11,11 +11,11 @@ program) and ``<name>.order<k>.tee`` (more extrusion orders), ``<name>.npz``
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import TeemeshError
+from ..inputs import InputFileError, contained, read_json, read_regular
 
 __all__ = ["CodebookError", "DECOMPOSED", "SPLITS", "read_manifest", "decomposed_dir", "read_status",
            "DecomposedMesh", "load_decomposed"]
@@ -54,8 +54,8 @@ def decomposed_dir(data_dir) -> Path:
 def read_status(data_dir, name: str) -> dict | None:
     """The status of mesh ``name`` (``None`` when it is not done or the file is unreadable)."""
     try:
-        doc = json.loads((decomposed_dir(data_dir) / f"{name}.json").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        doc = read_json(decomposed_dir(data_dir) / f"{name}.json")
+    except InputFileError:
         return None
     return doc if isinstance(doc, dict) and doc.get("name") == name else None
 
@@ -106,8 +106,8 @@ def load_decomposed(data_dir, manifest: dict, *, splits=SPLITS) -> list[Decompos
             continue
         try:
             records, _ = load_records(folder / f"{m['name']}.npz")
-            programs = [(f, (folder / f).read_text(encoding="utf-8")) for f in st["programs"]]
-        except (RecordError, OSError, KeyError, TypeError, UnicodeDecodeError) as e:
+            programs = [(f, read_regular(contained(folder, f), "program").decode("utf-8")) for f in st["programs"]]
+        except (RecordError, InputFileError, OSError, KeyError, TypeError, UnicodeDecodeError) as e:
             raise CodebookError(f"{folder}: the files of {m['name']} are damaged: {e}",
                                 hint=f"delete {m['name']}.json and decompose again") from None
         out.append(DecomposedMesh(m["name"], m["split"], m["file"], st, records, programs))

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TeemeshError
+from ..inputs import InputFileError, read_json
 from ..mesh.io import atomic_write
 
 __all__ = ["FORMAT", "MANIFEST", "SPLITS", "SPLIT_FRACTIONS", "DatasetError", "assign_splits", "mesh_seed",
@@ -133,13 +134,12 @@ def load_manifest(data_dir, *, check_files: bool = True) -> dict:
     DatasetError
     """
     path = Path(data_dir) / MANIFEST
+    if not path.exists():
+        raise DatasetError(f"{path}: no manifest", hint="make a dataset with `teemesh dataset FAMILY --out DIR`")
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: no manifest", hint="make a dataset with `teemesh dataset FAMILY --out DIR`") \
-            from None
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise _fail(str(path), f"not readable JSON ({e})") from None
+        manifest = read_json(path)
+    except InputFileError as e:
+        raise _fail(str(path), f"not readable JSON ({e.detail})") from None
     if not isinstance(manifest, dict):
         raise _fail(str(path), "the manifest is not a JSON object")
     if manifest.get("format") != FORMAT:

@@ -38,6 +38,7 @@ from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..mesh.io import atomic_write
 from ..mesh.loops import FaceLoop, loop_sides
+from ..mesh.scale import SCALE_RANGE
 from .harmonic import parametrize_patch
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
 
@@ -102,6 +103,10 @@ class ExtrusionRecord:
         arrays = (self.uv, self.displacement, self.frames, self.angles, self.extended_V)
         if not all(np.isfinite(a).all() for a in arrays) or not np.isfinite(self.scale) or self.scale <= 0:
             raise RecordError("record has non-finite values or a non-positive scale")
+        lo, hi = SCALE_RANGE
+        if not lo <= self.scale <= hi or (len(self.extended_V) and np.abs(self.extended_V).max() > hi) \
+                or np.abs(self.displacement).max(initial=0.0) > hi:
+            raise RecordError(f"record's scale {self.scale:.3g} or positions are outside [{lo:g}, {hi:g}]")
         if len(self.triangles) and (self.triangles.min() < 0 or self.triangles.max() >= N):
             raise RecordError("triangles refer to domain vertices that do not exist")
         if len(self.extended_F) and (self.extended_F.min() < 0 or self.extended_F.max() >= len(self.extended_V)):
@@ -371,34 +376,68 @@ def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = No
     atomic_write(path, buf.getvalue(), overwrite=True)
 
 
+_INT_FIELDS = frozenset(("triangles", "extended_F"))
+_SHAPES = {"uv": (-1, 2), "triangles": (-1, 3), "displacement": (-1, 3), "frames": (-1, 3, 3),
+           "angles": (-1,), "extended_V": (-1, 3), "extended_F": (-1, 4)}
+
+
+def _as_field(name: str, values) -> np.ndarray:
+    """A field as float64 / int64 of its record shape; ``ValueError`` for anything else."""
+    a = np.asarray(values)
+    if a.dtype.kind not in ("iu" if name in _INT_FIELDS and a.size else "iuf") or a.dtype.hasobject:
+        raise ValueError(f"{name} must hold {'integers' if name in _INT_FIELDS else 'real numbers'}, "
+                         f"got dtype {a.dtype}")
+    if a.dtype.kind == "u" and a.size and int(a.max()) > np.iinfo(np.int64).max:
+        raise ValueError(f"{name} holds integers beyond int64")
+    return a.astype(np.int64 if name in _INT_FIELDS else np.float64).reshape(_SHAPES[name])
+
+
 def load_records(path) -> tuple[list[ExtrusionRecord], dict]:
     """Read and validate an NPZ written by :func:`save_records`.
 
+    Only the expected entries are read, each within the limits of
+    :func:`teemesh.inputs.read_npz`; the header's ``checksum`` is mandatory and
+    must match the records.
+
     Returns ``(records, meta)``. Raises :class:`RecordError` on any problem.
     """
+    from ..inputs import InputFileError, parse_json, read_npz
+
+    expected = {"format": "U", "scale": "f", **{f: "iuf" for f in _FIELDS}, **{f + "_offsets": "iu" for f in _FIELDS}}
     try:
-        with np.load(path, allow_pickle=False) as z:
-            head = json.loads(str(z["format"]))
-            if head.get("format") != RECORD_FORMAT:
-                raise RecordError(f"{path}: not a {RECORD_FORMAT} file (found {head.get('format')!r})")
-            data = {k: z[k] for k in z.files}
-    except RecordError:
-        raise
-    except Exception as e:                         # zip, key or JSON errors of a broken file
-        raise RecordError(f"{path}: cannot read records: {e}") from None
-    count = int(head["count"])
+        data = read_npz(path, expected, kind="codebook")
+        head = parse_json(str(data["format"]).encode("utf-8"), path)
+    except InputFileError as e:
+        raise RecordError(f"cannot read records: {e.message}") from None
+    if not isinstance(head, dict) or head.get("format") != RECORD_FORMAT:
+        found = head.get("format") if isinstance(head, dict) else head
+        raise RecordError(f"{path}: not a {RECORD_FORMAT} file (found {str(found)[:80]!r})")
+    checksum = head.get("checksum")
+    if not isinstance(checksum, str):
+        raise RecordError(f"{path}: the header has no checksum", hint="write the file with save_records")
+    count, scale = head.get("count"), data["scale"]
+    if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= len(scale.reshape(-1)):
+        raise RecordError(f"{path}: bad record count {str(count)[:40]!r} for {scale.size} scales")
     out = []
-    for i in range(count):
-        kw = {}
+    try:
+        fields = {}
         for f in _FIELDS:
-            off = data[f + "_offsets"]
-            kw[f] = data[f][off[i]:off[i + 1]]
-        rec = ExtrusionRecord(scale=float(data["scale"][i]), **kw)
-        rec.validate()
-        out.append(rec)
-    if "checksum" in head and records_checksum(out) != head["checksum"]:
+            off = data[f + "_offsets"].reshape(-1)
+            if (len(off) != count + 1 or off[0] != 0 or (np.diff(off.astype(np.int64)) < 0).any()
+                    or int(off[-1]) != len(data[f])):
+                raise ValueError(f"{f}_offsets are not {count + 1} increasing offsets into {f}")
+            fields[f] = (_as_field(f, data[f]), off.astype(np.int64))
+        for i in range(count):
+            kw = {f: a[off[i]:off[i + 1]] for f, (a, off) in fields.items()}
+            rec = ExtrusionRecord(scale=float(scale.reshape(-1)[i]), **kw)
+            rec.validate()
+            out.append(rec)
+    except (ValueError, TypeError, IndexError) as e:
+        raise RecordError(f"{path}: malformed records: {e}") from None
+    if records_checksum(out) != checksum:
         raise RecordError(f"{path}: checksum mismatch: the file is corrupt or was edited")
-    return out, head.get("meta", {})
+    meta = head.get("meta", {})
+    return out, meta if isinstance(meta, dict) else {}
 
 
 def records_to_json(records: list[ExtrusionRecord]) -> str:
@@ -409,22 +448,24 @@ def records_to_json(records: list[ExtrusionRecord]) -> str:
 
 
 def records_from_json(text: str) -> list[ExtrusionRecord]:
-    """Parse :func:`records_to_json` output and validate each record."""
+    """Parse :func:`records_to_json` output and validate each record.
+
+    Raises :class:`RecordError` for malformed, too deeply nested or out-of-range documents.
+    """
     try:
         doc = json.loads(text)
-        if doc.get("format") != RECORD_FORMAT:
+        if not isinstance(doc, dict) or doc.get("format") != RECORD_FORMAT:
             raise RecordError(f"not a {RECORD_FORMAT} document")
-        shapes = {"uv": (-1, 2), "triangles": (-1, 3), "displacement": (-1, 3), "frames": (-1, 3, 3),
-                  "angles": (-1,), "extended_V": (-1, 3), "extended_F": (-1, 4)}
-        ints = {"triangles", "extended_F"}
-        recs = [ExtrusionRecord(scale=float(r["scale"]),
-                                **{f: np.asarray(r[f], dtype=np.int64 if f in ints else np.float64).reshape(shapes[f])
-                                   for f in _FIELDS})
+        if not isinstance(doc.get("records"), list):
+            raise RecordError("the document has no \"records\" list")
+        recs = [ExtrusionRecord(scale=float(r["scale"]), **{f: _as_field(f, r[f]) for f in _FIELDS})
                 for r in doc["records"]]
     except RecordError:
         raise
-    except (ValueError, KeyError, TypeError, AttributeError) as e:
-        raise RecordError(f"bad record JSON: {e}") from None
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError) as e:
+        raise RecordError(f"bad record JSON: {str(e)[:200]}") from None
+    except (RecursionError, OverflowError, MemoryError) as e:
+        raise RecordError(f"record JSON too deep or out of range ({type(e).__name__})") from None
     for r in recs:
         r.validate()
     return recs

@@ -11,12 +11,12 @@ local paths (nothing is downloaded): a Hugging Face checkpoint folder, or a
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+from ..inputs import InputFileError, read_json
 from . import LearnError
 
 __all__ = ["load_model", "load_base_model", "load_base_tokenizer", "gguf_to_checkpoint", "smollm2_gguf"]
@@ -130,16 +130,17 @@ def load_model(path):
     path = Path(path)
     hint = "give the folder written by `teemesh train --out MODEL`"
     try:
-        meta = json.loads((path / "teemesh.json").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise LearnError(f"{path}: no readable teemesh.json ({_first_line(e)})", hint=hint) from None
+        meta = read_json(path / "teemesh.json")
+    except InputFileError as e:
+        raise LearnError(f"{path}: no readable teemesh.json ({e.detail})", hint=hint) from None
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
         raise LearnError(f"{path}/teemesh.json: not a {MODEL_FORMAT} file", hint=hint)
     try:
         model = AutoModelForCausalLM.from_pretrained(str(path), local_files_only=True, dtype=torch.float32)
         tokenizer = AutoTokenizer.from_pretrained(str(path), local_files_only=True)
-    except (OSError, ValueError, KeyError, RuntimeError) as e:
-        raise LearnError(f"{path}: cannot load the model: {_first_line(e)}", hint=hint) from None
+    except Exception as e:       # junk weights or config raise whatever their parser raises
+        raise LearnError(f"{path}: cannot load the model: {type(e).__name__}: {_first_line(e)}", hint=hint) \
+            from None
     model.eval()
     return model, tokenizer, meta
 

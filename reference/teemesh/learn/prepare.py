@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..inputs import InputFileError, contained, open_regular, read_json, read_regular
 from ..progress import progress
 from . import LearnError
 from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
@@ -67,9 +68,9 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
     if not index_path.is_file():
         raise LearnError(f"{root}: no index.json", hint=hint)
     try:
-        index = json.loads(index_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise LearnError(f"{index_path}: unreadable: {e}", hint=hint) from None
+        index = read_json(index_path)
+    except InputFileError as e:
+        raise LearnError(f"{index_path}: unreadable: {e.detail}", hint=hint) from None
     if not (isinstance(index, dict) and isinstance(index.get("programs"), list)
             and isinstance(index.get("codebook"), str) and _CHECKSUM.match(index["codebook"])
             and isinstance(index.get("k"), int) and index["k"] >= 1):
@@ -83,10 +84,13 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
             raise LearnError(f"{index_path}: bad program entry {entry!r}",
                              hint="each needs \"name\", \"split\" (train|val|test) and \"files\" (a list)")
         for name in entry["files"]:
-            path = root / name
             try:
-                text = path.read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError) as e:
+                path = contained(root, name, listed_in=index_path)
+                text = read_regular(path, "program").decode("utf-8")
+            except InputFileError as e:
+                raise LearnError(f"{e.path}: unreadable: {e.detail}", hint="run `teemesh codebook build` again") \
+                    from None
+            except UnicodeDecodeError as e:
                 raise LearnError(f"{path}: unreadable: {e}", hint="run `teemesh codebook build` again") from None
             header = [ln.split("#")[0].strip() for ln in text.splitlines() if ln.lstrip().startswith("%")]
             cb = [ln.split() for ln in header if ln.startswith("%codebook")]
@@ -224,11 +228,16 @@ def load_prepared(prep_dir) -> dict:
     path = Path(prep_dir) / "meta.json"
     hint = "give the folder written by `teemesh prepare`"
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise LearnError(f"{path}: unreadable: {e}", hint=hint) from None
+        meta = read_json(path)
+    except InputFileError as e:
+        raise LearnError(f"{path}: unreadable: {e.detail}", hint=hint) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LearnError(f"{path}: not a {FORMAT} meta.json", hint=hint)
+    vocab, dtype = meta.get("vocab_size"), meta.get("dtype")
+    if isinstance(vocab, bool) or not isinstance(vocab, int) or not 1 <= vocab <= 2**32 \
+            or dtype not in ("uint16", "uint32"):
+        raise LearnError(f"{path}: vocab_size must be an integer in [1, 2**32] and dtype uint16 or uint32",
+                         hint=hint)
     return meta
 
 
@@ -243,8 +252,18 @@ def load_split(prep_dir, split: str, meta: dict | None = None) -> np.ndarray:
     meta = load_prepared(prep_dir) if meta is None else meta
     path = Path(prep_dir) / f"{split}.bin"
     dtype = np.dtype(meta["dtype"]).newbyteorder("<")
-    if not path.is_file():
-        raise LearnError(f"{path}: missing", hint="run `teemesh prepare` again")
-    if path.stat().st_size == 0:
+    hint = "run `teemesh prepare` again"
+    try:
+        with open_regular(path, "tokens") as fh:
+            size = os.fstat(fh.fileno()).st_size
+    except InputFileError as e:
+        raise LearnError(f"{path}: {e.detail}", hint=hint) from None
+    if size % dtype.itemsize:
+        raise LearnError(f"{path}: {size} bytes is not a whole number of {meta['dtype']} tokens", hint=hint)
+    if size == 0:
         return np.zeros(0, dtype=dtype)
-    return np.memmap(path, dtype=dtype, mode="r")
+    data = np.memmap(path, dtype=dtype, mode="r")
+    if int(data.max()) >= meta["vocab_size"]:
+        raise LearnError(f"{path}: token id {int(data.max())} is past the vocabulary ({meta['vocab_size']} ids)",
+                         hint=hint)
+    return data

@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..entry import finite, integer, positive
+from ..inputs import InputFileError, open_regular
 from ..progress import progress
 from . import LearnError
 from .prepare import load_prepared, load_split
@@ -103,13 +105,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         if f.type == "bool":
             parser.add_argument(flag, action="store_true", help=text)
         elif f.name in ("base_model", "threads"):
-            parser.add_argument(flag, type=int if f.name == "threads" else str, default=None,
+            parser.add_argument(flag, type=positive if f.name == "threads" else str, default=None,
                                 metavar="PATH" if f.name == "base_model" else "N", help=text)
         elif f.name == "mixed_precision":
             parser.add_argument(flag, choices=("no", "fp16", "bf16"), default=f.default, help=text)
         else:
-            kind = {"int": int, "float": float}[f.type]
-            parser.add_argument(flag, type=kind, default=f.default, metavar="N" if kind is int else "X",
+            kind = {"int": integer, "float": finite}[f.type]
+            parser.add_argument(flag, type=kind, default=f.default, metavar="N" if kind is integer else "X",
                                 help=f"{text} (default %(default)s)")
 
 
@@ -208,6 +210,31 @@ def _atomic_torch_save(obj, path: Path) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _load_checkpoint(path: Path) -> dict:
+    """``MODEL/checkpoint.pt`` as saved by :func:`_save_checkpoint` (tensors only, no pickled code).
+
+    Raises
+    ------
+    LearnError
+        Not a regular file within ``INPUT_LIMITS["checkpoint"]``, or not a checkpoint.
+    """
+    import torch
+
+    hint = "delete it, or pass --force to start over"
+    try:
+        with open_regular(path, "checkpoint") as fh:
+            state = torch.load(fh, map_location="cpu", weights_only=True)
+    except InputFileError as e:
+        raise LearnError(f"{path}: {e.detail}", hint=hint) from None
+    except Exception as e:       # a damaged file raises whatever the unpickler meets
+        raise LearnError(f"{path}: not a readable checkpoint ({type(e).__name__})", hint=hint) from None
+    keys = ("config", "model", "optimizer", "step", "history")
+    if not isinstance(state, dict) or any(k not in state for k in keys) or not isinstance(state["config"], dict) \
+            or isinstance(state["step"], bool) or not isinstance(state["step"], int):
+        raise LearnError(f"{path}: not a teemesh training checkpoint (expected keys {', '.join(keys)})", hint=hint)
+    return state
 
 
 def _comparable(cfg: dict) -> dict:
@@ -340,7 +367,14 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         raise LearnError(f"{cfg.prep}: the train split has {train_data.size} tokens", hint="prepare more programs")
     length = min(cfg.block_size, int(train_data.size))
     val = _val_windows(val_data, min(length, int(val_data.size)), cfg.eval_windows)
-    tokenizer = AutoTokenizer.from_pretrained(str(Path(cfg.prep) / "tokenizer"), local_files_only=True)
+    tok_dir = Path(cfg.prep) / "tokenizer"
+    if not tok_dir.is_dir():
+        raise LearnError(f"{tok_dir}: missing", hint="run `teemesh prepare` again")
+    try:
+        tokenizer = AutoTokenizer.from_pretrained(str(tok_dir), local_files_only=True)
+    except Exception as e:       # a damaged tokenizer raises whatever its parser raises
+        raise LearnError(f"{tok_dir}: cannot load the tokenizer: {type(e).__name__}: {str(e)[:200]}",
+                         hint="run `teemesh prepare` again") from None
 
     accelerator = Accelerator(mixed_precision=cfg.mixed_precision)
     main = accelerator.is_main_process
@@ -355,15 +389,19 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
     start, resumed_from = 0, None
     ckpt_path = out / _CHECKPOINT
     if cfg.resume and ckpt_path.exists():
-        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        state = _load_checkpoint(ckpt_path)
         mine, theirs = _comparable(dataclasses.asdict(cfg)), _comparable(state["config"])
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         if diff:
             raise LearnError(f"{ckpt_path} was written with other settings: "
                              + ", ".join(f"{k} {theirs.get(k)!r} -> {mine[k]!r}" for k in diff),
                              hint="resume with the same flags, or --force to start over")
-        accelerator.unwrap_model(model).load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
+        try:
+            accelerator.unwrap_model(model).load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+        except (RuntimeError, ValueError, KeyError, TypeError) as e:
+            raise LearnError(f"{ckpt_path}: does not fit the model: {str(e)[:200]}",
+                             hint="delete it, or pass --force to start over") from None
         start = resumed_from = int(state["step"])
         history = state["history"]
     elif cfg.resume and main and not cfg.quiet:

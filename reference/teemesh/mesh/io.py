@@ -37,9 +37,11 @@ from operator import itemgetter
 import numpy as np
 
 from teemesh.errors import MeshIOError
+from teemesh.inputs import nonblocking_opener, read_checked
 
 __all__ = [
     "SUPPORTED_FORMATS",
+    "MAX_FACE_CORNERS",
     "read_mesh",
     "write_mesh",
     "read_obj",
@@ -49,9 +51,12 @@ __all__ = [
     "write_off",
     "write_ply",
     "atomic_write",
+    "check_target",
 ]
 
 SUPPORTED_FORMATS = (".obj", ".off", ".ply")
+#: Most corners of one face a reader accepts (the README's table of limits).
+MAX_FACE_CORNERS = 1024
 _FORMATS_HINT = "supported formats: " + ", ".join(SUPPORTED_FORMATS)
 
 # OBJ statements that carry no vertex positions or faces; they are skipped.
@@ -111,16 +116,14 @@ def _suffix(path: str) -> str:
 
 
 def _read_bytes(path) -> tuple[str, bytes]:
-    """Read a whole file; normalise CRLF and CR line endings to LF."""
+    """Read a whole regular file of at most ``INPUT_LIMITS["mesh"]`` bytes (opened
+    non-blocking, see :mod:`teemesh.inputs`); normalise CRLF and CR line endings to LF."""
     p = _fspath(path)
     try:
-        with open(p, "rb") as fh:
-            mode = os.fstat(fh.fileno()).st_mode
-            if stat.S_ISDIR(mode):
+        with open(p, "rb", opener=nonblocking_opener) as fh:
+            if stat.S_ISDIR(os.fstat(fh.fileno()).st_mode):
                 raise MeshIOError("is a directory, not a mesh file", path=p)
-            if not stat.S_ISREG(mode):
-                raise MeshIOError("not a regular file", path=p)
-            data = fh.read()
+            data = read_checked(fh, p, "mesh", error=MeshIOError)
     except FileNotFoundError:
         raise MeshIOError("no such file", path=p,
                           hint="check the path and the working directory") from None
@@ -257,12 +260,16 @@ def _floats_from_columns(columns: list[list[str]]):
     return np.ascontiguousarray(np.stack(arrays, axis=1))
 
 
-def _pad(flat: np.ndarray, degrees: np.ndarray) -> np.ndarray:
-    """Rows of the given degrees from row-major ``flat``, padded with -1."""
+def _pad(flat: np.ndarray, degrees: np.ndarray, path: str) -> np.ndarray:
+    """Rows of the given degrees from row-major ``flat``, padded with -1; a face of
+    more than :data:`MAX_FACE_CORNERS` corners is refused."""
     m = len(degrees)
     if m == 0:
         return np.zeros((0, 3), dtype=np.int64)
     k = int(degrees.max())
+    if k > MAX_FACE_CORNERS:
+        raise MeshIOError(f"face {int(np.argmax(degrees))} has {k} corners, more than the limit of "
+                          f"{MAX_FACE_CORNERS}", path=path, hint="teemesh reads quad meshes; see the table of limits")
     if int(degrees.min()) == k:
         return np.ascontiguousarray(flat.reshape(m, k), dtype=np.int64)
     out = np.full((m, k), -1, dtype=np.int64)
@@ -305,13 +312,13 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray]:
     p, data = _read_bytes(path)
     text = _decode(data, p)
     with _no_gc():
-        fast = _obj_fast(text)
+        fast = _obj_fast(text, p)
         if fast is not None:
             return fast
         return _obj_slow(text, p)
 
 
-def _obj_fast(text: str):
+def _obj_fast(text: str, path: str):
     if "\\" in text:
         return None
     text = "\n" + text
@@ -367,7 +374,7 @@ def _obj_fast(text: str):
             return None
     if int(flat.min()) < 1 or int(flat.max()) > nv:
         return None                       # 0, relative or out of range: strict path
-    return V, _pad(flat - 1, degrees)
+    return V, _pad(flat - 1, degrees, path)
 
 
 def _join_continuations(lines: list[str]) -> tuple[list[str], list[int]]:
@@ -462,7 +469,7 @@ def _obj_slow(text: str, path: str):
         raise min(errors, key=lambda e: e.line)
     if nv == 0:
         raise _no_vertices(path)
-    return V, _pad(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64))
+    return V, _pad(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64), path)
 
 
 # --------------------------------------------------------------------------
@@ -497,7 +504,7 @@ def read_off(path) -> tuple[np.ndarray, np.ndarray]:
     with _no_gc():
         lines = _strip_comments(text.split("\n"), text)
         nv, nf, body_start, counts_line = _off_header(lines, p)
-        fast = _off_fast(lines[body_start:], nv, nf)
+        fast = _off_fast(lines[body_start:], nv, nf, p)
         if fast is not None:
             return fast
         return _off_slow(lines, body_start, nv, nf, counts_line, p)
@@ -542,7 +549,7 @@ def _off_header(lines: list[str], path: str) -> tuple[int, int, int, int]:
     return values[0], values[1], i, line
 
 
-def _off_fast(body: list[str], nv: int, nf: int):
+def _off_fast(body: list[str], nv: int, nf: int, path: str):
     data = [ln for ln in body if ln and not ln.isspace()]
     if len(data) != nv + nf or nv == 0:
         return None
@@ -582,7 +589,7 @@ def _off_fast(body: list[str], nv: int, nf: int):
             return None
     if int(flat.min()) < 0 or int(flat.max()) >= nv:
         return None
-    return V, _pad(flat, degrees)
+    return V, _pad(flat, degrees, path)
 
 
 def _off_slow(lines, body_start, nv, nf, counts_line, path):
@@ -626,7 +633,7 @@ def _off_slow(lines, body_start, nv, nf, counts_line, path):
                     path=path, line=line)
             faces.append(idx)
         degrees.append(k)
-    return V, _pad(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64))
+    return V, _pad(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64), path)
 
 
 # --------------------------------------------------------------------------
@@ -634,17 +641,43 @@ def _off_slow(lines, body_start, nv, nf, counts_line, path):
 # --------------------------------------------------------------------------
 
 class _PlyElement:
-    __slots__ = ("name", "count", "line", "props")
+    __slots__ = ("name", "count", "line", "props", "types", "_at")
 
     def __init__(self, name: str, count: int, line: int):
         self.name, self.count, self.line = name, count, line
         self.props: list[tuple[str, bool, int]] = []    # (name, is_list, line)
+        self.types: list[tuple[str | None, str]] = []   # (list count type or None, value type)
+        self._at: dict[str, int] = {}
+
+    def add(self, name: str, is_list: bool, line: int, count_type: str | None, value_type: str) -> None:
+        self._at[name] = len(self.props)
+        self.props.append((name, is_list, line))
+        self.types.append((count_type, value_type))
 
     def index(self, name: str):
-        for j, (pname, _, _) in enumerate(self.props):
-            if pname == name:
-                return j
+        return self._at.get(name)
+
+
+# Value ranges of the PLY scalar types: a value outside its declared type's range is an error.
+_PLY_RANGES = {
+    "char": (-2**7, 2**7 - 1), "int8": (-2**7, 2**7 - 1), "uchar": (0, 2**8 - 1), "uint8": (0, 2**8 - 1),
+    "short": (-2**15, 2**15 - 1), "int16": (-2**15, 2**15 - 1), "ushort": (0, 2**16 - 1), "uint16": (0, 2**16 - 1),
+    "int": (-2**31, 2**31 - 1), "int32": (-2**31, 2**31 - 1), "uint": (0, 2**32 - 1), "uint32": (0, 2**32 - 1),
+    "float": (-float(np.finfo(np.float32).max), float(np.finfo(np.float32).max)),
+    "float32": (-float(np.finfo(np.float32).max), float(np.finfo(np.float32).max)),
+}
+
+
+def _ply_out_of_range(values: np.ndarray, kind: str):
+    """Index of the first value outside the range of PLY type ``kind`` (or not integral
+    for an integer type), or None."""
+    if kind not in _PLY_RANGES:
         return None
+    lo, hi = _PLY_RANGES[kind]
+    bad = (values < lo) | (values > hi)
+    if kind in _PLY_INT_TYPES:
+        bad |= values != np.floor(values)
+    return int(np.argmax(bad)) if bad.any() else None
 
 
 def read_ply(path) -> tuple[np.ndarray, np.ndarray]:
@@ -681,6 +714,7 @@ def _ply_header(data: bytes, path: str):
     pos, lineno, n = 0, 0, len(data)
     fmt = None
     elements: list[_PlyElement] = []
+    names: set[str] = set()
     while True:
         if pos >= n:
             raise MeshIOError("PLY header has no 'end_header' line", path=path,
@@ -728,9 +762,10 @@ def _ply_header(data: bytes, path: str):
             if count < 0:
                 raise MeshIOError("element count must not be negative", path=path,
                                   line=lineno)
-            if any(e.name == t[1] for e in elements):
+            if t[1] in names:
                 raise MeshIOError(f"duplicate element {t[1][:40]!r}", path=path,
                                   line=lineno)
+            names.add(t[1])
             elements.append(_PlyElement(t[1], count, lineno))
         elif kw == "property":
             if not elements:
@@ -747,7 +782,7 @@ def _ply_header(data: bytes, path: str):
                 if t[3] not in _PLY_INT_TYPES | _PLY_FLOAT_TYPES:
                     raise MeshIOError(f"unknown PLY type {t[3][:40]!r}", path=path,
                                       line=lineno)
-                name, is_list, item = t[4], True, t[3]
+                name, is_list, item, count_type = t[4], True, t[3], t[2]
             else:
                 if len(t) != 3:
                     raise MeshIOError("expected 'property <type> <name>'", path=path,
@@ -755,7 +790,7 @@ def _ply_header(data: bytes, path: str):
                 if t[1] not in _PLY_INT_TYPES | _PLY_FLOAT_TYPES:
                     raise MeshIOError(f"unknown PLY type {t[1][:40]!r}", path=path,
                                       line=lineno)
-                name, is_list, item = t[2], False, t[1]
+                name, is_list, item, count_type = t[2], False, t[1], None
             element = elements[-1]
             if element.index(name) is not None:
                 raise MeshIOError(f"duplicate property {name[:40]!r}", path=path,
@@ -764,7 +799,7 @@ def _ply_header(data: bytes, path: str):
                     and item not in _PLY_INT_TYPES):
                 raise MeshIOError(f"{name} must have an integer item type", path=path,
                                   line=lineno)
-            element.props.append((name, is_list, lineno))
+            element.add(name, is_list, lineno, count_type, item)
         elif kw == "end_header":
             break
         else:
@@ -828,9 +863,11 @@ def _ply_body(text: str, elements: list[_PlyElement], header_lines: int, path: s
         start += e.count
         if e.name == "vertex":
             V = _ply_vertices(lines, rows_at, e, header_lines, path)
+            _ply_check_vertex_types(V, rows_at, e, header_lines, path)
         elif e.name == "face":
             F = _ply_faces(lines, rows_at, e, len(V) if V is not None else None,
                            header_lines, path)
+            _ply_check_face_types(F, rows_at, e, header_lines, path)
         else:
             for i in rows_at:
                 _ply_row(lines[i].split(), e, header_lines + 1 + i, path)
@@ -905,6 +942,34 @@ def _ply_vertices(lines, rows_at, e, header_lines, path):
     return V
 
 
+def _ply_check_vertex_types(V, rows_at, e, header_lines, path) -> None:
+    """Every coordinate within the range of its declared type (integral for integer types)."""
+    for c, axis in enumerate("xyz"):
+        kind = e.types[e.index(axis)][1]
+        bad = _ply_out_of_range(V[:, c], kind)
+        if bad is not None:
+            raise MeshIOError(f"{axis} = {V[bad, c]!r} is out of the range of its type '{kind}'",
+                              path=path, line=header_lines + 1 + rows_at[bad])
+
+
+def _ply_check_face_types(F, rows_at, e, header_lines, path) -> None:
+    """Face sizes within the list's count type and vertex indices within its item type."""
+    if len(F) == 0:
+        return
+    count_type, item = e.types[_ply_face_prop(e)]
+    degrees = (F >= 0).sum(axis=1)
+    bad = _ply_out_of_range(degrees.astype(np.float64), count_type)
+    if bad is None:
+        hi = _PLY_RANGES[item][1]
+        rows = (F > hi).any(axis=1)
+        bad = int(np.argmax(rows)) if rows.any() else None
+        what = f"a vertex index is out of the range of its type '{item}'"
+    else:
+        what = f"{int(degrees[bad])} corners do not fit the list count type '{count_type}'"
+    if bad is not None:
+        raise MeshIOError(what, path=path, line=header_lines + 1 + rows_at[bad])
+
+
 def _ply_faces(lines, rows_at, e, nv, header_lines, path):
     m = len(rows_at)
     if m == 0:
@@ -923,7 +988,7 @@ def _ply_faces(lines, rows_at, e, nv, header_lines, path):
                     flat = _fast_ints([t for r, k in zip(rows, degrees.tolist())
                                        for t in r[before + 1:before + 1 + k]])
                 if flat is not None and int(flat.min()) >= 0 and int(flat.max()) < nv:
-                    return _pad(flat, degrees)
+                    return _pad(flat, degrees, path)
     faces: list[int] = []
     degrees_list: list[int] = []
     for i in rows_at:
@@ -941,7 +1006,7 @@ def _ply_faces(lines, rows_at, e, nv, header_lines, path):
                     path=path, line=line)
             faces.append(idx)
         degrees_list.append(hi - lo)
-    return _pad(np.array(faces, dtype=np.int64), np.array(degrees_list, dtype=np.int64))
+    return _pad(np.array(faces, dtype=np.int64), np.array(degrees_list, dtype=np.int64), path)
 
 
 # --------------------------------------------------------------------------
@@ -1037,17 +1102,36 @@ def _refuse_existing(path: str) -> MeshIOError:
                        hint="pass overwrite=True (or --force on the command line) to replace it")
 
 
-def atomic_write(path, payload: bytes, overwrite: bool) -> None:
-    """Write ``payload`` to ``path`` via a fsynced temp file and an atomic rename.
-
-    Raises :class:`MeshIOError` when ``path`` exists and ``overwrite`` is false
-    (checked again at the rename, which never clobbers), or cannot be written.
+def check_target(path, overwrite: bool) -> None:
+    """Raise :class:`MeshIOError` unless ``path`` may be written: it does not exist,
+    or it is a regular file (or a link to one) and ``overwrite`` is true. A folder,
+    device, FIFO, socket or broken link is never replaced, whatever ``overwrite``.
     """
     path = os.fspath(path)
     if os.path.isdir(path):
         raise MeshIOError("is a directory", path=path)
-    if not overwrite and os.path.lexists(path):
+    if not os.path.lexists(path):
+        return
+    try:
+        regular = stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        regular = False
+    if not regular:
+        raise MeshIOError("exists and is not a regular file (a device, FIFO, socket or broken link); "
+                          "refusing to replace it, even with --force", path=path)
+    if not overwrite:
         raise _refuse_existing(path)
+
+
+def atomic_write(path, payload: bytes, overwrite: bool) -> None:
+    """Write ``payload`` to ``path`` via a fsynced temp file and an atomic rename.
+
+    Raises :class:`MeshIOError` when ``path`` exists and ``overwrite`` is false
+    (checked again at the rename, which never clobbers), when it exists and is
+    not a regular file (:func:`check_target`), or cannot be written.
+    """
+    path = os.fspath(path)
+    check_target(path, overwrite)
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory):
         raise MeshIOError(f"directory {directory!r} does not exist", path=path)
