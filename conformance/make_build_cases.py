@@ -426,6 +426,7 @@ def specs(seed_faces) -> list[Spec]:
         X("seed-ref-not-on-boundary", "TEE-E094", ["E0\n"], seed="grid3", start=(c3,), ref=far),
         X("codebook-too-small", "TEE-E060", ["E0 E1 E5\n"], codebook="small"),
         X("too-many-faces", "TEE-E084", ["E0 E0 E0\n"], options={"max_output_faces": 12}),
+        X("too-much-work", "TEE-E086", ["E0 E0 E0\n"], options={"max_build_work": 20}),
         X("result-not-feq", "TEE-E095", ["# no extrusion: the result is the pillow, which is not FEQ\n"],
           seed="pillow"),
         X("codebook-checksum-mismatch", "TEE-E034", ["E0\n"],

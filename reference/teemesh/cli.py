@@ -11,7 +11,9 @@ import argparse
 import json
 import sys
 
+from .entry import MAX_ORDERS, add_debug_flag, at_most, count, guarded, positive
 from .errors import TeemeshError
+from .tee.limits import DEFAULT_LIMITS
 
 __all__ = ["main"]
 
@@ -54,18 +56,26 @@ def _cmd_info(args) -> int:
 
 
 def _refuse_existing(paths, force: bool) -> None:
-    """Nothing a user has is overwritten without ``--force``."""
-    from pathlib import Path
+    """Nothing a user has is overwritten without ``--force``, and nothing but a
+    regular file is replaced even with it (:func:`teemesh.mesh.io.check_target`)."""
+    from .errors import MeshIOError
+    from .mesh.io import check_target
 
     for path in paths:
-        if path is not None and Path(path).exists() and not force:
-            raise TeemeshError(f"{path} exists", hint="pass --force to overwrite it")
+        if path is None:
+            continue
+        try:
+            check_target(path, force)
+        except MeshIOError:
+            if force:
+                raise
+            raise TeemeshError(f"{path} exists", hint="pass --force to overwrite it") from None
 
 
-def _write_text_atomic(path, text: str) -> None:
+def _write_text_atomic(path, text: str, overwrite: bool) -> None:
     from .mesh.io import atomic_write
 
-    atomic_write(path, text.encode("utf-8"), overwrite=True)
+    atomic_write(path, text.encode("utf-8"), overwrite=overwrite)
 
 
 def _portable(program, codebook, seed):
@@ -85,9 +95,12 @@ def _portable(program, codebook, seed):
 
 
 def _read_feq_or_exit(path: str):
-    """``(QuadMesh, None)`` or ``(None, exit status)`` with the message printed."""
+    """``(QuadMesh, None)`` or ``(None, exit status)`` with the message printed (1 for a
+    mesh that is not FEQ or outside :data:`teemesh.mesh.scale.SCALE_RANGE`)."""
+    from .errors import ScaleError
     from .mesh.feq import check_feq
     from .mesh.io import read_mesh
+    from .mesh.scale import check_scale
 
     try:
         V, F = read_mesh(path)
@@ -99,6 +112,11 @@ def _read_feq_or_exit(path: str):
         v = report.violation
         print(f"{path}: not an FEQ mesh: {v.kind}: {v.message}", file=sys.stderr)
         return None, 1
+    try:
+        check_scale(V, what=path)
+    except ScaleError as e:
+        print(str(e), file=sys.stderr)
+        return None, 1
     return report.mesh, None
 
 
@@ -107,7 +125,7 @@ def _cmd_decompose(args) -> int:
 
     from .decompose import DecompositionError, decompose
     from .geometry.records import records_to_json, save_records
-    from .mesh.io import write_mesh
+    from .mesh.io import check_target, write_mesh
     from .tee.writer import write
 
     mesh, status = _read_feq_or_exit(args.mesh)
@@ -116,7 +134,8 @@ def _cmd_decompose(args) -> int:
     out = Path(args.output)
     codebook_path = Path(args.codebook) if args.codebook else out.with_suffix(".npz")
     seed_path = out.with_suffix(".seed.obj")
-    _refuse_existing([out, codebook_path, seed_path], args.force)
+    order_paths = [out.with_suffix(f".order{i}.tee") for i in range(1, args.orders)]
+    _refuse_existing([out, codebook_path, seed_path, *order_paths], args.force)
     try:
         dec = decompose(mesh, seed=args.seed, orders=args.orders)
     except DecompositionError as e:
@@ -125,17 +144,41 @@ def _cmd_decompose(args) -> int:
     programs = [p for p in dec.programs if p is not None]
     texts = [write(_portable(p, dec.codebook, dec.seed)) for p in programs]
     if codebook_path.suffix == ".json":
-        _write_text_atomic(codebook_path, records_to_json(dec.codebook))
+        _write_text_atomic(codebook_path, records_to_json(dec.codebook), args.force)
     else:
+        check_target(codebook_path, args.force)       # save_records itself always replaces
         save_records(codebook_path, dec.codebook, meta={"source": str(args.mesh)})
-    write_mesh(seed_path, dec.seed.mesh.V, dec.seed.mesh.F, overwrite=True)
-    _write_text_atomic(out, texts[0])
+    write_mesh(seed_path, dec.seed.mesh.V, dec.seed.mesh.F, overwrite=args.force)
+    _write_text_atomic(out, texts[0], args.force)
     for i, text in enumerate(texts[1:], start=1):
-        _write_text_atomic(out.with_suffix(f".order{i}.tee"), text)
+        _write_text_atomic(out.with_suffix(f".order{i}.tee"), text, args.force)
+    if args.force:
+        _remove_stale_orders(out, len(texts))
     print(f"{args.mesh}: {len(dec.codebook)} extrusions, {_count_tokens(texts[0])} tokens -> {out} "
           f"(codebook {codebook_path}, seed {seed_path}" + (f", {len(texts) - 1} more orders" if len(texts) > 1 else "")
           + ")")
     return 0
+
+
+def _remove_stale_orders(out, n: int) -> None:
+    """Remove ``OUT.order<k>.tee`` for ``k >= n`` that an earlier ``--force`` run with
+    more ``--orders`` left (only TEE files naming the same seed as ``OUT``)."""
+    import glob
+    import re
+
+    from .inputs import InputFileError, read_regular
+
+    seed_line = next((ln for ln in out.read_text(encoding="utf-8").splitlines() if ln.startswith("%seed")), None)
+    for path in out.parent.glob(glob.escape(out.stem) + ".order*.tee"):
+        m = re.fullmatch(re.escape(out.stem) + r"\.order([1-9][0-9]*)\.tee", path.name)
+        if m is None or int(m.group(1)) < n:
+            continue
+        try:
+            text = read_regular(path, "program").decode("utf-8", "replace")
+        except InputFileError:
+            continue
+        if seed_line is not None and seed_line in text.splitlines():
+            path.unlink()
 
 
 def _count_tokens(text: str) -> int:
@@ -150,6 +193,7 @@ def _cmd_build(args) -> int:
     from .tee import check
     from .tee.checker import InputError, load_codebook, load_seed_mesh, read_source
     from .tee.execute import BuildError, Seed, build
+    from .tee.limits import Limits
     from .tee.nodes import Seed as SeedNode
 
     _refuse_existing([args.output], args.force)
@@ -158,8 +202,8 @@ def _cmd_build(args) -> int:
         cb = load_codebook(args.codebook)
         seed = load_seed_mesh(args.seed) if args.seed else None
         on = load_seed_mesh(args.on) if args.on else None
-    except (OSError, InputError) as e:
-        print(f"error: {getattr(e, 'message', e)}", file=sys.stderr)
+    except InputError as e:
+        print(f"error[{e.code or 'TM-INPUT'}]: {e.message}", file=sys.stderr)
         return 2
     res = check(source, path=args.program, codebook_size=len(cb.records), codebook_sha256=cb.sha256)
     if not res.valid:
@@ -171,10 +215,14 @@ def _cmd_build(args) -> int:
         try:
             faces = tuple(int(f) for f in args.faces.split(","))
         except (AttributeError, ValueError):
-            print("error: --on needs --faces F,F,... (face ids)", file=sys.stderr)
+            print("teemesh build: error: --on needs --faces F,F,... (face ids)", file=sys.stderr)
             return 2
         if args.ref_vertex is None:
-            print("error: --on needs --ref-vertex V", file=sys.stderr)
+            print("teemesh build: error: --on needs --ref-vertex V", file=sys.stderr)
+            return 2
+        if not all(0 <= f < on.n_faces for f in faces) or args.ref_vertex >= on.n_vertices:
+            print(f"teemesh build: error: --faces must be face ids below {on.n_faces} and --ref-vertex a vertex "
+                  f"id below {on.n_vertices} of {args.on}", file=sys.stderr)
             return 2
         # the program runs on the given patch of the given mesh instead of its own seed
         program = replace(program, header=replace(program.header, seed=SeedNode("pillow")))
@@ -182,11 +230,11 @@ def _cmd_build(args) -> int:
     elif seed is not None:
         seed = Seed(seed, (), 0)
     try:
-        out = build(program, cb.records, seed)
+        out = build(program, cb.records, seed, limits=Limits(max_build_work=args.max_build_work))
     except BuildError as e:
         print(e.diagnostic.render(args.program), file=sys.stderr)
         return 1
-    write_mesh(args.output, out.mesh.V, out.mesh.F, overwrite=True)
+    write_mesh(args.output, out.mesh.V, out.mesh.F, overwrite=args.force)
     print(f"{args.program}: {out.mesh.n_vertices} vertices, {out.mesh.n_faces} faces -> {args.output}")
     return 0
 
@@ -250,8 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", metavar="MESH")
     p.add_argument("-o", "--output", required=True, metavar="OUT.tee")
     p.add_argument("--codebook", metavar="OUT.npz", help="codebook file (.npz or .json; default OUT.npz)")
-    p.add_argument("--orders", type=int, default=1, help="random topological orders to write (OUT.orderK.tee)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random orders")
+    p.add_argument("--orders", type=at_most(MAX_ORDERS), default=1,
+                   help=f"random topological orders to write (OUT.orderK.tee; at most {MAX_ORDERS})")
+    p.add_argument("--seed", type=count, default=0, help="seed of the random orders")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=_cmd_decompose)
 
@@ -261,20 +310,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", metavar="MESH", help="the base mesh of a %%seed mesh program")
     p.add_argument("--on", metavar="MESH", help="apply the program to faces of this mesh instead")
     p.add_argument("--faces", metavar="F,F,...", help="with --on: the start patch")
-    p.add_argument("--ref-vertex", type=int, metavar="V", help="with --on: the reference vertex")
+    p.add_argument("--ref-vertex", type=count, metavar="V", help="with --on: the reference vertex")
     p.add_argument("-o", "--output", required=True, metavar="OUT.obj")
+    p.add_argument("--max-build-work", type=positive, default=DEFAULT_LIMITS.max_build_work, metavar="N",
+                   help="most face-steps of work (TEE-E086; default %(default)s)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("roundtrip", help="decompose, rebuild and compare")
     p.add_argument("mesh", metavar="MESH")
-    p.add_argument("--orders", type=int, default=1)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--orders", type=at_most(MAX_ORDERS), default=1,
+                   help=f"random topological orders to check (at most {MAX_ORDERS})")
+    p.add_argument("--seed", type=count, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_roundtrip)
     for module in _command_modules():
         module.register(sub)
+    _add_debug_everywhere(parser, top=True)
     return parser
+
+
+def _add_debug_everywhere(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``--debug`` on the parser and on every subcommand's, at any depth."""
+    add_debug_flag(parser, top=top)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in dict.fromkeys(action.choices.values()):
+                _add_debug_everywhere(child, top=False)
 
 
 def _command_modules():
@@ -290,22 +352,14 @@ def _command_modules():
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``teemesh``; returns the exit status. Every error is one coded message
+    (:func:`teemesh.entry.guarded`), the trace only with ``--debug``."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(argv)             # bad usage: argparse exits with status 2
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
-    try:
-        return args.func(args)
-    except TeemeshError as e:
-        print(str(e), file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-    except (MemoryError, RecursionError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    return guarded("teemesh", lambda: args.func(args), debug=args.debug)
 
 
 if __name__ == "__main__":

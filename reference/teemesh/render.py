@@ -103,6 +103,19 @@ def _project(V: np.ndarray, fit: np.ndarray, view, size, perspective: bool):
 
 # ----------------------------------------------------------------------------- raster
 
+def _unit_scale(V: np.ndarray, fit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``V`` and ``fit`` scaled by the power of two that brings the extent of ``fit``
+    near 1: exact in floating point (the picture of an ordinary mesh keeps its
+    bits), and meshes at 1e300 or 1e-300 render like any other."""
+    if len(fit) == 0:
+        return V, fit
+    half = (0.5 * fit.max(axis=0) - 0.5 * fit.min(axis=0)).max()      # no overflow near the float limit
+    if not half > 0:
+        return V, fit
+    e = int(np.frexp(half)[1])
+    return np.ldexp(V, -e), np.ldexp(fit, -e)
+
+
 def _triangles(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fan triangulation of the rows of ``F`` (padded with ``-1``): ``(t, 3)`` corners, ``(t,)`` face ids."""
     tris, owner = [], []
@@ -256,6 +269,9 @@ def render_mesh(V, F, *, size=(480, 480), view=(-35.0, 25.0), face_colors=None, 
     if len(F) == 0:
         return np.full((H, W, 3), 255, dtype=np.uint8)
     fit = V[np.unique(F[F >= 0])] if fit is None else np.asarray(fit, dtype=np.float64).reshape(-1, 3)
+    if not (np.isfinite(V).all() and np.isfinite(fit).all() and np.isfinite(np.asarray(view, dtype=float)).all()):
+        raise ValueError("render_mesh needs finite vertex positions and a finite view")
+    V, fit = _unit_scale(V, fit)
     S, Z, eye = _project(V, fit, view, (W * ss, H * ss), perspective)
     T, owner = _triangles(F)
     face_of_pixel = _rasterise(S, Z, T, owner, W * ss, H * ss)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 
+from ..entry import MAX_ORDERS, at_most, count, integer, positive
 from ._common import fail, no_action
 
 __all__ = ["register"]
@@ -29,20 +30,20 @@ def register(subparsers) -> None:
 
     d = sub.add_parser("decompose", help="DATA -> DATA/decomposed/ (programs, records, seed meshes, status)")
     d.add_argument("data", metavar="DATA", help="dataset folder with manifest.json")
-    d.add_argument("--workers", type=int, default=1, metavar="N", help="processes (default %(default)s)")
+    d.add_argument("--workers", type=integer, default=1, metavar="N", help="processes (default %(default)s)")
     d.add_argument("--dask", metavar="ADDRESS",
                    help="run on a Dask distributed scheduler instead (e.g. tcp://host:8786; needs dask[distributed])")
-    d.add_argument("--orders", type=int, default=1, metavar="N",
+    d.add_argument("--orders", type=at_most(MAX_ORDERS), default=1, metavar="N",
                    help="extrusion orders per mesh (<name>.order<k>.tee; default %(default)s)")
-    d.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random orders")
+    d.add_argument("--seed", type=count, default=0, metavar="S", help="seed of the random orders")
     d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     d.set_defaults(func=_cmd_decompose)
 
     b = sub.add_parser("build", help="cluster the extrusions into K records: CB.npz and CB.programs/")
     b.add_argument("data", metavar="DATA", help="a decomposed dataset folder")
-    b.add_argument("--k", type=int, required=True, metavar="K", help="number of clusters (codebook records)")
+    b.add_argument("--k", type=positive, required=True, metavar="K", help="number of clusters (codebook records)")
     b.add_argument("-o", "--output", required=True, metavar="CB.npz")
-    b.add_argument("--seed", type=int, default=0, metavar="S", help="K-means seed")
+    b.add_argument("--seed", type=count, default=0, metavar="S", help="K-means seed")
     b.add_argument("--force", action="store_true", help="overwrite CB.npz and CB.programs/")
     b.add_argument("--json", action="store_true", help="print the codebook's meta as one JSON object")
     b.set_defaults(func=_cmd_build)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 
+from ..entry import MAX_LEVELS, count, int_range, integer
 from ._common import usage
 
 __all__ = ["register"]
@@ -28,9 +29,10 @@ def register(subparsers) -> None:
     p.add_argument("family", nargs="?", metavar="FAMILY", help="one of: " + ", ".join(sorted(FAMILIES)))
     p.add_argument("--from", dest="source", metavar="DIR", help="take the meshes of this folder instead")
     p.add_argument("--out", required=True, metavar="OUT", help="output folder (created; must be empty)")
-    p.add_argument("--n", type=int, default=500, help="number of meshes to generate (default 500)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the parameters and the splits (default 0)")
-    p.add_argument("--levels", type=int, default=0, help="Catmull-Clark levels (x4 faces each; default 0)")
+    p.add_argument("--n", type=integer, default=500, help="number of meshes to generate (default 500)")
+    p.add_argument("--seed", type=count, default=0, help="seed of the parameters and the splits (default 0)")
+    p.add_argument("--levels", type=int_range(0, MAX_LEVELS), default=0,
+                   help=f"Catmull-Clark levels (x4 faces each; default 0, at most {MAX_LEVELS})")
     p.add_argument("--force", action="store_true", help="write into an existing non-empty folder")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of text")
     p.set_defaults(func=_cmd_dataset)

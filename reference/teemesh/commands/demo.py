@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import sys
 
+from ..entry import count, positive
+
 __all__ = ["register"]
 
 
@@ -21,8 +23,8 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true", help="the one- or two-minute version")
     p.add_argument("--out", default="teemesh-demo", metavar="DIR", help="output folder (default %(default)s)")
     p.add_argument("--force", action="store_true", help="replace an existing demo folder")
-    p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default %(default)s)")
-    p.add_argument("--workers", type=int, default=2, help="processes for the decomposition (default %(default)s)")
+    p.add_argument("--seed", type=count, default=0, help="seed of every random choice (default %(default)s)")
+    p.add_argument("--workers", type=positive, default=2, help="processes for the decomposition (default %(default)s)")
     p.set_defaults(func=_cmd_demo)
 
 

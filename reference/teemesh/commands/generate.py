@@ -24,7 +24,9 @@ import json
 import sys
 from pathlib import Path
 
+from ..entry import count, positive, positive_finite
 from ..errors import TeemeshError
+from ._common import writable_folder
 
 __all__ = ["register"]
 
@@ -35,15 +37,15 @@ def _sampling_flags(p, *, n: bool) -> None:
     p.add_argument("--model", required=True, metavar="M", help="folder written by `teemesh train`")
     p.add_argument("--codebook", metavar="CB", help="the model's codebook (.npz or .json), to build the samples")
     if n:
-        p.add_argument("--n", type=int, default=16, help="number of samples (default 16)")
-    p.add_argument("--temperature", type=float, default=1.0, help="0.5 to 1.5 (default 1.0)")
-    p.add_argument("--top-k", type=int, default=50, help="5 to 100 (default 50)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-new-tokens", type=int, metavar="N", help="default: the model's context length")
-    p.add_argument("--max-loop-ids", type=int, default=16, metavar="N", help="most ids per sv loop (default 16)")
-    p.add_argument("--max-selections", type=int, default=3, metavar="N",
+        p.add_argument("--n", type=positive, default=16, help="number of samples (default 16)")
+    p.add_argument("--temperature", type=positive_finite, default=1.0, help="0.5 to 1.5 (default 1.0)")
+    p.add_argument("--top-k", type=positive, default=50, help="5 to 100 (default 50)")
+    p.add_argument("--seed", type=count, default=0)
+    p.add_argument("--max-new-tokens", type=positive, metavar="N", help="default: the model's context length")
+    p.add_argument("--max-loop-ids", type=positive, default=16, metavar="N", help="most ids per sv loop (default 16)")
+    p.add_argument("--max-selections", type=positive, default=3, metavar="N",
                    help="most selections before one extrusion (default 3)")
-    p.add_argument("--max-extrusions", type=int, default=256, metavar="N", help="most extrusions (default 256)")
+    p.add_argument("--max-extrusions", type=positive, default=256, metavar="N", help="most extrusions (default 256)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
@@ -55,16 +57,17 @@ def register(subparsers) -> None:
     _sampling_flags(p, n=True)
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--unconstrained", action="store_true", help="sample without the constraint (for comparison)")
-    p.add_argument("--batch-size", type=int, default=16, help="sequences generated together (default 16)")
+    p.add_argument("--batch-size", type=positive, default=16, help="sequences generated together (default 16)")
     p.set_defaults(func=_cmd_sample)
 
     c = subparsers.add_parser("complete", help="grow a feature from a base patch of a mesh with a trained model",
                               description="The model continues from user-chosen faces of an FEQ mesh.")
     c.add_argument("mesh", metavar="MESH.obj")
     c.add_argument("--faces", required=True, metavar="F,F,...", help="the base patch (a disk of faces)")
-    c.add_argument("--ref-vertex", type=int, metavar="V", help="reference vertex on the patch boundary")
+    c.add_argument("--ref-vertex", type=count, metavar="V", help="reference vertex on the patch boundary")
     c.add_argument("-o", "--output", required=True, metavar="OUT.obj")
-    c.add_argument("--attempts", type=int, default=8, help="samples drawn; the first that builds is kept (default 8)")
+    c.add_argument("--attempts", type=positive, default=8,
+                   help="samples drawn; the first that builds is kept (default 8)")
     c.add_argument("--prefix", default="", metavar="TEXT", help="body text the program starts with, e.g. 'E12'")
     _sampling_flags(c, n=False)
     c.set_defaults(func=_cmd_complete)
@@ -75,8 +78,8 @@ def register(subparsers) -> None:
     e.add_argument("--data", required=True, metavar="DATA", help="dataset folder with manifest.json")
     e.add_argument("--split", default="test", choices=("train", "val", "test"),
                    help="reference split (default test: held out)")
-    e.add_argument("--points", type=int, default=1024, help="surface samples per shape (default 1024)")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--points", type=positive, default=1024, help="surface samples per shape (default 1024)")
+    e.add_argument("--seed", type=count, default=0)
     e.add_argument("--gallery", metavar="PNG", help="samples beside their nearest training shapes "
                                                    "(default DIR/nearest.png)")
     e.add_argument("--json", action="store_true")
@@ -144,6 +147,9 @@ def _cmd_sample(args) -> int:
         return _usage(f"{out} exists and is not empty", hint="pass --force to overwrite its files")
     if args.batch_size < 1:
         return _usage("--batch-size must be at least 1")
+    problem = writable_folder(out)                    # before the model takes its time to load
+    if problem:
+        return _usage(problem)
     try:
         options = _options(args)
         model, tokenizer, meta, codebook = _load(args)
@@ -254,15 +260,19 @@ def _cmd_complete(args) -> int:
 def _read_meshes(root: Path, files) -> list:
     from ..mesh.io import read_mesh
 
-    return [read_mesh(root / f) for f in files]
+    from ..inputs import contained
+
+    return [read_mesh(contained(root, f)) for f in files]
 
 
 def _dataset(data: Path) -> list[dict]:
     """The ``meshes`` entries of ``DATA/manifest.json`` (``name``, ``file``, ``split``)."""
+    from ..inputs import InputFileError, read_json
+
     try:
-        manifest = json.loads((data / "manifest.json").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise TeemeshError(f"{data}: no readable manifest.json ({e})",
+        manifest = read_json(data / "manifest.json")
+    except InputFileError as e:
+        raise TeemeshError(f"{data}: no readable manifest.json ({e.detail})",
                            hint="give a folder written by `teemesh dataset`") from None
     meshes = manifest.get("meshes") if isinstance(manifest, dict) else None
     if not isinstance(meshes, list) or not all(isinstance(m, dict) and isinstance(m.get("file"), str)
@@ -281,10 +291,13 @@ def _cmd_evaluate(args) -> int:
         return _usage(f"{gallery} exists", hint="pass --force to overwrite it, or --gallery PNG")
     if args.points < 16:
         return _usage("--points must be at least 16")
+    from ..inputs import InputFileError, read_json
+
     try:
-        summary = json.loads((root / "samples.json").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        return _usage(f"{root}: no readable samples.json ({e})", hint="give a folder written by `teemesh sample`")
+        summary = read_json(root / "samples.json")
+    except InputFileError as e:
+        return _usage(f"{root}: no readable samples.json ({e.detail})",
+                      hint="give a folder written by `teemesh sample`")
     if not isinstance(summary, dict) or summary.get("format") != _SAMPLES_FORMAT:
         return _usage(f"{root}/samples.json: not a {_SAMPLES_FORMAT} file", hint="run `teemesh sample` again")
     try:

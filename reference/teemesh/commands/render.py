@@ -10,23 +10,31 @@ unreadable input or bad usage (including an existing output without ``--force``)
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from ._common import usage
+from ..entry import finite, integer, positive
+from ._common import usage, writable_target
 
 __all__ = ["register", "program_frames"]
 
 _DEFAULT_VIEW = (-35.0, 25.0)
+#: Default of ``--max-pixels``: 2048 x 2048 (the supersampled buffer is 4 times as large).
+MAX_PIXELS = 2048 * 2048
 
 
 def _pair(text: str, kind, what: str):
+    """Two comma-separated numbers; ``ValueError`` for anything else, NaN and infinity included."""
     parts = text.split(",")
     if len(parts) != 2:
         raise ValueError(f"{what} must be two comma-separated numbers, got {text!r}")
-    return kind(parts[0]), kind(parts[1])
+    try:
+        return kind(parts[0]), kind(parts[1])
+    except argparse.ArgumentTypeError as e:
+        raise ValueError(f"{what}: {e}") from None
 
 
 def register(subparsers) -> None:
@@ -45,9 +53,11 @@ def register(subparsers) -> None:
     p.add_argument("--steps", action="store_true", help="PROGRAM.tee: the construction strip")
     p.add_argument("--codebook", metavar="CB", help="with --steps: the codebook (.npz or .json)")
     p.add_argument("--seed", metavar="MESH", help="with --steps: the base mesh of a %%seed mesh program")
-    p.add_argument("--frames", type=int, default=16, metavar="N",
+    p.add_argument("--frames", type=positive, default=16, metavar="N",
                    help="with --steps: at most N frames (evenly spaced, last included; default %(default)s)")
-    p.add_argument("--ncols", type=int, default=8, metavar="N", help="with --steps: frames per row")
+    p.add_argument("--ncols", type=positive, default=8, metavar="N", help="with --steps: frames per row")
+    p.add_argument("--max-pixels", type=positive, default=MAX_PIXELS, metavar="N",
+                   help="most output pixels in all (frames included; default %(default)s)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.set_defaults(func=_cmd_render)
 
@@ -56,29 +66,34 @@ def _cmd_render(args) -> int:
     from ..render import write_png
 
     try:
-        view = _pair(args.view, float, "--view")
-        size = _pair(args.size, int, "--size") if args.size else ((200, 200) if args.steps else (480, 480))
+        view = _pair(args.view, finite, "--view")
+        size = _pair(args.size, integer, "--size") if args.size else ((200, 200) if args.steps else (480, 480))
     except ValueError as e:
         return usage("render", f"{e} (e.g. --view -35,25 --size 640,480)")
     if min(size) < 8 or max(size) > 8192:
         return usage("render", "--size must be between 8 and 8192 pixels per side")
     if args.frames < 1 or args.ncols < 1:
         return usage("render", "--frames and --ncols must be at least 1")
+    pixels = size[0] * size[1] * (args.frames if args.steps else 1)
+    if pixels > args.max_pixels:
+        return usage("render", f"{size[0]}x{size[1]} pixels" + (f" x {args.frames} frames" if args.steps else "")
+                     + f" is {pixels} pixels, more than --max-pixels {args.max_pixels}")
     is_program = Path(args.input).suffix.lower() == ".tee"
     if args.steps != is_program:
         return usage("render", "--steps renders a PROGRAM.tee" if args.steps else
                       f"{args.input} is a TEE program: pass --steps --codebook CB to draw its construction")
     if not is_program and (args.codebook or args.seed):
         return usage("render", "--codebook and --seed go with PROGRAM.tee --steps")
-    if Path(args.output).exists() and not args.force:
-        return usage("render", f"{args.output} exists (pass --force to overwrite it)")
+    problem = writable_target(args.output, args.force)
+    if problem:
+        return usage("render", problem)
     if is_program:
         status, image = _strip(args, view, size)
     else:
         status, image = _picture(args, view, size)
     if image is None:
         return status
-    write_png(args.output, image, overwrite=True)
+    write_png(args.output, image, overwrite=args.force)
     print(f"{args.input} -> {args.output} ({image.shape[1]}x{image.shape[0]})")
     return 0
 
@@ -162,8 +177,8 @@ def _strip(args, view, size):
         source = read_source(args.input)
         cb = load_codebook(args.codebook)
         seed_mesh = load_seed_mesh(args.seed) if args.seed else None
-    except (OSError, InputError) as e:
-        print(f"error: {getattr(e, 'message', e)}", file=sys.stderr)
+    except InputError as e:
+        print(f"error[{e.code or 'TM-INPUT'}]: {e.message}", file=sys.stderr)
         return 2, None
     res = check(source, path=args.input, codebook_size=len(cb.records), codebook_sha256=cb.sha256)
     if not res.valid:

@@ -16,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..entry import count, positive
 from ._common import no_action
 
 __all__ = ["register"]
@@ -35,9 +36,10 @@ def register(subparsers) -> None:
     r.add_argument("--split", default="test", choices=("train", "val", "test"),
                    help="held-out split studied beside train (default %(default)s)")
     r.add_argument("--out", metavar="DIR", help="output folder (default DATA/study)")
-    r.add_argument("--seed", type=int, default=0, metavar="S", help="K-means and sampling seed")
-    r.add_argument("--samples", type=int, default=10_000, metavar="N", help="points per surface (default %(default)s)")
-    r.add_argument("--max-meshes", type=int, metavar="N", help="study at most N meshes per split")
+    r.add_argument("--seed", type=count, default=0, metavar="S", help="K-means and sampling seed")
+    r.add_argument("--samples", type=positive, default=10_000, metavar="N",
+                   help="points per surface (default %(default)s)")
+    r.add_argument("--max-meshes", type=positive, metavar="N", help="study at most N meshes per split")
     r.add_argument("--force", action="store_true", help="overwrite existing outputs")
     r.add_argument("--json", action="store_true", help="print the summary rows as JSON")
     r.set_defaults(func=_cmd_reconstruction)

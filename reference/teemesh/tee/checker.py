@@ -41,12 +41,12 @@ an existing file unless ``--force``.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
 import sys
 from dataclasses import dataclass, fields
 
+from ..entry import add_debug_flag, positive
 from .diagnostics import Diagnostic, Pos, Sink
 from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Program
@@ -138,16 +138,24 @@ def check(source: bytes | str, *, path: str | None = None, limits: Limits = DEFA
 
 
 def read_source(path: str, limits: Limits = DEFAULT_LIMITS) -> bytes:
-    """Read at most ``max_file_bytes + 1`` bytes of ``path`` (``-``: stdin).
+    """Read at most ``max_file_bytes + 1`` bytes of ``path`` (``-``: stdin), so that
+    :func:`check` reports a larger file as ``TEE-E080``.
+
+    The file is opened non-blocking and must be a regular file (no FIFO, device
+    or folder; :mod:`teemesh.inputs`).
 
     Raises
     ------
+    teemesh.inputs.InputFileError
+        Missing, unreadable or not a regular file.
     OSError
-        The file cannot be read.
+        Reading failed.
     """
+    from ..inputs import open_regular
+
     if path == "-":
         return sys.stdin.buffer.read(limits.max_file_bytes + 1)
-    with open(path, "rb") as fh:
+    with open_regular(path, "program", limit=2**62) as fh:     # the size is TEE-E080's to report
         return fh.read(limits.max_file_bytes + 1)
 
 
@@ -201,13 +209,21 @@ def load_codebook(path) -> LoadedCodebook:
     """
     from ..errors import TeemeshError
     from ..geometry.records import load_records, records_checksum, records_from_json
+    from ..inputs import INPUT_LIMITS, InputFileError, open_regular
 
+    cap = INPUT_LIMITS["codebook"]
     try:
-        with open(path, "rb") as fh:
+        with open_regular(path, "codebook") as fh:
             head = fh.read(4)
-            data = None if head.startswith(b"PK") else head + fh.read()
+            data = None if head.startswith(b"PK") else head + fh.read(cap + 1)
+    except InputFileError as exc:
+        raise InputError(f"cannot read the codebook: {exc.message}", "TEE-E093") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read the codebook: {exc.strerror or exc}", "TEE-E093") from None
+    except MemoryError:
+        raise InputError(f"{path}: not enough memory to read the codebook", "TEE-E093") from None
+    if data is not None and len(data) > cap:
+        raise InputError(f"{path}: the codebook is larger than the limit of {cap} bytes", "TEE-E093")
     try:
         if data is None:
             records, _ = load_records(path)
@@ -219,6 +235,9 @@ def load_codebook(path) -> LoadedCodebook:
         raise InputError(f"{path}: not a valid codebook: {exc.message}", "TEE-E093") from None
     except (ValueError, TypeError, KeyError, IndexError, OSError) as exc:
         raise InputError(f"{path}: not a valid codebook: {exc}", "TEE-E093") from None
+    except (RecursionError, OverflowError, MemoryError) as exc:
+        raise InputError(f"{path}: not a valid codebook: too deep or too large ({type(exc).__name__})",
+                         "TEE-E093") from None
     if not records:
         raise InputError(f"{path}: the codebook has no records", "TEE-E093")
     return LoadedCodebook(list(records), records_checksum(records).removeprefix("sha256:"))
@@ -230,20 +249,27 @@ def load_seed_mesh(path):
     Raises
     ------
     InputError
-        The file cannot be read or is not a closed, manifold quad mesh.
+        The file cannot be read, is not a closed, manifold quad mesh, or lies
+        outside :data:`teemesh.mesh.scale.SCALE_RANGE`.
     """
     from ..errors import TeemeshError
     from ..mesh.halfedge import QuadMesh
     from ..mesh.io import read_mesh
+    from ..mesh.scale import check_scale
 
     try:
         V, F = read_mesh(path)
     except TeemeshError as exc:
         raise InputError(f"cannot read the seed mesh: {exc.message}") from None
     try:
-        return QuadMesh(V, F)
+        mesh = QuadMesh(V, F)
     except TeemeshError as exc:
         raise InputError(f"{path}: the seed mesh is not a closed quad mesh: {exc.message}") from None
+    try:
+        check_scale(mesh.V, what=f"{path}: the seed mesh")
+    except TeemeshError as exc:
+        raise InputError(f"error[{exc.code}]: {exc.message}") from None
+    return mesh
 
 
 @dataclass(frozen=True)
@@ -324,20 +350,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive(text: str) -> int:
-    try:
-        v = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be positive: {text!r}")
-    return v
-
-
 def add_limit_options(parser: argparse.ArgumentParser) -> None:
     """``--max-file-bytes`` ... ``--max-diagnostics``, one per :class:`Limits` field."""
     for f in fields(Limits):
-        parser.add_argument("--" + f.name.replace("_", "-"), type=_positive, metavar="N",
+        parser.add_argument("--" + f.name.replace("_", "-"), type=positive, metavar="N",
                             default=getattr(DEFAULT_LIMITS, f.name),
                             help=f"limit {f.name} (default {getattr(DEFAULT_LIMITS, f.name)})")
 
@@ -351,7 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tee-check", description="Check TEE 1.0 files: syntax and static semantics; with --build, build them.")
     parser.add_argument("files", nargs="+", metavar="FILE", help="TEE file ('-': standard input)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--codebook-size", type=_positive, metavar="K",
+    parser.add_argument("--codebook-size", type=positive, metavar="K",
                         help="number of codebook records: E<k> needs k < K")
     parser.add_argument("--codebook", metavar="CB",
                         help="codebook file (.npz or .json): gives K and the checksum %%codebook must have")
@@ -361,6 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", metavar="OBJ", help="write the built mesh here (with --build and one FILE)")
     parser.add_argument("--force", action="store_true", help="let --out replace an existing file")
     add_limit_options(parser)
+    add_debug_flag(parser)
     return parser
 
 
@@ -390,24 +407,14 @@ def _usage_problem(args) -> tuple[str, str | None] | None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``tee-check``; returns the exit status (0 valid, 1 invalid, 2 usage/I/O)."""
+    from ..entry import guarded
+
     try:
         args = build_parser().parse_intermixed_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else 2
-    try:
-        return _run(args)
-    except BrokenPipeError:
-        # the reader went away (e.g. `tee-check *.tee | head`): stop quietly
-        _silence_stdout()
-        return 2
-
-
-def _silence_stdout() -> None:
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
-        pass
+    # every error is one coded line (a closed stdout, `tee-check *.tee | head`, stops quietly)
+    return guarded("tee-check", lambda: _run(args), debug=args.debug)
 
 
 def _plural(n: int, word: str) -> str:
@@ -423,6 +430,8 @@ def _input_failure(args, exc: InputError) -> int:
 
 
 def _run(args) -> int:
+    from ..inputs import InputFileError
+
     problem = _usage_problem(args)
     if problem is not None:
         return _usage(*problem)
@@ -439,13 +448,22 @@ def _run(args) -> int:
         return _usage(f"--codebook-size {args.codebook_size} but the codebook has {codebook.size} records")
     if args.out is not None and not args.force and os.path.lexists(args.out):
         return _input_failure(args, InputError(f"{args.out}: file exists; pass --force to replace it"))
+    if args.out is not None:
+        from ..errors import MeshIOError
+        from ..mesh.io import check_target
+        try:
+            check_target(args.out, args.force)     # no device, FIFO or folder is replaced, even with --force
+        except MeshIOError as exc:
+            return _input_failure(args, InputError(exc.message))
     status = 0
     reports = []
+    seed_used = False
     for path in args.files:
         try:
             data = read_source(path, limits)
-        except OSError as exc:
-            msg = f"{path}: cannot read: {exc.strerror or exc}"
+        except (OSError, InputFileError) as exc:
+            detail = exc.detail if isinstance(exc, InputFileError) else exc.strerror or exc
+            msg = f"{path}: cannot read: {detail}"
             reports.append({"path": path, "valid": False, "error": msg, "diagnostics": [],
                             "extrusions": None, "tokens": None, "remembered": None})
             if not args.json:
@@ -457,6 +475,7 @@ def _run(args) -> int:
                     codebook_size=codebook.size if codebook is not None else args.codebook_size,
                     codebook_sha256=codebook.sha256 if codebook is not None else None)
         report = res.to_dict()
+        seed_used |= res.program is not None and res.program.header.seed.kind == "mesh"
         built = None
         if args.build:
             if res.valid:
@@ -504,6 +523,8 @@ def _run(args) -> int:
                           f"{_plural(built.mesh.n_faces, 'face')}, FEQ{where}")
                 else:
                     print(f"{shown}: cannot be built, 1 error")
+    if seed_mesh is not None and not seed_used:
+        print(f"tee-check: note: --seed {args.seed} is unused: no program starts from %seed mesh", file=sys.stderr)
     if args.json:
         print(json.dumps({"files": reports}, sort_keys=True))
     return status

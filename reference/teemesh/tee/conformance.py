@@ -36,7 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .checker import InputError, _Parser, _silence_stdout, load_codebook, load_seed_mesh
+from ..entry import add_debug_flag, positive_finite
+from .checker import InputError, _Parser, load_codebook, load_seed_mesh
 from .conformance_impl import protocol_build, protocol_result
 from .diagnostics import CODES
 from .limits import Limits
@@ -103,22 +104,30 @@ def load_suite(suite: Path) -> list[Case]:
     SuiteError
         Missing or malformed manifest, or a case whose files are missing.
     """
+    from ..inputs import InputFileError, contained, read_json
+
     try:
-        manifest = json.loads((suite / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise SuiteError(f"{suite / MANIFEST}: {exc}") from None
+        manifest = read_json(suite / MANIFEST)
+    except InputFileError as exc:
+        raise SuiteError(exc.message) from None
     cases = []
     entries = manifest.get("cases") if isinstance(manifest, dict) else None
     if not isinstance(entries, list):
         raise SuiteError(f"{suite / MANIFEST}: expected an object with a list 'cases'")
+
+    def inside(name):          # a case's files stay inside the suite
+        return contained(suite, name, listed_in=suite / MANIFEST)
+
     for e in entries:
         try:
-            case = Case(e["name"], e["category"], suite / e["path"], suite / e["expected"], bool(e["valid"]),
+            case = Case(e["name"], e["category"], inside(e["path"]), inside(e["expected"]), bool(e["valid"]),
                         dict(e.get("options", {})), e.get("mode", "check"),
-                        suite / e["codebook"] if e.get("codebook") is not None else None,
-                        suite / e["seed"] if e.get("seed") is not None else None)
-        except (KeyError, TypeError) as exc:
-            raise SuiteError(f"{suite / MANIFEST}: malformed case {e!r}: {exc}") from None
+                        inside(e["codebook"]) if e.get("codebook") is not None else None,
+                        inside(e["seed"]) if e.get("seed") is not None else None)
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise SuiteError(f"{suite / MANIFEST}: malformed case {str(e)[:200]}: {exc}") from None
+        except InputFileError as exc:
+            raise SuiteError(exc.message) from None
         if case.mode not in MODES:
             raise SuiteError(f"{case.name}: mode {case.mode!r} is not supported by this runner")
         unknown = set(case.options) - (_BUILD_OPTIONS if case.mode == "build" else _OPTIONS)
@@ -301,12 +310,12 @@ def _run_build_case(case: Case, impl) -> tuple[bool, str]:
             why = compare_meshes(obj, case.expected)
             return (why is None), (why or "")
         code = expected.get("error")
-        if status == 0:
+        if status == 0 and (obj.is_file() or isinstance(out, dict) and out.get("valid") is True):
             return False, f"built an invalid file (expected {code})"
-        if not isinstance(out, dict):
+        if not isinstance(out, dict):                 # a protocol violation, not a build
             return False, f"no JSON object on stdout (exit {status}{tail})"
         if out.get("valid") is not False or not isinstance(out.get("codes"), list):
-            return False, "protocol object lacks 'valid': false or 'codes' (list)"
+            return False, f"protocol object lacks 'valid': false or 'codes' (list) (exit {status})"
         if status != 1:
             return False, f"exit status {status} (expected 1 for an invalid file)"
         if code not in out["codes"]:
@@ -494,16 +503,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--filter", metavar="PATTERN",
                         help="only cases whose name matches this shell pattern (or contains it, without wildcards)")
     parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")
-    parser.add_argument("--timeout", type=float, default=30.0, metavar="S", help="seconds per case (default 30)")
+    parser.add_argument("--timeout", type=positive_finite, default=30.0, metavar="S",
+                        help="seconds per case (default 30)")
+    add_debug_flag(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``tee-conformance``; 0 all passed, 1 some failed, 2 usage or suite error."""
+    """Run ``tee-conformance``; 0 all passed, 1 some failed, 2 usage or suite error
+    (every error one coded line, :func:`teemesh.entry.guarded`)."""
+    from ..entry import guarded
+
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else 2
+    return guarded("tee-conformance", lambda: _main(args), debug=args.debug)
+
+
+def _main(args) -> int:
     suite = args.suite or default_suite()
     try:
         cases = _selected(load_suite(suite), args.filter, args.mode)
@@ -511,11 +529,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tee-conformance: {exc}", file=sys.stderr)
         return 2
     impl = reference_impl if args.impl == "reference" else command_impl(args.impl, args.timeout)
-    try:
-        _, failed = run_suite(cases, impl)
-    except BrokenPipeError:
-        _silence_stdout()
-        return 2
+    _, failed = run_suite(cases, impl)
     return 0 if failed == 0 else 1
 
 

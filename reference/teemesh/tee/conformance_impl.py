@@ -28,7 +28,8 @@ import argparse
 import json
 import sys
 
-from .checker import (InputError, LoadedCodebook, _Parser, _positive, add_limit_options, build_checked, check,
+from ..entry import positive
+from .checker import (InputError, LoadedCodebook, _Parser, add_limit_options, build_checked, check,
                       limits_from_args, load_codebook, load_seed_mesh, read_source)
 from .limits import DEFAULT_LIMITS, Limits
 
@@ -74,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     p = sub.add_parser("check", help="check one file; print the protocol's JSON object")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--codebook-size", type=_positive, metavar="K")
+    p.add_argument("--codebook-size", type=positive, metavar="K")
     add_limit_options(p)
     b = sub.add_parser("build", help="check and build one file; write the mesh; print the protocol's JSON object")
     b.add_argument("file", metavar="FILE")
@@ -91,14 +92,25 @@ def _fail(message: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the protocol command; returns 0 valid, 1 invalid, 2 usage or I/O error."""
+    """Run the protocol command; returns 0 valid, 1 invalid, 2 usage or I/O error
+    (every error one coded line, :func:`teemesh.entry.guarded`)."""
+    from ..entry import guarded
+
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else 2
+    return guarded("conformance_impl", lambda: _main(args))
+
+
+def _main(args) -> int:
+    from ..inputs import InputFileError
+
     limits = limits_from_args(args)
     try:
         data = read_source(args.file, limits)
+    except InputFileError as exc:
+        return _fail(f"{args.file}: cannot read: {exc.detail}")
     except OSError as exc:
         return _fail(f"{args.file}: cannot read: {exc.strerror or exc}")
     if args.mode == "check":

@@ -119,6 +119,7 @@ CODES: dict[str, CodeInfo] = {
     "TEE-E083": _c("loop-too-long", "limit", False, "an sv loop with more than max_loop_ids ids"),
     "TEE-E084": _c("too-many-faces", "limit", False, "building would make more than max_output_faces faces (executor)"),
     "TEE-E085": _c("too-many-diagnostics", "limit", False, "more than max_diagnostics diagnostics; the rest are not reported"),
+    "TEE-E086": _c("too-much-work", "limit", False, "building would take more than max_build_work face-steps (executor)"),
     # executor (found while building; a file with one of these passes the checker)
     "TEE-E090": _c("selection-not-disk", "executor", False,
                    "a gp P<n> selection whose faces, regularised (section 11.3), are not a disk of the extended base patch of extrusion n (reserved: a conforming executor never reports it)"),

@@ -227,7 +227,7 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         ``%seed cube`` / ``pillow`` a given seed replaces the built-in one,
         which applies the program to a patch of an existing mesh.
     limits : Limits
-        ``max_output_faces`` is enforced here (``TEE-E084``).
+        ``max_output_faces`` (``TEE-E084``) and ``max_build_work`` (``TEE-E086``) are enforced here.
 
     Returns
     -------
@@ -261,7 +261,19 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         raise _fail("TEE-E094", f"bad seed: {e.message}", head.seed.pos) from None
     patch, ref = start, seed.ref
     done = []
-    for step in plan(program):
+    steps = list(plan(program))
+    # each extrusion adds at least 4 faces: refuse at once what cannot fit max_build_work
+    bound = np.cumsum(mesh.n_faces + 4 * np.arange(len(steps), dtype=np.float64))
+    over = np.flatnonzero(bound > limits.max_build_work)
+    if len(over):
+        raise _fail("TEE-E086", f"{len(steps)} extrusions on a {mesh.n_faces}-face seed take at least "
+                    f"{int(bound[-1])} face-steps (max_build_work = {limits.max_build_work})", steps[over[0]].pos)
+    work = 0
+    for step in steps:
+        work += mesh.n_faces
+        if work > limits.max_build_work:
+            raise _fail("TEE-E086", f"building takes more than max_build_work = {limits.max_build_work} "
+                        "face-steps", step.pos)
         if step.extrusion >= len(codebook):
             raise _fail("TEE-E060", f"E{step.extrusion}: the codebook has {len(codebook)} records", step.pos)
         if step.base == "selection":

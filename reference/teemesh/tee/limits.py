@@ -25,6 +25,11 @@ class Limits:
         Most faces of a built mesh (``TEE-E084``; enforced by the executor).
     max_diagnostics : int
         Most diagnostics reported for one file (``TEE-E085``).
+    max_build_work : int
+        Most work of one build, in face-steps: the faces of the mesh each
+        extrusion is applied to, summed over the extrusions (``TEE-E086``;
+        enforced by the executor, which also refuses at once a program whose
+        lower bound, at least 4 more faces per extrusion, is over it).
 
     Raises
     ------
@@ -40,6 +45,7 @@ class Limits:
     max_loop_ids: int = 1024
     max_output_faces: int = 10_000_000
     max_diagnostics: int = 100
+    max_build_work: int = 20_000_000
 
     def __post_init__(self):
         for f in fields(self):
@@ -60,4 +66,5 @@ LIMIT_CODES = {
     "max_loop_ids": "TEE-E083",
     "max_output_faces": "TEE-E084",
     "max_diagnostics": "TEE-E085",
+    "max_build_work": "TEE-E086",
 }
