@@ -88,14 +88,14 @@ def register(subparsers) -> None:
 
 
 def _error(e: TeemeshError) -> int:
-    print(f"error: {e.message}", file=sys.stderr)
-    if e.hint:
-        print(f"  hint: {e.hint}", file=sys.stderr)
+    """The coded message (``error[CODE]: ...``) and its hint to stderr; exit status 2."""
+    print(str(e), file=sys.stderr)
     return 2
 
 
 def _usage(message: str, hint: str | None = None) -> int:
-    return _error(TeemeshError(message, hint=hint))
+    print(f"teemesh: error: {message}" + (f"\n  hint: {hint}" if hint else ""), file=sys.stderr)
+    return 2
 
 
 def _load(args):

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 from ..inputs import InputFileError, read_json
-from . import LearnError
+from . import LearnError, check_keys
 
 __all__ = ["load_model", "load_base_model", "load_base_tokenizer", "gguf_to_checkpoint", "smollm2_gguf"]
 
@@ -135,6 +135,8 @@ def load_model(path):
         raise LearnError(f"{path}: no readable teemesh.json ({e.detail})", hint=hint) from None
     if not isinstance(meta, dict) or meta.get("format") != MODEL_FORMAT:
         raise LearnError(f"{path}/teemesh.json: not a {MODEL_FORMAT} file", hint=hint)
+    check_keys(meta, path / "teemesh.json", hint, codebook="str", k="int", header="str?", max_length="int?",
+               bos_token_id="int?", eos_token_id="int?", pad_token_id="int?")
     try:
         model = AutoModelForCausalLM.from_pretrained(str(path), local_files_only=True, dtype=torch.float32)
         tokenizer = AutoTokenizer.from_pretrained(str(path), local_files_only=True)

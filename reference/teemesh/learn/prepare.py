@@ -28,7 +28,7 @@ import numpy as np
 
 from ..inputs import InputFileError, contained, open_regular, read_json, read_regular
 from ..progress import progress
-from . import LearnError
+from . import LearnError, check_keys
 from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
 
 __all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "load_split", "load_prepared"]
@@ -233,11 +233,13 @@ def load_prepared(prep_dir) -> dict:
         raise LearnError(f"{path}: unreadable: {e.detail}", hint=hint) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LearnError(f"{path}: not a {FORMAT} meta.json", hint=hint)
-    vocab, dtype = meta.get("vocab_size"), meta.get("dtype")
-    if isinstance(vocab, bool) or not isinstance(vocab, int) or not 1 <= vocab <= 2**32 \
-            or dtype not in ("uint16", "uint32"):
-        raise LearnError(f"{path}: vocab_size must be an integer in [1, 2**32] and dtype uint16 or uint32",
-                         hint=hint)
+    check_keys(meta, path, hint, tokenizer=("digit", "word", "base"), dtype=("uint16", "uint32"), vocab_size="int",
+               bos_token_id="int", eos_token_id="int", pad_token_id="int", codebook="str", k="int", splits="dict")
+    if not 1 <= meta["vocab_size"] <= 2**32 or not all(0 <= meta[k] < meta["vocab_size"] for k in (
+            "bos_token_id", "eos_token_id", "pad_token_id")) or meta["k"] < 1:
+        raise LearnError(f"{path}: vocab_size, k or the special token ids are out of range", hint=hint)
+    if meta["tokenizer"] == "base":
+        check_keys(meta, path, hint, base_model="str")
     return meta
 
 
