@@ -351,3 +351,40 @@ def test_an_unused_seed_mesh_is_reported(capsys):
                       "--seed", str(EXAMPLES / "cube.obj")]) == 0
     err = capsys.readouterr().err
     assert "--seed" in err and "is unused: no program starts from %seed mesh" in err
+
+
+def _folder_bytes(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_sigkill_then_rerun_gives_the_same_bytes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "reference"), "TEEMESH_PROGRESS": "0"}
+
+    def teemesh(*argv, kill_when=None):
+        proc = subprocess.Popen([sys.executable, "-m", "teemesh", *map(str, argv)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if kill_when is None:
+            return proc.wait()
+        deadline = time.monotonic() + 300
+        while proc.poll() is None and not kill_when() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        killed = proc.poll() is None
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        return killed
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert teemesh("dataset", "trees", "--n", "5", "--seed", "1", "--out", a) == 0
+    assert teemesh("dataset", "trees", "--n", "5", "--seed", "1", "--out", b,
+                   kill_when=lambda: len(list(b.glob("*.obj"))) >= 2)
+    assert teemesh("dataset", "trees", "--n", "5", "--seed", "1", "--out", b, "--force") == 0
+    assert _folder_bytes(a) == _folder_bytes(b)
+    assert teemesh("codebook", "decompose", a) == 0
+    assert teemesh("codebook", "decompose", b, kill_when=lambda: len(list((b / "decomposed").glob("*.json"))) >= 1)
+    assert len(list((b / "decomposed").glob("*.json"))) < 5                  # killed half-way
+    assert teemesh("codebook", "decompose", b) == 0
+    assert _folder_bytes(a) == _folder_bytes(b)
