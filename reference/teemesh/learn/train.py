@@ -50,7 +50,7 @@ __all__ = ["MODEL_FORMAT", "TrainConfig", "add_arguments", "config_from_args", "
 MODEL_FORMAT = "teemesh.model/1"
 _CHECKPOINT = "checkpoint.pt"
 # fields that may differ between an interrupted run and its resumption
-_RUNTIME_FIELDS = {"resume", "force", "threads", "quiet"}
+_RUNTIME_FIELDS = {"resume", "force", "threads", "quiet", "out"}     # a moved run folder still resumes
 
 
 def _opt(default, help: str):
@@ -199,8 +199,11 @@ def _build_model(cfg: TrainConfig, meta: dict):
 def _atomic_torch_save(obj, path: Path) -> None:
     import torch
 
+    from ..mesh.io import new_file_mode
+
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".", suffix=".tmp")
     try:
+        os.fchmod(fd, new_file_mode())              # mkstemp's 0600 would hide the checkpoint from its group
         with os.fdopen(fd, "wb") as f:
             torch.save(obj, f)
             f.flush()

@@ -52,6 +52,7 @@ __all__ = [
     "write_ply",
     "atomic_write",
     "check_target",
+    "new_file_mode",
 ]
 
 SUPPORTED_FORMATS = (".obj", ".off", ".ply")
@@ -1097,6 +1098,11 @@ def _umask() -> int:
     return mask
 
 
+def new_file_mode() -> int:
+    """The permission bits of a newly created file under the current umask (e.g. 0o644)."""
+    return 0o666 & ~_umask()
+
+
 def _refuse_existing(path: str) -> MeshIOError:
     return MeshIOError("file exists; refusing to overwrite it", path=path,
                        hint="pass overwrite=True (or --force on the command line) to replace it")
@@ -1138,7 +1144,7 @@ def atomic_write(path, payload: bytes, overwrite: bool) -> None:
     try:
         mode = stat.S_IMODE(os.stat(path).st_mode)
     except OSError:
-        mode = 0o666 & ~_umask()
+        mode = new_file_mode()
     try:
         tmp = tempfile.NamedTemporaryFile(
             dir=directory, prefix="." + os.path.basename(path)[:64] + ".", suffix=".tmp",
