@@ -388,3 +388,14 @@ def test_sigkill_then_rerun_gives_the_same_bytes(tmp_path):
     assert len(list((b / "decomposed").glob("*.json"))) < 5                  # killed half-way
     assert teemesh("codebook", "decompose", b) == 0
     assert _folder_bytes(a) == _folder_bytes(b)
+
+
+def test_force_with_a_smaller_n_leaves_no_stale_meshes(tmp_path):
+    from teemesh.datasets import generate_dataset, load_manifest
+
+    d = tmp_path / "d"
+    generate_dataset("trees", 3, 0, d)
+    (d / "notes.txt").write_text("mine\n")
+    generate_dataset("trees", 1, 0, d, force=True)
+    assert sorted(p.name for p in d.iterdir()) == ["manifest.json", "notes.txt", "trees_0000.obj"]
+    assert len(load_manifest(d)["meshes"]) == 1

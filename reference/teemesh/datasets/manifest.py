@@ -95,9 +95,27 @@ def make_manifest(family: str, seed: int, n: int, levels: int, meshes: list, rej
 
 
 def write_manifest(out: Path, manifest: dict, force: bool) -> None:
-    """Write ``out/manifest.json`` atomically (indented, sorted keys, trailing newline)."""
+    """Write ``out/manifest.json`` atomically (indented, sorted keys, trailing newline).
+
+    With ``force``, the mesh files the manifest it replaces listed and this one does
+    not (an earlier run with a larger ``--n``) are removed once it is written.
+    """
     text = json.dumps(manifest, sort_keys=True, indent=1, allow_nan=False) + "\n"
+    earlier = _listed_files(out) if force else set()
     atomic_write(Path(out) / MANIFEST, text.encode("ascii"), overwrite=force)
+    for name in sorted(earlier - {m["file"] for m in manifest["meshes"]}):
+        (Path(out) / name).unlink(missing_ok=True)
+
+
+def _listed_files(out) -> set[str]:
+    """The plain file names the manifest in ``out`` lists (none when it is missing or unreadable)."""
+    try:
+        doc = read_json(Path(out) / MANIFEST)
+    except InputFileError:
+        return set()
+    meshes = doc.get("meshes") if isinstance(doc, dict) else None
+    return {m["file"] for m in meshes or () if isinstance(m, dict) and isinstance(m.get("file"), str)
+            and m["file"] and Path(m["file"]).name == m["file"] and m["file"] != MANIFEST}
 
 
 def prepare_out(out, force: bool) -> Path:
