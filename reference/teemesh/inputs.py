@@ -42,6 +42,7 @@ INPUT_LIMITS = {
     "json": 64 * MiB,           # manifest.json, index.json, meta.json, status and model JSON
     "tokens": 4096 * MiB,       # PREP/train.bin, PREP/val.bin
     "checkpoint": 8192 * MiB,   # MODEL/checkpoint.pt
+    "model": 65536 * MiB,       # a .gguf base model
 }
 #: Largest uncompressed NPZ entry, and all entries together, in bytes.
 NPZ_ENTRY_LIMIT = 256 * MiB

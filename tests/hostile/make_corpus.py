@@ -552,6 +552,12 @@ def learning(c: Corpus):
                                                                   "config.json": config,
                                                                   "model.safetensors": b"\x40" + bytes(7) + b"{"})):
         c.add(name, fault, sample, 2, "TM-LEARN", folder=files)
+    for name, fault, data in (("gguf-bad-header", "a GGUF file with a bad header", b"GGUF" + bytes(range(60))),
+                              ("gguf-not-gguf", "a .gguf file that is text", b"hello\n"),
+                              ("gguf-huge-count", "a GGUF header declaring 2**63 tensors",
+                               b"GGUF" + struct.pack("<IQQ", 3, 2**63 - 1, 2**63 - 1))):
+        c.add(name, fault, ["teemesh", "convert-gguf", "{case}", "--out", "{tmp}/g"], 2, "TM-LEARN", data=data,
+              suffix=".gguf")
 
 
 def build_corpus() -> Corpus:

@@ -126,9 +126,23 @@ def run_case(case: dict, cases_dir: Path) -> dict:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _warm_up() -> None:
+    """Import the entry points and the heavy optional libraries first, so that a case's
+    time limit measures the work on its input, not the first import of torch."""
+    import importlib
+
+    for name in ("teemesh.cli", "teemesh.tee.checker", "teemesh.tee.conformance", "scipy.sparse.linalg",
+                 "torch", "transformers"):
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            pass
+
+
 def main(argv: list[str]) -> int:
     cases_dir, names = Path(argv[0]), set(argv[1:])
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
+    _warm_up()
     signal.signal(signal.SIGALRM, _alarm)
     cases = json.loads((HERE / "manifest.json").read_text())["cases"]
     for case in cases:

@@ -16,7 +16,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..inputs import InputFileError, read_json
+from ..inputs import InputFileError, open_regular, read_json
 from . import LearnError, check_keys
 
 __all__ = ["load_model", "load_base_model", "load_base_tokenizer", "gguf_to_checkpoint", "smollm2_gguf"]
@@ -26,12 +26,32 @@ _SMOLLM2 = "SmolLM2-135M-Instruct.Q4_1.gguf"
 
 def _split_gguf(path: Path) -> tuple[str, dict]:
     """``(folder, extra from_pretrained kwargs)`` of a checkpoint folder or ``.gguf`` file."""
-    if path.is_file():
-        if path.suffix != ".gguf":
-            raise LearnError(f"{path}: not a .gguf file nor a checkpoint folder",
-                             hint="give a Hugging Face checkpoint folder or a .gguf file")
-        return str(path.parent), {"gguf_file": path.name}
-    return str(path), {}
+    if path.is_dir():
+        return str(path), {}
+    if path.suffix != ".gguf":
+        raise LearnError(f"{path}: not a .gguf file nor a checkpoint folder",
+                         hint="give a Hugging Face checkpoint folder or a .gguf file")
+    _check_gguf_header(path)
+    return str(path.parent), {"gguf_file": path.name}
+
+
+def _check_gguf_header(path: Path) -> None:
+    """A regular file within ``INPUT_LIMITS["model"]`` whose header (magic, version 1-3, tensor
+    and key-value counts) fits its size: a parser given impossible counts can loop for hours."""
+    import struct
+
+    try:
+        with open_regular(path, "model") as fh:
+            head = fh.read(24)
+            size = os.fstat(fh.fileno()).st_size
+    except InputFileError as e:
+        raise LearnError(f"{path}: {e.detail}", hint="give a .gguf file") from None
+    if len(head) < 24 or head[:4] != b"GGUF":
+        raise LearnError(f"{path}: not a GGUF file (no GGUF magic and header)", hint="give a .gguf file")
+    version, tensors, kvs = struct.unpack("<IQQ", head[4:24])
+    if version not in (1, 2, 3) or 24 + 24 * tensors + 12 * kvs > size:
+        raise LearnError(f"{path}: bad GGUF header (version {version}, {tensors} tensors, {kvs} keys in "
+                         f"{size} bytes)", hint="the file is damaged; download or convert it again")
 
 
 def _first_line(e: Exception) -> str:
@@ -56,7 +76,7 @@ def load_base_model(path):
     folder, extra = _split_gguf(path)
     try:
         model = AutoModelForCausalLM.from_pretrained(folder, local_files_only=True, dtype=torch.float32, **extra)
-    except (OSError, ValueError, KeyError, ImportError, RuntimeError) as e:
+    except Exception as e:       # a damaged file (a bad GGUF header) raises whatever its parser raises
         raise LearnError(f"{path}: cannot load the model: {_first_line(e)}",
                          hint="a Hugging Face causal LM checkpoint folder, or a .gguf file with gguf installed") from None
     if extra:
@@ -97,7 +117,7 @@ def load_base_tokenizer(path):
     folder, extra = _split_gguf(path)
     try:
         return AutoTokenizer.from_pretrained(folder, local_files_only=True, **extra)
-    except (OSError, ValueError, KeyError, ImportError, RuntimeError) as e:
+    except Exception as e:       # as in load_base_model
         raise LearnError(f"{path}: cannot load its tokenizer: {_first_line(e)}",
                          hint="the folder needs tokenizer.json / tokenizer_config.json (or use a .gguf)") from None
 
