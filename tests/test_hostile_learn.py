@@ -63,3 +63,36 @@ def test_a_moved_run_folder_resumes_and_the_checkpoint_follows_the_umask(prep, t
     shutil.move(out, moved)
     info = train(TrainConfig(prep=str(prep), out=str(moved), steps=4, checkpoint_interval=2, resume=True, **TINY))
     assert info["resumed_from"] == 2 and (moved / "model.safetensors").exists()
+
+
+def test_sigkill_then_resume_gives_the_same_weights(prep, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from safetensors.numpy import load_file
+
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root / "reference"), "TEEMESH_PROGRESS": "0"}
+    flags = [f"--{k.replace('_', '-')}={v}" for k, v in TINY.items() if k != "quiet"]
+
+    def run(out, *extra):
+        return subprocess.Popen([sys.executable, "-m", "teemesh", "train", str(prep), "--out", str(out), "--steps",
+                                 "8", "--checkpoint-interval", "2", "--quiet", *flags, *extra], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    assert run(tmp_path / "whole").wait() == 0
+    cut = tmp_path / "cut"
+    proc = run(cut)
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and not (cut / "checkpoint.pt").exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, "training ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (cut / "model.safetensors").exists()
+    assert run(cut, "--resume").wait() == 0
+    a, b = load_file(tmp_path / "whole" / "model.safetensors"), load_file(cut / "model.safetensors")
+    assert a.keys() == b.keys() and all((a[k] == b[k]).all() for k in a)

@@ -486,6 +486,16 @@ def programs(c: Corpus):
           "--out", "{tmp}/d", "--levels", "9"], 2, "--levels")
     c.add("conformance-timeout-nan", "tee-conformance --timeout nan", ["tee-conformance", "--impl", "reference",
           "--timeout", "nan"], 2, "--timeout")
+    suite = {"manifest.json": json.dumps({"cases": [{"name": "valid/x/one", "category": "x", "path": "one.tee",
+                                                     "expected": "one.json", "valid": True}]}),
+             "one.tee": "%TEE 1.0\n%seed pillow\nE0\n", "one.json": "{}\n"}
+    c.add("conformance-protocol-violation", "an implementation that prints nothing (was 'built an invalid file')",
+          ["tee-conformance", "--impl", "false", "--suite", "{case}"], 1, "no JSON object on stdout", folder=suite)
+    c.add("tee-check-seed-unused", "tee-check --seed MESH for a %seed pillow program (was silently ignored)",
+          ["tee-check", "{examples}/arm.tee", *cb, "--build", "--seed", "{examples}/cube.obj"], 0, "is unused")
+    c.add("sample-out-unwritable", "sample --out under a device (the model loaded for 24 s first)",
+          ["teemesh", "sample", "--model", "{tmp}", "--n", "1", "--out", "/dev/null/samples"], 2,
+          "not a writable folder")
 
 
 # ----------------------------------------------------------------------------- folders
