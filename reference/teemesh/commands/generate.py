@@ -164,10 +164,10 @@ def _cmd_sample(args) -> int:
     records, built, labels = [], [], []
     for i, r in enumerate(results):
         name = f"sample_{i:03d}"
-        _write_text(out / f"{name}.tee", r.text, True)
+        _write_text(out / f"{name}.tee", r.text, args.force)
         rec = {"file": f"{name}.tee", "mesh": None, **r.to_dict()}
         if r.mesh is not None:
-            write_mesh(out / f"{name}.obj", r.mesh.V, r.mesh.F, overwrite=True)
+            write_mesh(out / f"{name}.obj", r.mesh.V, r.mesh.F, overwrite=args.force)
             rec["mesh"] = f"{name}.obj"
             built.append(r.mesh)
             labels.append(f"{name} ({r.mesh.n_faces} faces)")
@@ -178,9 +178,9 @@ def _cmd_sample(args) -> int:
                "parsed": sum(r.parsed for r in results), "validated": sum(r.validated for r in results),
                "built_feq": sum(r.built_feq for r in results) if codebook is not None else None,
                "faces": [int(r.mesh.n_faces) for r in results if r.mesh is not None]}
-    has_gallery = _gallery(built[:16], labels[:16], out / "gallery.png", True)
+    has_gallery = _gallery(built[:16], labels[:16], out / "gallery.png", args.force)
     _write_text(out / "samples.json", json.dumps({**summary, "samples": records}, indent=1, sort_keys=True) + "\n",
-                True)
+                args.force)
     tokens = timing.get("tokens", 0)
     seconds = timing.get("seconds", 0.0)
     shown = {**summary, "out": str(out), "gallery": str(out / "gallery.png") if has_gallery else None,

@@ -196,7 +196,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         if s in streams:
             arr = np.concatenate(streams[s]) if streams[s] else np.zeros(0, dtype=dtype)
             data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
-            atomic_write(out / f"{s}.bin", data, overwrite=True)
+            atomic_write(out / f"{s}.bin", data, overwrite=force)
             entry.update(tokens=int(arr.size), sha256=_sha256(data))
         splits[s] = entry
     if (out / "tokenizer").is_dir():  # no stale files of another tokenizer
@@ -213,7 +213,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
         "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
     }
-    atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=True)
+    atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=force)
     return meta
 
 
