@@ -139,20 +139,7 @@ def open_regular(path, kind: str, *, limit: int | None = None, error=InputFileEr
     error
         Missing, unreadable, not a regular file, or larger than the cap.
     """
-    try:
-        p = os.fspath(path)
-    except TypeError:
-        raise error(f"expected a file path, got {type(path).__name__}", path=None) from None
-    try:
-        fh = open(p, "rb", opener=nonblocking_opener)
-    except FileNotFoundError:
-        raise error("no such file", path=p, hint="check the path and the working directory") from None
-    except IsADirectoryError:
-        raise error("is a directory, not a file", path=p) from None
-    except PermissionError:
-        raise error("permission denied", path=p, hint="check that the file is readable") from None
-    except (OSError, ValueError) as exc:
-        raise error(f"cannot open: {getattr(exc, 'strerror', None) or exc}", path=p) from None
+    fh, p = _open(path, error)
     try:
         check_regular(fh, p, kind, limit=limit, error=error)
     except BaseException:
@@ -161,10 +148,29 @@ def open_regular(path, kind: str, *, limit: int | None = None, error=InputFileEr
     return fh
 
 
+def _open(path, error):
+    """``(binary file opened with nonblocking_opener, path as str)``; open errors become ``error``."""
+    try:
+        p = os.fspath(path)
+    except TypeError:
+        raise error(f"expected a file path, got {type(path).__name__}", path=None) from None
+    try:
+        return open(p, "rb", opener=nonblocking_opener), p
+    except FileNotFoundError:
+        raise error("no such file", path=p, hint="check the path and the working directory") from None
+    except IsADirectoryError:
+        raise error("is a directory, not a file", path=p) from None
+    except PermissionError:
+        raise error("permission denied", path=p, hint="check that the file is readable") from None
+    except (OSError, ValueError) as exc:
+        raise error(f"cannot open: {getattr(exc, 'strerror', None) or exc}", path=p) from None
+
+
 def read_regular(path, kind: str, *, limit: int | None = None, error=InputFileError) -> bytes:
-    """The bytes of a regular file of at most ``limit`` bytes (see :func:`open_regular`)."""
-    p = os.fspath(path)
-    with open_regular(p, kind, limit=limit, error=error) as fh:
+    """The bytes of a regular file of at most ``limit`` bytes (opened and checked as by
+    :func:`open_regular`; a file that grows past the cap while it is read is refused too)."""
+    fh, p = _open(path, error)
+    with fh:
         try:
             return read_checked(fh, p, kind, limit=limit, error=error)
         except OSError as exc:
@@ -249,32 +255,31 @@ def read_npz(path, expected: dict, *, kind: str = "codebook", limit: int | None 
     ------
     InputFileError
     """
-    error = InputFileError
     p = os.fspath(path)
     try:
         with open_regular(p, kind, limit=limit) as fh, zipfile.ZipFile(fh) as zf:
             infos = {i.filename: i for i in zf.infolist()}
             missing = [n for n in expected if n + ".npy" not in infos]
             if missing:
-                raise error(f"not a complete archive: no entry {missing[0]!r}", path=p)
+                raise InputFileError(f"not a complete archive: no entry {missing[0]!r}", path=p)
             total = 0
             for name in expected:
                 size = infos[name + ".npy"].file_size
                 total += size
                 if size > entry_limit or total > total_limit:
-                    raise error(f"entry {name!r} of {size} bytes exceeds the NPZ limits "
+                    raise InputFileError(f"entry {name!r} of {size} bytes exceeds the NPZ limits "
                                 f"({entry_limit} bytes per entry, {total_limit} in all)", path=p)
-            return {name: _read_npy(zf, infos[name + ".npy"], kinds, p, error) for name, kinds in expected.items()}
+            return {name: _read_npy(zf, infos[name + ".npy"], kinds, p) for name, kinds in expected.items()}
     except InputFileError:
         raise
     except (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError, ValueError, KeyError,
             NotImplementedError) as exc:
-        raise error(f"not a readable NPZ archive: {type(exc).__name__}: {exc}", path=p) from None
+        raise InputFileError(f"not a readable NPZ archive: {type(exc).__name__}: {exc}", path=p) from None
     except _RESOURCE_ERRORS as exc:
-        raise error(f"NPZ archive too large to read ({type(exc).__name__})", path=p) from None
+        raise InputFileError(f"NPZ archive too large to read ({type(exc).__name__})", path=p) from None
 
 
-def _read_npy(zf: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str, path: str, error) -> np.ndarray:
+def _read_npy(zf: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str, path: str) -> np.ndarray:
     """One ``.npy`` entry, its header checked against the entry's size before the data is read."""
     name = info.filename[:-4]
     with zf.open(info) as fp:
@@ -284,17 +289,20 @@ def _read_npy(zf: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str, path: str,
         elif version in ((2, 0), (3, 0)):
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(fp)
         else:
-            raise error(f"entry {name!r}: unsupported .npy version {version}", path=path)
+            raise InputFileError(f"entry {name!r}: unsupported .npy version {version}", path=path)
         if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None or dtype.subdtype is not None:
-            raise error(f"entry {name!r} has dtype {dtype}, expected kind {'/'.join(kinds)}", path=path)
+            raise InputFileError(f"entry {name!r} has dtype {dtype}, expected kind {'/'.join(kinds)}", path=path)
+        if any(int(n) < 0 for n in shape):
+            raise InputFileError(f"entry {name!r} has a negative shape {shape}", path=path)
         count = 1
         for n in shape:
             count *= int(n)
         nbytes = count * dtype.itemsize
         if nbytes > info.file_size:
-            raise error(f"entry {name!r} declares {nbytes} bytes of data in a {info.file_size}-byte entry", path=path)
+            raise InputFileError(f"entry {name!r} declares {nbytes} bytes of data in a {info.file_size}-byte entry",
+                                 path=path)
         data = fp.read(nbytes)
         if len(data) != nbytes:
-            raise error(f"entry {name!r} is truncated", path=path)
+            raise InputFileError(f"entry {name!r} is truncated", path=path)
     order = "F" if fortran else "C"
     return np.frombuffer(data, dtype=dtype).reshape(shape, order=order).copy()
