@@ -24,8 +24,6 @@ import zipfile
 import zlib
 from pathlib import Path
 
-import numpy as np
-
 from .errors import TeemeshError
 
 __all__ = ["INPUT_LIMITS", "NPZ_ENTRY_LIMIT", "NPZ_TOTAL_LIMIT", "InputFileError", "nonblocking_opener",
@@ -279,8 +277,10 @@ def read_npz(path, expected: dict, *, kind: str = "codebook", limit: int | None 
         raise InputFileError(f"NPZ archive too large to read ({type(exc).__name__})", path=p) from None
 
 
-def _read_npy(zf: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str, path: str) -> np.ndarray:
-    """One ``.npy`` entry, its header checked against the entry's size before the data is read."""
+def _read_npy(zf: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str, path: str):
+    """One ``.npy`` entry (an ndarray), its header checked against the entry's size before the data is read."""
+    import numpy as np            # here: reading a TEE file through this module needs no NumPy
+
     name = info.filename[:-4]
     with zf.open(info) as fp:
         version = np.lib.format.read_magic(fp)
