@@ -132,7 +132,7 @@ def _warm_up() -> None:
     import importlib
 
     for name in ("teemesh.cli", "teemesh.tee.checker", "teemesh.tee.conformance", "scipy.sparse.linalg",
-                 "torch", "transformers"):
+                 "torch", "transformers", "transformers.models.llama.modeling_llama", "safetensors.torch"):
         try:
             importlib.import_module(name)
         except ImportError:
