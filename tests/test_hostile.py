@@ -323,8 +323,10 @@ def test_scale_range(tmp_path, capsys):
             check_scale(V * s)
         assert e.value.reason == reason and e.value.code == "TM-SCALE"
         write_mesh(tmp_path / "s.obj", V * s, F, overwrite=True)
-        assert main(["roundtrip", str(tmp_path / "s.obj")]) == 1
-        assert "error[TM-SCALE]" in capsys.readouterr().err
+        assert main(["roundtrip", str(tmp_path / "s.obj"), "--json"]) == 1
+        assert json.loads(capsys.readouterr().out)["error"].startswith(f"error[TM-SCALE]: {reason}")
+        assert main(["decompose", str(tmp_path / "s.obj"), "-o", str(tmp_path / "s.tee")]) == 1
+        assert "error[TM-SCALE]" in capsys.readouterr().err and not (tmp_path / "s.tee").exists()
 
 
 def test_resume_redoes_a_mesh_whose_outputs_are_gone_or_corrupt(tmp_path):

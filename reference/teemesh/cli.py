@@ -96,11 +96,9 @@ def _portable(program, codebook, seed):
 
 def _read_feq_or_exit(path: str):
     """``(QuadMesh, None)`` or ``(None, exit status)`` with the message printed (1 for a
-    mesh that is not FEQ or outside :data:`teemesh.mesh.scale.SCALE_RANGE`)."""
-    from .errors import ScaleError
+    mesh that is not FEQ)."""
     from .mesh.feq import check_feq
     from .mesh.io import read_mesh
-    from .mesh.scale import check_scale
 
     try:
         V, F = read_mesh(path)
@@ -112,11 +110,6 @@ def _read_feq_or_exit(path: str):
         v = report.violation
         print(f"{path}: not an FEQ mesh: {v.kind}: {v.message}", file=sys.stderr)
         return None, 1
-    try:
-        check_scale(V, what=path)
-    except ScaleError as e:
-        print(str(e), file=sys.stderr)
-        return None, 1
     return report.mesh, None
 
 
@@ -124,13 +117,20 @@ def _cmd_decompose(args) -> int:
     from pathlib import Path
 
     from .decompose import DecompositionError, decompose
+    from .errors import ScaleError
     from .geometry.records import records_to_json, save_records
     from .mesh.io import check_target, write_mesh
+    from .mesh.scale import check_scale
     from .tee.writer import write
 
     mesh, status = _read_feq_or_exit(args.mesh)
     if mesh is None:
         return status
+    try:
+        check_scale(mesh.V, what=args.mesh)          # outside it the geometry overflows or underflows
+    except ScaleError as e:
+        print(str(e), file=sys.stderr)
+        return 1
     out = Path(args.output)
     codebook_path = Path(args.codebook) if args.codebook else out.with_suffix(".npz")
     seed_path = out.with_suffix(".seed.obj")
@@ -243,6 +243,7 @@ def _cmd_roundtrip(args) -> int:
     import numpy as np
 
     from .decompose import DecompositionError, compare_meshes, decompose
+    from .mesh.scale import check_scale
     from .tee.execute import build
     from .tee.writer import write
 
@@ -255,6 +256,7 @@ def _cmd_roundtrip(args) -> int:
         return status
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
+        check_scale(mesh.V, what=args.mesh)
         dec = decompose(mesh, seed=args.seed, orders=args.orders)
         programs, maps = list(dec.programs), list(dec.vertex_maps)
         exact, worst, means = True, 0.0, []
