@@ -26,7 +26,7 @@ from teemesh.render import render_mesh
 from teemesh.tee import Limits, check
 from teemesh.tee.checker import load_codebook
 from teemesh.tee.checker import main as tee_check
-from teemesh.tee.conformance import load_suite
+from teemesh.tee.conformance import default_suite, load_suite
 from teemesh.tee.execute import BuildError, Seed, build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,7 +71,7 @@ def test_every_example_file_is_within_its_limits():
         kind = {".obj": "mesh", ".tee": "program", ".json": "codebook"}.get(path.suffix)
         if kind:
             assert read_regular(path, kind) == path.read_bytes()
-    for case in load_suite(ROOT / "conformance" / "tee-1.0"):
+    for case in load_suite(default_suite()):
         assert read_regular(case.path, "program") == case.path.read_bytes()
 
 
@@ -316,7 +316,7 @@ def test_view_must_be_finite(tmp_path):
 def test_scale_range(tmp_path, capsys):
     V, F = read_mesh(EXAMPLES / "creature.obj")
     check_scale(V)
-    for path in (EXAMPLES / "cube.obj", ROOT / "conformance" / "tee-1.0" / "data" / "seed-grid3.obj"):
+    for path in (EXAMPLES / "cube.obj", default_suite() / "data" / "seed-grid3.obj"):
         check_scale(read_mesh(path)[0])
     for s, reason in ((1e300, "too_large"), (1e-300, "too_small")):
         with pytest.raises(ScaleError) as e:
