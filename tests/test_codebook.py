@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 from teemesh.cli import main
 from teemesh.errors import TeemeshError
-from teemesh.codebook import (CodebookError, build_codebook, cluster_features, decompose_dataset, generic_patch,
-                              load_decomposed, read_manifest, record_features)
+from teemesh.codebook import (ROW_WEIGHTS, CodebookError, build_codebook, cluster_features, clustering_rows,
+                              decompose_dataset, generic_patch, load_decomposed, read_manifest, record_features)
 from teemesh.codebook.study import reference_for
 from teemesh.datasets.manifest import make_manifest, write_manifest
 from teemesh.geometry.records import load_records, record_extrusion
@@ -172,6 +172,22 @@ def test_features_of_a_record_made_on_the_generic_patch_are_its_cap():
 
 
 @settings(max_examples=25)
+@given(st.integers(0, 1000), st.floats(0.5, 2.0))
+def test_clustering_rows_separate_where_the_cap_goes_from_its_size_and_shape(seed, s):
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(2, 49, 3))
+    t = rng.normal(size=3)
+    moved = P[:1] + t                                             # the same cap elsewhere
+    grown = P[:1].mean(axis=1, keepdims=True) + s * (P[:1] - P[:1].mean(axis=1, keepdims=True))
+    R = clustering_rows(np.vstack([P.reshape(2, -1), moved.reshape(1, -1), grown.reshape(1, -1)]))
+    assert R.shape == (4, 3 + 147 + 1 + 147)
+    assert np.allclose(R[2, :3] - R[0, :3], t) and np.allclose(R[2, 3:], R[0, 3:])
+    assert np.allclose(R[3, :3], R[0, :3]) and np.allclose(R[3, 3:150], s * R[0, 3:150])
+    assert np.isclose(R[3, 150] - R[0, 150], ROW_WEIGHTS["log_size"] * 7 * np.log(s))
+    assert np.allclose(R[3, 151:], R[0, 151:])                   # the unit shape does not see the size
+
+
+@settings(max_examples=25)
 @given(st.integers(2, 40), st.integers(1, 45), st.integers(0, 3))
 def test_cluster_representatives_are_the_members_nearest_their_centre(n, k, seed):
     rng = np.random.default_rng(seed)
@@ -283,7 +299,7 @@ def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
         orig_V, _ = read_mesh(data / f"{entry['name']}.obj")
         for f in entry["files"]:
             text = (tmp_path / "cb.programs" / f).read_text()
-            assert text.startswith(f"%TEE 1.0\n%codebook {meta['checksum']} {n_train}\n%seed pillow\n")
+            assert text.startswith(f"%TEE 1.1\n%codebook {meta['checksum']} {n_train}\n%seed pillow\n")
             got = _rebuild(data, out, entry["name"], text)       # the test mesh repeats a training mesh
             assert np.allclose(np.sort(got.V, axis=0), np.sort(orig_V, axis=0), atol=1e-9)
 

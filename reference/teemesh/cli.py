@@ -137,7 +137,7 @@ def _cmd_decompose(args) -> int:
     order_paths = [out.with_suffix(f".order{i}.tee") for i in range(1, args.orders)]
     _refuse_existing([out, codebook_path, seed_path, *order_paths], args.force)
     try:
-        dec = decompose(mesh, seed=args.seed, orders=args.orders)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
     except DecompositionError as e:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1
@@ -257,7 +257,7 @@ def _cmd_roundtrip(args) -> int:
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
         check_scale(mesh.V, what=args.mesh)
-        dec = decompose(mesh, seed=args.seed, orders=args.orders)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
         programs, maps = list(dec.programs), list(dec.vertex_maps)
         exact, worst, means = True, 0.0, []
         diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
@@ -303,6 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--orders", type=at_most(MAX_ORDERS), default=1,
                    help=f"random topological orders to write (OUT.orderK.tee; at most {MAX_ORDERS})")
     p.add_argument("--seed", type=count, default=0, help="seed of the random orders")
+    p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
+                   help="collapse the leaf with the smallest base area (default) or the fewest faces first")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=_cmd_decompose)
 
@@ -324,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--orders", type=at_most(MAX_ORDERS), default=1,
                    help=f"random topological orders to check (at most {MAX_ORDERS})")
     p.add_argument("--seed", type=count, default=0)
+    p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
+                   help="collapse the leaf with the smallest base area (default) or the fewest faces first")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_roundtrip)
     for module in _command_modules():

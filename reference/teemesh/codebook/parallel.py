@@ -59,7 +59,8 @@ def _failed(name: str, error: str | None, faces: int | None = None) -> dict:
             "connectivity_exact": False, "max_error": None}
 
 
-def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, seed: int = 0) -> dict:
+def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, seed: int = 0,
+                   collapse_order: str = "area") -> dict:
     """Decompose one mesh (the task each worker runs; module-level, so it pickles).
 
     Parameters
@@ -68,6 +69,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     V : (n, 3) float64
     F : (m, 4) int64
     orders, seed : int
+    collapse_order : str
         As :func:`teemesh.decompose.decompose`.
 
     Returns
@@ -86,7 +88,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     status = _failed(name, None, int(len(F)))
     try:
         mesh = QuadMesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64))
-        dec = decompose(mesh, seed=seed, orders=orders)
+        dec = decompose(mesh, seed=seed, orders=orders, collapse_order=collapse_order)
         cmp = compare_meshes(dec.mesh, dec.rebuilt, dec.vertex_map, dec.face_map)
         texts = []
         for v in dec.variants:                 # unshared variants (another seed) cannot use the one npz
@@ -109,14 +111,15 @@ def _sha256_file(path: Path) -> str:
     return hashlib.sha256(read_regular(path, "mesh")).hexdigest()
 
 
-def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int) -> bool:
+def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, collapse_order: str) -> bool:
     """The status matches the input and settings, and a decomposed mesh still has its files
     (programs, seed mesh, and records that load with their checksum)."""
     from ..geometry.records import RecordError, load_records
     from ..inputs import InputFileError, contained
 
     st = read_status(data_dir, name)
-    if st is None or st.get("source_sha256") != source_sha or st.get("orders") != orders or st.get("seed") != seed:
+    if st is None or st.get("source_sha256") != source_sha or st.get("orders") != orders or st.get("seed") != seed \
+            or st.get("collapse_order", "area") != collapse_order:
         return False
     if not st.get("ok"):
         return True
@@ -154,7 +157,7 @@ def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
 
 
 def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: int = 1, orders: int = 1,
-                      seed: int = 0) -> dict:
+                      seed: int = 0, collapse_order: str = "area") -> dict:
     """Decompose every mesh of a dataset into ``DATA/decomposed/`` (see :mod:`teemesh.codebook.store`).
 
     Parameters
@@ -168,6 +171,8 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         Without ``executor``: 1 runs in this process, more start a process pool.
     orders, seed : int
         Extrusion orders per mesh and their seed (:func:`teemesh.decompose.decompose`).
+    collapse_order : {"area", "faces"}
+        Leaves collapsed smallest area or fewest faces first (:func:`teemesh.decompose.decompose`).
 
     Returns
     -------
@@ -194,7 +199,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
             raise TeemeshError(f"cannot read a mesh of the manifest: {e.message}") from None
         except OSError as e:
             raise TeemeshError(f"{path}: cannot read a mesh of the manifest: {e.strerror or e}") from None
-        if _is_done(data, m["name"], sha, orders, seed):
+        if _is_done(data, m["name"], sha, orders, seed, collapse_order):
             skipped += 1
         else:
             todo.append((m, sha))
@@ -214,16 +219,18 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         while queue or pending:
             while queue and len(pending) < window:
                 m, sha = queue.pop()
-                extra = {"source_sha256": sha, "orders": orders, "seed": seed, "file": m["file"]}
+                extra = {"source_sha256": sha, "orders": orders, "seed": seed, "collapse_order": collapse_order,
+                         "file": m["file"]}
                 try:
                     V, F = read_mesh(data / m["file"])
                 except MeshIOError as e:
                     finish(m["name"], {"status": _failed(m["name"], str(e))}, extra)
                     continue
                 if pool is None:
-                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed), extra)
+                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed, collapse_order), extra)
                 else:
-                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed)] = (m["name"], extra)
+                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed, collapse_order)] = \
+                        (m["name"], extra)
             if pending:
                 done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
                 for fut in done:
