@@ -37,7 +37,8 @@ from pathlib import Path
 from typing import Callable
 
 from ..entry import add_debug_flag, positive_finite
-from .checker import InputError, _Parser, load_codebook, load_seed_mesh
+from ..inputs import InputFileError
+from .checker import InputError, _Parser, load_codebook, load_seed_mesh, read_source
 from .conformance_impl import protocol_build, protocol_result
 from .diagnostics import CODES
 from .limits import Limits
@@ -104,7 +105,7 @@ def load_suite(suite: Path) -> list[Case]:
     SuiteError
         Missing or malformed manifest, or a case whose files are missing.
     """
-    from ..inputs import InputFileError, contained, read_json
+    from ..inputs import contained, read_json
 
     try:
         manifest = read_json(suite / MANIFEST)
@@ -151,7 +152,7 @@ def _limits(options: dict) -> Limits:
 def reference_impl(path: Path, options: dict) -> tuple[int, dict | None, str]:
     """This package, in-process: ``(exit status, protocol object, stderr)``."""
     limits = _limits(options)
-    data = path.read_bytes()[: limits.max_file_bytes + 1]
+    data = read_source(str(path), limits)     # regular files only, at most the limit + 1 bytes
     out = protocol_result(data, limits=limits, codebook_size=options.get("codebook_size"))
     return (0 if out["valid"] else 1), out, ""
 
@@ -181,12 +182,12 @@ def reference_build(path: Path, codebook: Path, seed: Path | None, options: dict
 
     limits = _limits(options)
     try:
-        data = path.read_bytes()[: limits.max_file_bytes + 1]
+        data = read_source(str(path), limits)     # regular files only, at most the limit + 1 bytes
         cb = _codebook(codebook)
         seed_mesh = load_seed_mesh(seed) if seed is not None else None
     except OSError as exc:
         return 2, None, f"cannot read: {exc}"
-    except InputError as exc:
+    except (InputError, InputFileError) as exc:
         return 2, None, exc.message
     result, mesh = protocol_build(data, cb, seed_mesh, limits=limits)
     if mesh is not None:
