@@ -26,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..inputs import InputFileError, contained, open_regular, read_json, read_regular
 from ..progress import progress
-from . import LearnError
+from . import LearnError, check_keys
 from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
 
 __all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "load_split", "load_prepared"]
@@ -67,9 +68,9 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
     if not index_path.is_file():
         raise LearnError(f"{root}: no index.json", hint=hint)
     try:
-        index = json.loads(index_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise LearnError(f"{index_path}: unreadable: {e}", hint=hint) from None
+        index = read_json(index_path)
+    except InputFileError as e:
+        raise LearnError(f"{index_path}: unreadable: {e.detail}", hint=hint) from None
     if not (isinstance(index, dict) and isinstance(index.get("programs"), list)
             and isinstance(index.get("codebook"), str) and _CHECKSUM.match(index["codebook"])
             and isinstance(index.get("k"), int) and index["k"] >= 1):
@@ -83,10 +84,13 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
             raise LearnError(f"{index_path}: bad program entry {entry!r}",
                              hint="each needs \"name\", \"split\" (train|val|test) and \"files\" (a list)")
         for name in entry["files"]:
-            path = root / name
             try:
-                text = path.read_text(encoding="utf-8")
-            except (OSError, UnicodeDecodeError) as e:
+                path = contained(root, name, listed_in=index_path)
+                text = read_regular(path, "program").decode("utf-8")
+            except InputFileError as e:
+                raise LearnError(f"{e.path}: unreadable: {e.detail}", hint="run `teemesh codebook build` again") \
+                    from None
+            except UnicodeDecodeError as e:
                 raise LearnError(f"{path}: unreadable: {e}", hint="run `teemesh codebook build` again") from None
             header = [ln.split("#")[0].strip() for ln in text.splitlines() if ln.lstrip().startswith("%")]
             cb = [ln.split() for ln in header if ln.startswith("%codebook")]
@@ -192,7 +196,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         if s in streams:
             arr = np.concatenate(streams[s]) if streams[s] else np.zeros(0, dtype=dtype)
             data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
-            atomic_write(out / f"{s}.bin", data, overwrite=True)
+            atomic_write(out / f"{s}.bin", data, overwrite=force)
             entry.update(tokens=int(arr.size), sha256=_sha256(data))
         splits[s] = entry
     if (out / "tokenizer").is_dir():  # no stale files of another tokenizer
@@ -209,7 +213,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
         "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
     }
-    atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=True)
+    atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=force)
     return meta
 
 
@@ -224,11 +228,18 @@ def load_prepared(prep_dir) -> dict:
     path = Path(prep_dir) / "meta.json"
     hint = "give the folder written by `teemesh prepare`"
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise LearnError(f"{path}: unreadable: {e}", hint=hint) from None
+        meta = read_json(path)
+    except InputFileError as e:
+        raise LearnError(f"{path}: unreadable: {e.detail}", hint=hint) from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LearnError(f"{path}: not a {FORMAT} meta.json", hint=hint)
+    check_keys(meta, path, hint, tokenizer=("digit", "word", "base"), dtype=("uint16", "uint32"), vocab_size="int",
+               bos_token_id="int", eos_token_id="int", pad_token_id="int", codebook="str", k="int", splits="dict")
+    if not 1 <= meta["vocab_size"] <= 2**32 or not all(0 <= meta[k] < meta["vocab_size"] for k in (
+            "bos_token_id", "eos_token_id", "pad_token_id")) or meta["k"] < 1:
+        raise LearnError(f"{path}: vocab_size, k or the special token ids are out of range", hint=hint)
+    if meta["tokenizer"] == "base":
+        check_keys(meta, path, hint, base_model="str")
     return meta
 
 
@@ -243,8 +254,18 @@ def load_split(prep_dir, split: str, meta: dict | None = None) -> np.ndarray:
     meta = load_prepared(prep_dir) if meta is None else meta
     path = Path(prep_dir) / f"{split}.bin"
     dtype = np.dtype(meta["dtype"]).newbyteorder("<")
-    if not path.is_file():
-        raise LearnError(f"{path}: missing", hint="run `teemesh prepare` again")
-    if path.stat().st_size == 0:
+    hint = "run `teemesh prepare` again"
+    try:
+        with open_regular(path, "tokens") as fh:
+            size = os.fstat(fh.fileno()).st_size
+    except InputFileError as e:
+        raise LearnError(f"{path}: {e.detail}", hint=hint) from None
+    if size % dtype.itemsize:
+        raise LearnError(f"{path}: {size} bytes is not a whole number of {meta['dtype']} tokens", hint=hint)
+    if size == 0:
         return np.zeros(0, dtype=dtype)
-    return np.memmap(path, dtype=dtype, mode="r")
+    data = np.memmap(path, dtype=dtype, mode="r")
+    if int(data.max()) >= meta["vocab_size"]:
+        raise LearnError(f"{path}: token id {int(data.max())} is past the vocabulary ({meta['vocab_size']} ids)",
+                         hint=hint)
+    return data
