@@ -1,4 +1,4 @@
-"""A fuzzer over mesh and codebook bytes: mutations of real files (byte flips, insertions,
+"""A fuzzer over mesh, codebook and program bytes: mutations of real files (byte flips, insertions,
 deletions, truncation, hostile tokens) and raw bytes. A reader returns its result or raises
 its coded error, nothing else. ``TEEMESH_FUZZ_EXAMPLES`` sets the examples per reader
 (default 150, a few seconds each)."""
@@ -19,7 +19,7 @@ from teemesh.errors import TeemeshError
 from teemesh.geometry.records import records_from_json, save_records
 from teemesh.mesh.feq import check_feq
 from teemesh.mesh.io import read_mesh, write_off, write_ply
-from teemesh.tee.checker import InputError, load_codebook
+from teemesh.tee.checker import InputError, check, load_codebook, read_source
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -118,6 +118,29 @@ def test_codebook_loader_never_crashes(codebook_seeds, data):
     assert cb.size >= 1 and len(cb.sha256) == 64
     for r in cb.records:
         r.validate()
+
+
+@pytest.fixture(scope="module")
+def program_seeds(tmp_path_factory):
+    """A folder to write into, and TEE files: the example and conformance cases with selections and zoom."""
+    suite = ROOT / "conformance" / "tee-1.1"
+    files = [EXAMPLES / "arm.tee", suite / "valid" / "body" / "paper-example.tee",
+             suite / "valid" / "loop" / "zoom-three-loops.tee", suite / "valid" / "header" / "seed-mesh.tee"]
+    return tmp_path_factory.mktemp("fuzz-tee"), [f.read_bytes() for f in files]
+
+
+@FUZZ
+@given(data=st.data())
+def test_program_reader_never_crashes(program_seeds, data):
+    tmp, seeds = program_seeds
+    seed = data.draw(st.sampled_from(seeds))
+    raw = data.draw(st.one_of(EDITS.map(lambda e: _mutate(seed, e)), st.binary(max_size=400)))
+    path = tmp / "p.tee"
+    path.write_bytes(raw)
+    res = check(read_source(str(path)), path=str(path), codebook_size=3)
+    assert res.valid == (not res.diagnostics)
+    for d in res.diagnostics:
+        assert re.fullmatch(r"TEE-E0\d\d", d.code) and d.line >= 1 and d.col >= 1
 
 
 def test_mutation_helper_is_deterministic():

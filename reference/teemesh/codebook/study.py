@@ -245,18 +245,18 @@ def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: i
     result = StudyResult(summary, per_mesh)
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
-        atomic_write(files["reconstruction.csv"], result.summary_csv().encode(), overwrite=True)
-        atomic_write(files["reconstruction_meshes.csv"], result.meshes_csv().encode(), overwrite=True)
-        _plot(summary, files["reconstruction.png"])
+        atomic_write(files["reconstruction.csv"], result.summary_csv().encode(), overwrite=force)
+        atomic_write(files["reconstruction_meshes.csv"], result.meshes_csv().encode(), overwrite=force)
+        _plot(summary, files["reconstruction.png"], force)
         result.files = [files["reconstruction.csv"], files["reconstruction_meshes.csv"], files["reconstruction.png"]]
         if candidates:                      # the shape that builds at the most K (held-out first on ties)
             shown = max(candidates, key=lambda m: sum(g is not None for _, g in strips[m.name]))
-            _strip(refs[shown.name], shown.name, strips[shown.name], files["strip.png"])
+            _strip(refs[shown.name], shown.name, strips[shown.name], files["strip.png"], force)
             result.files.append(files["strip.png"])
     return result
 
 
-def _plot(summary, path: Path) -> None:
+def _plot(summary, path: Path, force: bool) -> None:
     """Chamfer / Hausdorff and the exact-connectivity and failure rates against the codebook size."""
     import matplotlib
 
@@ -286,10 +286,10 @@ def _plot(summary, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     plt.close(fig)
-    atomic_write(path, buf.getvalue(), overwrite=True)
+    atomic_write(path, buf.getvalue(), overwrite=force)
 
 
-def _strip(ref: Reference, name: str, rebuilt, path: Path) -> None:
+def _strip(ref: Reference, name: str, rebuilt, path: Path, force: bool) -> None:
     """The dataset mesh, then its rebuild at each K (a blank tile where it failed), framed alike."""
     from ..render import grid, render_mesh, write_png
 
@@ -300,4 +300,4 @@ def _strip(ref: Reference, name: str, rebuilt, path: Path) -> None:
         images.append(render_mesh(got.V, got.F, size=size, fit=ref.V) if got is not None
                       else np.full((size[1], size[0], 3), 255, dtype=np.uint8))
         labels.append(f"K={n}" + ("" if got is not None else " failed"))
-    write_png(path, grid(images, ncols=len(images), labels=labels))
+    write_png(path, grid(images, ncols=len(images), labels=labels), overwrite=force)
