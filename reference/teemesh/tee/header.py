@@ -28,10 +28,12 @@ _MESH_FORM = "mesh sha256:<64 hex> faces <f> <f> ... ref <v>"
 
 
 def _number(sink: Sink, text: str, pos: Pos, what: str) -> int | None:
+    """A directive's NUMBER argument (SPEC.md 2.4): no ``E``/``P`` prefix."""
     value, code, msg, hint = classify_number(text)
-    if value is not None:
+    prefixed = text[:1] in ("E", "P")
+    if value is not None and not prefixed:
         return value
-    if code is None:
+    if code is None or prefixed:
         sink.add("TEE-E027", pos, f"expected {what}, got {text[:20]!r}", "write an unsigned decimal number")
     else:
         sink.add(code, pos, msg, hint)
