@@ -205,3 +205,20 @@ def test_save_is_deterministic_and_checksummed(tmp_path):
     assert a.read_bytes() == b.read_bytes()
     assert records_checksum(recs) == records_checksum(load_records(a)[0])
     assert records_checksum(recs) != records_checksum(recs[::-1])
+
+
+def test_frame_normal_fallback_is_the_spec_vector():
+    # SPEC 10.4: a patch of zero area has no vertex or summed normal: n = t x e,
+    # e = (1, 0, 0) if |t.x| < 0.9 else (0, 1, 0)
+    from teemesh.geometry.patches import boundary_frames
+
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]])
+    R = boundary_frames(V, np.array([[0, 1, 2, 3]]), np.array([0, 1, 2, 3]))
+    t, n = R[0][:, 0], R[0][:, 1]
+    assert np.array_equal(t, [-1.0, 0, 0]) and np.array_equal(n, np.cross(t, [0.0, 1, 0]))
+    for Rj in R:
+        assert np.allclose(Rj.T @ Rj, np.eye(3)) and np.allclose(Rj[:, 2], np.cross(Rj[:, 1], Rj[:, 0]))
+    # a flat square keeps its vertex normals
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    R = boundary_frames(V, np.array([[0, 1, 2, 3]]), np.array([0, 1, 2, 3]))
+    assert np.allclose(R[:, :, 1], [0, 0, 1])

@@ -70,7 +70,24 @@ def test_reference_reports_exactly_the_named_fault(case, tmp_path):
         _, out, _ = reference_impl(case.path, case.options)
     want = json.loads(case.expected.read_text())["error"]
     assert out["valid"] is False
-    assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) == {want}
+    assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) - {SECOND_FAULT.get(case.name)} == {want}
+
+
+# the cases that test which checks run after another fault (SPEC 5, 8.1) carry that fault on purpose
+SECOND_FAULT = {
+    "invalid/semantic/semantic-after-control-character": "TEE-E002",
+    "invalid/semantic/semantic-after-byte-order-mark": "TEE-E003",
+    "invalid/semantic/semantic-after-header-error": "TEE-E023",
+    "invalid/semantic/index-above-given-size-zero-k": "TEE-E029",
+    "invalid/semantic/index-above-given-size-malformed-k": "TEE-E027",
+    "invalid/limit/loop-too-long-after-syntax-error": "TEE-E046",
+}
+
+
+def test_second_faults_are_reported():
+    for name, code in SECOND_FAULT.items():
+        case = next(c for c in CASES if c.name == name)
+        assert code in reference_impl(case.path, case.options)[1]["codes"], name
 
 
 def test_runner_with_the_reference(capsys):
@@ -84,7 +101,7 @@ def test_runner_with_the_reference(capsys):
 def test_runner_filter(capsys):
     assert main(["--impl", "reference", "--filter", "invalid/limit/*"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[-1] == "5 passed, 0 failed"
+    assert out[-1] == "6 passed, 0 failed"
     assert main(["--impl", "reference", "--filter", "bow-tie"]) == 0
     assert capsys.readouterr().out.splitlines() == ["PASS invalid/semantic/bow-tie", "1 passed, 0 failed"]
 

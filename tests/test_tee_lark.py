@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from teemesh.tee import CODES, SYNTAX_CODES, parse, write
 from teemesh.tee.conformance import load_suite
 from teemesh.tee.generate import random_program
+from test_tee_conformance import SECOND_FAULT
 from test_tee_fuzz import VOCAB, mutate
 
 lark = pytest.importorskip("lark")
@@ -52,8 +53,9 @@ def test_conformance_cases(case):
     else:
         code = json.loads(case.expected.read_text())["error"]
         if code != "TEE-E085":             # that case is made of unknown tokens
-            # the grammar rejects exactly the cases named after a syntax error
-            assert lark_accepts(text) == (not CODES[code].syntax)
+            # the grammar rejects exactly the cases with a syntax error
+            faults = {code, SECOND_FAULT.get(case.name, code)}
+            assert lark_accepts(text) == (not any(CODES[c].syntax for c in faults))
 
 
 @settings(max_examples=200)
