@@ -337,7 +337,8 @@ def test_runner_reports_wrong_meshes(capsys, tmp_path, how, reason):
     code = runner(["--impl", f"{shlex.quote(sys.executable)} {shlex.quote(str(fake))}",
                    "--filter", "*/cube-chain"])
     out = capsys.readouterr().out.splitlines()
-    assert code == 1 and out[0].startswith("FAIL valid/geometry/cube-chain: ") and reason in out[0], out
+    line = next(x for x in out if x.startswith("FAIL valid/geometry/cube-chain: "))
+    assert code == 1 and reason in line, out
 
 
 def test_runner_reports_an_implementation_that_builds_invalid_files(capsys, tmp_path):

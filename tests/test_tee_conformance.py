@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from teemesh.tee import CODES
-from teemesh.tee.conformance import default_suite, load_suite, main, reference_build, reference_impl, regenerate
+from teemesh.tee.conformance import (Violation, default_suite, load_suite, main, parse_stdout, reference_build,
+                                     reference_impl, regenerate)
 
 ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "conformance" / "tee-1.1"
@@ -104,6 +105,35 @@ def test_runner_filter(capsys):
     assert out[-1] == "6 passed, 0 failed"
     assert main(["--impl", "reference", "--filter", "bow-tie"]) == 0
     assert capsys.readouterr().out.splitlines() == ["PASS invalid/semantic/bow-tie", "1 passed, 0 failed"]
+    # a pattern matches a substring of the name: zoom* keeps the cases whose name contains zoom
+    assert main(["--impl", "reference", "--filter", "zoom*", "--mode", "check"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    zoom = [c.name for c in CASES if "zoom" in c.name and c.mode == "check"]
+    assert len(zoom) >= 4 and out == [f"PASS {n}" for n in zoom] + [f"{len(zoom)} passed, 0 failed"]
+
+
+def test_parse_stdout():
+    assert parse_stdout(b' {"valid": true}\n') == {"valid": True}
+    assert parse_stdout(b'{"valid": true}\n{"valid": false}\n') == "several JSON objects on stdout (expected one)"
+    assert parse_stdout(b'{"valid": true} done\n') == "text after the JSON object on stdout"
+    assert parse_stdout(b" \n") is None and parse_stdout(b"[1]").startswith("stdout holds")
+    assert parse_stdout(b"hello") == "no JSON object on stdout"
+    assert isinstance(parse_stdout(b"\xff"), Violation)
+
+
+def test_runner_reports_protocol_violations_as_such(capsys, tmp_path, monkeypatch):
+    two = tmp_path / "two.py"
+    two.write_text("import json\nfor _ in range(2):\n    print(json.dumps({'valid': False, 'codes': ['TEE-E020']}))\n"
+                   "raise SystemExit(1)\n")
+    assert main(["--impl", f"{shlex.quote(sys.executable)} {two}", "--filter", "empty-file"]) == 1
+    assert "protocol violation: several JSON objects on stdout" in capsys.readouterr().out
+    # a build that exits 0 without writing an OBJ is a protocol violation, not "built an invalid file"
+    lazy = tmp_path / "lazy.py"
+    lazy.write_text("print('{}')\n")
+    monkeypatch.chdir(tmp_path)                 # a relative path in CMD: against the current directory
+    assert main(["--impl", f"{shlex.quote(sys.executable)} lazy.py", "--filter", "geometry/too-many-faces"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL invalid/geometry/too-many-faces: protocol violation: exit status 0 but no OBJ was written" in out
 
 
 def test_runner_reports_failures(capsys, tmp_path):

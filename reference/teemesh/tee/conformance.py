@@ -5,7 +5,8 @@
     tee-conformance --impl CMD [--suite DIR] [--filter PATTERN] [--mode MODE] [--timeout S]
 
 ``--impl reference`` runs this package in-process; any other ``CMD`` is
-split like a shell word list and run as ``CMD check FILE [options]`` per
+split like a shell word list (a relative path resolved against the current
+directory) and run as ``CMD check FILE [options]`` per
 check case and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
 [options]`` per build case (the protocol of
 :mod:`teemesh.tee.conformance_impl`). Prints one ``PASS name`` or ``FAIL
@@ -42,8 +43,8 @@ from .diagnostics import CODES
 from .limits import Limits
 
 __all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "reference_build",
-           "command_impl", "compare_meshes", "run_case", "run_suite", "regenerate", "main",
-           "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
+           "command_impl", "compare_meshes", "parse_stdout", "Violation", "run_case", "run_suite", "regenerate",
+           "main", "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
 
 MANIFEST = "manifest.json"
 MODES = ("check", "build")
@@ -195,6 +196,35 @@ def _options_argv(options: dict) -> list[str]:
     return argv
 
 
+class Violation(str):
+    """What is wrong with an implementation's standard output (a protocol violation)."""
+
+
+def parse_stdout(data: bytes) -> dict | Violation | None:
+    """The one JSON object of ``data``, None for no output, or the :class:`Violation` that stops it being one."""
+    try:
+        text = data.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        return Violation("standard output is not UTF-8")
+    if not text:
+        return None
+    decoder = json.JSONDecoder()
+    try:
+        out, end = decoder.raw_decode(text)
+    except ValueError:
+        return Violation("no JSON object on stdout")
+    rest = text[end:].strip()
+    if rest:
+        try:
+            decoder.raw_decode(rest)
+        except ValueError:
+            return Violation("text after the JSON object on stdout")
+        return Violation("several JSON objects on stdout (expected one)")
+    if not isinstance(out, dict):
+        return Violation(f"stdout holds a JSON {type(out).__name__}, not an object")
+    return out
+
+
 class CommandImpl:
     """An implementation run as a command: ``CMD check FILE --option value ...``
     (calling the object) and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
@@ -212,11 +242,7 @@ class CommandImpl:
             return None, None, f"timed out after {self.timeout:g} s"
         except OSError as exc:
             return None, None, f"cannot run {self.argv0[0] if self.argv0 else self.cmd!r}: {exc}"
-        try:
-            out = json.loads(proc.stdout.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError):
-            out = None
-        return proc.returncode, out, proc.stderr.decode("utf-8", "replace").strip()
+        return proc.returncode, parse_stdout(proc.stdout), proc.stderr.decode("utf-8", "replace").strip()
 
     def __call__(self, path: Path, options: dict):
         return self._run(["check", str(path), *_options_argv(options)])
@@ -294,19 +320,25 @@ def _run_build_case(case: Case, impl) -> tuple[bool, str]:
             if status != 0:
                 codes = out.get("codes") if isinstance(out, dict) else None
                 return False, f"build failed (exit {status}{', codes ' + str(codes) if codes else ''}{tail})"
+            if isinstance(out, Violation):
+                return False, f"protocol violation: {out}"
             if isinstance(out, dict) and out.get("valid") is False:
-                return False, "exit status 0 but the JSON object says valid=false"
+                return False, "protocol violation: exit status 0 but the JSON object says valid=false"
             if not obj.is_file():
-                return False, "exit status 0 but no OBJ was written"
+                return False, "protocol violation: exit status 0 but no OBJ was written"
             why = compare_meshes(obj, case.expected)
             return (why is None), (why or "")
         code = expected.get("error")
+        if status == 0 and isinstance(out, dict) and out.get("valid") is False:
+            return False, "protocol violation: exit status 0 but the JSON object says valid=false"
+        if status == 0 and not obj.is_file():
+            return False, "protocol violation: exit status 0 but no OBJ was written"
         if status == 0:
             return False, f"built an invalid file (expected {code})"
         if not isinstance(out, dict):
-            return False, f"no JSON object on stdout (exit {status}{tail})"
+            return False, f"protocol violation: {out or 'no JSON object on stdout'} (exit {status}{tail})"
         if out.get("valid") is not False or not isinstance(out.get("codes"), list):
-            return False, "protocol object lacks 'valid': false or 'codes' (list)"
+            return False, "protocol violation: the JSON object lacks 'valid': false or 'codes' (list)"
         if status != 1:
             return False, f"exit status {status} (expected 1 for an invalid file)"
         if code not in out["codes"]:
@@ -323,12 +355,13 @@ def run_case(case: Case, impl: Callable) -> tuple[bool, str]:
     except (OSError, ValueError) as exc:
         return False, f"unreadable expected output: {exc}"
     status, out, err = impl(case.path, case.options)
-    if out is None or not isinstance(out, dict):
-        return False, f"no JSON object on stdout (exit {status}{'; ' + err[:200] if err else ''})"
+    if not isinstance(out, dict):
+        return False, (f"protocol violation: {out or 'no JSON object on stdout'} "
+                       f"(exit {status}{'; ' + err[:200] if err else ''})")
     if not isinstance(out.get("valid"), bool) or not isinstance(out.get("codes", []), list):
-        return False, "protocol object lacks 'valid' (bool) or 'codes' (list)"
+        return False, "protocol violation: the JSON object lacks 'valid' (bool) or 'codes' (list)"
     if status != (0 if out["valid"] else 1):
-        return False, f"exit status {status} does not match valid={out['valid']}"
+        return False, f"protocol violation: exit status {status} does not match valid={out['valid']}"
     if case.valid:
         if not out["valid"]:
             return False, f"rejected a valid file: {out.get('codes')}"
@@ -349,9 +382,8 @@ def _selected(cases: list[Case], pattern: str | None, mode: str | None = None) -
         cases = [c for c in cases if c.mode == mode]
     if not pattern:
         return cases
-    if not any(ch in pattern for ch in "*?["):
-        return [c for c in cases if pattern in c.name]
-    return [c for c in cases if fnmatch.fnmatchcase(c.name, pattern)]
+    # a substring of the name matches the shell pattern (without wildcards: contains the text)
+    return [c for c in cases if fnmatch.fnmatchcase(c.name, f"*{pattern}*")]
 
 
 def run_suite(cases: list[Case], impl: Callable, out=None) -> tuple[int, int]:
@@ -489,10 +521,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tee-conformance", description="Run the TEE conformance suite against an implementation.")
     parser.add_argument("--impl", required=True, metavar="CMD",
                         help="'reference' (this package, in-process) or a command run as CMD check FILE "
-                             "and CMD build FILE ...")
+                             "and CMD build FILE ... (a relative path in CMD is resolved against the "
+                             "current directory)")
     parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.1)")
     parser.add_argument("--filter", metavar="PATTERN",
-                        help="only cases whose name matches this shell pattern (or contains it, without wildcards)")
+                        help="only cases whose name contains a match of this shell pattern (zoom, zoom*, invalid/limit/*)")
     parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S", help="seconds per case (default 30)")
     return parser
