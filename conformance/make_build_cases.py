@@ -14,7 +14,7 @@ Deterministic (fixed parameters and a seeded generator). It writes, under the su
   face numbering is normative, SPEC.md 10.1);
 - ``invalid/geometry/<case>.tee`` and ``<case>.json`` (``{"error": code}``, authored here, and
   checked against the reference);
-- the build cases' ``codebook``, ``seed`` and ``options`` in ``manifest.json`` (then the
+- the build cases' ``codebook``, ``seed``, ``options`` and given ``statements`` in ``manifest.json`` (then the
   manifest is rebuilt with ``conformance/regenerate.py``'s ``regenerate``).
 
 Selection loops are not typed in: each ``gp P<n> sv`` loop is computed from the remembered
@@ -194,6 +194,7 @@ class Spec:
     seed_file: str | None = "auto"      # the seed file given to the build ("auto": the %seed mesh one)
     comment: str = ""
     version: str = "1.1"                # %TEE version: "1.0" selects in the harmonic map (SPEC 11.1)
+    statements: tuple = ()              # SPEC.md statement ids; () keeps the manifest's
 
 
 class Maker:
@@ -414,6 +415,11 @@ def specs(seed_faces) -> list[Spec]:
         V("cube-union-opposite-lowest", ["E0 P1 Re\n", S([Sel(1, (6,)), Sel(1, (8,))], "E0")]),
         V("cube-union-ring-filled", ["E0 P1 Re\n", S([Sel(1, (6, 7)), Sel(1, (8, 9))], "E3")],
           comment="a ring of loop faces around the cap: the cap, a hole of the union, is filled"),
+        V("cube-reextruded-stored-faces", ["E0 P1 Re\n", S([Sel(1, (1,))], "E0"),
+                                           S([Sel(1, (1, 6)), Sel(1, (7,))], "E2")],
+          comment="the cap was extruded again; in the faces stored with P1 it still meets face 6, so the "
+                  "first selection stays a disk (SPEC 11.3 rule 2) and the union keeps faces 6 and 7",
+          statements=("S-11.1-2", "S-11.3-1")),
         V("cube-union-reference-second", ["E0 P1 Re E0 P2 Re\n", S([Sel(1, (6,)), Sel(2, (1,))], "E0")],
           comment="the first selection's face is dropped: the reference vertex comes from the second"),
         # -- invalid: executor faults
@@ -440,7 +446,9 @@ def tee10_specs(all_specs) -> list[Spec]:
     out = []
     for spec in all_specs:
         if spec.valid and any(isinstance(item, Step) or "gp" in item for item in spec.body):
-            out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0"}))
+            extra = ("S-4-6", "S-10.3-1") if spec.statements else ()
+            out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0",
+                               "statements": tuple(sorted({*spec.statements, *extra}))}))
     return out
 
 
@@ -493,6 +501,8 @@ def generate(root: Path) -> dict:
             entry["seed"] = f"{DATA}/seed-{seed_name}.obj"
         if spec.options:
             entry["options"] = dict(spec.options)
+        if spec.statements:
+            entry["statements"] = list(spec.statements)
         fields[f"{kind}/{CATEGORY}/{spec.name}"] = entry
     return fields
 
@@ -515,7 +525,7 @@ def _merged_manifest(suite: Path, fields: dict) -> dict:
             kind = name.split("/")[0]
             suffix = ".obj" if kind == "valid" else ".json"
             cases.append({"name": name, "category": CATEGORY, "path": name + ".tee", "expected": name + suffix,
-                          "valid": kind == "valid", "mode": "build"})
+                          "valid": kind == "valid", "mode": "build", "statements": []})
     for c in cases:
         if c["name"] in fields:
             for key in ("codebook", "seed", "options"):

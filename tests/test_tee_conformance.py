@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -24,7 +25,7 @@ def test_default_suite_is_the_repository_suite():
 def test_suite_size_and_coverage():
     valid = [c for c in CASES if c.valid]
     invalid = [c for c in CASES if not c.valid]
-    assert len(valid) >= 60 and len(invalid) >= 60
+    assert len(valid) >= 60 and len(invalid) >= 60 and len(CASES) >= 260
     build = [c for c in CASES if c.mode == "build"]
     assert sum(c.valid for c in build) >= 25 and sum(not c.valid for c in build) >= 6
     expected = {json.loads(c.expected.read_text())["error"] for c in invalid}
@@ -46,6 +47,7 @@ def test_case_names_and_layout():
         kind, category, name = c.name.split("/")
         assert (kind == "valid") == c.valid and category == c.category
         assert (c.mode == "build") == (category == "geometry")
+        assert all(re.fullmatch(r"S-[0-9.]+-[0-9]+", s) for s in c.statements)
         suffix = ".obj" if c.mode == "build" and c.valid else ".json"
         assert c.path == SUITE / f"{c.name}.tee" and c.expected == SUITE / f"{c.name}{suffix}"
         if c.mode == "build":

@@ -2,11 +2,13 @@
 
 import dataclasses
 import doctest
+import importlib.util
 import re
 from pathlib import Path
 
 import teemesh.tee
 from teemesh.tee import CODES, DEFAULT_LIMITS, Limits
+from teemesh.tee.conformance import Case, load_suite, spec_statements, untested_statements
 from teemesh.tee.limits import LIMIT_CODES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,3 +73,36 @@ def test_limits_table_equals_defaults():
 def test_package_doctest():
     res = doctest.testmod(teemesh.tee, verbose=False)
     assert res.attempted >= 3 and res.failed == 0
+
+
+def test_every_normative_statement_has_one_id():
+    body = SPEC[SPEC.index("## 1 Overview"):]
+    sentences = re.split(r"(?<=[.!?])\s+(?=[A-Z`(|*\[])", body)
+    untagged = [s[:80] for s in sentences if re.search(r"\b(MUST|SHOULD)\b", s) and "[S-" not in s]
+    assert untagged == []
+    ids = re.findall(r"\[(S-[0-9.]+-[0-9]+)", body)
+    assert len(ids) == len(set(ids)) >= 40
+    assert set(ids) == set(spec_statements(SPEC))
+    # an untestable mark says why
+    assert all(re.search(r"untestable: \w", m) for m in re.findall(r"\[S-[^\]]*untestable[^\]]*\]", body))
+
+
+def test_every_testable_statement_has_a_case():
+    cases = load_suite(ROOT / "conformance" / "tee-1.1")
+    assert untested_statements(SPEC, cases) == ([], [])
+    marked = [s for s, untestable in spec_statements(SPEC).items() if untestable]
+    assert marked == ["S-8.3-3", "S-9-1", "S-10.4-1", "S-11.1-1", "S-11.5-1"]
+
+
+def test_coverage_script(capsys):
+    spec = importlib.util.spec_from_file_location("coverage_script", ROOT / "conformance" / "coverage.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.main([]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "42 statements, 5 marked untestable, 0 untested"
+
+
+def test_untested_statements_are_found():
+    case = Case("valid/x/y", "x", Path("y.tee"), Path("y.json"), True, statements=("S-1-1", "S-9-9"))
+    text = "a [S-1-1] b [S-1-2] c [S-1-3, untestable: why]"
+    assert untested_statements(text, [case]) == (["S-1-2"], ["S-9-9"])

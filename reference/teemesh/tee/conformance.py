@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import json
+import re
 import shlex
 import subprocess
 import sys
@@ -44,7 +45,7 @@ from .limits import Limits
 
 __all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "reference_build",
            "command_impl", "compare_meshes", "parse_stdout", "Violation", "run_case", "run_suite", "regenerate",
-           "main", "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
+           "spec_statements", "untested_statements", "main", "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
 
 MANIFEST = "manifest.json"
 MODES = ("check", "build")
@@ -78,6 +79,8 @@ class Case:
     codebook, seed : Path or None
         Build cases: the codebook file and, optionally, the base mesh of
         ``%seed mesh``. A valid build case's ``expected`` is an ``.obj``.
+    statements : tuple of str
+        Ids of the SPEC.md statements the case tests (``S-5.1-4``).
     """
 
     name: str
@@ -89,6 +92,7 @@ class Case:
     mode: str = "check"
     codebook: Path | None = None
     seed: Path | None = None
+    statements: tuple = ()
 
 
 def default_suite() -> Path:
@@ -117,9 +121,12 @@ def load_suite(suite: Path) -> list[Case]:
             case = Case(e["name"], e["category"], suite / e["path"], suite / e["expected"], bool(e["valid"]),
                         dict(e.get("options", {})), e.get("mode", "check"),
                         suite / e["codebook"] if e.get("codebook") is not None else None,
-                        suite / e["seed"] if e.get("seed") is not None else None)
+                        suite / e["seed"] if e.get("seed") is not None else None,
+                        tuple(e.get("statements", ())))
         except (KeyError, TypeError) as exc:
             raise SuiteError(f"{suite / MANIFEST}: malformed case {e!r}: {exc}") from None
+        if not all(isinstance(x, str) for x in case.statements):
+            raise SuiteError(f"{case.name}: 'statements' must be a list of statement ids")
         if case.mode not in MODES:
             raise SuiteError(f"{case.name}: mode {case.mode!r} is not supported by this runner")
         unknown = set(case.options) - (_BUILD_OPTIONS if case.mode == "build" else _OPTIONS)
@@ -408,8 +415,9 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
 
     The expected output of a valid check case is what the reference reports;
     an invalid case's ``{"error": ...}`` is authored and never rewritten, only
-    checked. Options of existing manifest entries are kept, and so are a build
-    case's ``codebook`` and ``seed``. Build cases (category ``geometry``) are
+    checked. Options and statement ids of existing manifest entries are kept
+    (a new case gets no statement ids), and so are a build case's ``codebook``
+    and ``seed``. Build cases (category ``geometry``) are
     only checked: their ``.obj`` files are written by
     ``conformance/make_build_cases.py``.
 
@@ -445,6 +453,7 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
         entry = {"name": name, "category": category, "path": str(rel).replace("\\", "/"),
                  "expected": str(rel.with_suffix(suffix)).replace("\\", "/"), "valid": valid}
         was = old.get(name, {})
+        entry["statements"] = list(was.get("statements", []))
         options = was.get("options")
         if options:
             entry["options"] = options
@@ -515,6 +524,22 @@ def _check_build_case(case: Case) -> list[str]:
             why = compare_meshes(obj, case.expected)
             return [] if why is None else [f"{case.name}: the reference builds another mesh: {why} {fix}"]
     return _check_invalid_code(case, out["codes"])
+
+
+_STATEMENT = re.compile(r"\[(S-[0-9.]+-[0-9]+)(, untestable:[^\]]*)?\]")
+
+
+def spec_statements(spec_text: str) -> dict[str, bool]:
+    """The statement ids of SPEC.md (``[S-5.1-4]``), each mapped to whether it is marked untestable."""
+    return {m.group(1): m.group(2) is not None for m in _STATEMENT.finditer(spec_text)}
+
+
+def untested_statements(spec_text: str, cases: list[Case]) -> tuple[list[str], list[str]]:
+    """``(untested, unknown)``: testable statement ids no case cites, and cited ids SPEC.md lacks."""
+    statements = spec_statements(spec_text)
+    cited = {s for c in cases for s in c.statements}
+    untested = [s for s, untestable in statements.items() if not untestable and s not in cited]
+    return untested, sorted(cited - set(statements))
 
 
 def build_parser() -> argparse.ArgumentParser:
