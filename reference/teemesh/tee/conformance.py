@@ -550,7 +550,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "current directory)")
     parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.1)")
     parser.add_argument("--filter", metavar="PATTERN",
-                        help="only cases whose name contains a match of this shell pattern (zoom, zoom*, invalid/limit/*)")
+                        help="only cases whose name contains a match of this shell pattern "
+                             "(zoom, zoom*, invalid/limit/*)")
     parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")
     parser.add_argument("--timeout", type=float, default=30.0, metavar="S", help="seconds per case (default 30)")
     return parser
