@@ -422,6 +422,11 @@ def specs(seed_faces) -> list[Spec]:
           statements=("S-11.1-2", "S-11.3-1")),
         V("cube-union-reference-second", ["E0 P1 Re E0 P2 Re\n", S([Sel(1, (6,)), Sel(2, (1,))], "E0")],
           comment="the first selection's face is dropped: the reference vertex comes from the second"),
+        # -- a %TEE 1.0 selection in the map of the remembered positions, not smoothed (SPEC 10.3, 10.6)
+        V("v10-unsmoothed-twisted-cap", ["E1 P1 Re\n", S([Sel(1, (1, 7))], "E3 P2 Re"), S([Sel(2, (1, 7))], "E2")], version="1.0",
+          comment="%TEE 1.0: the map of P2 is of its twisted positions, not smoothed (smoothed, the "
+                  "second selection picks other faces)",
+          statements=("S-4-6", "S-10.3-1", "S-11.1-2")),
         # -- invalid: executor faults
         X("union-covers-whole-mesh", "TEE-E091",
           ["E0 P1 Re\n", S([Sel(0, (0, 2, 3, 4, 5)), Sel(1, (1, 6, 7, 8, 9))], "E0")]),
@@ -445,7 +450,7 @@ def tee10_specs(all_specs) -> list[Spec]:
     the harmonic map of the remembered patch's positions (SPEC.md 11.1), the fallback cases included."""
     out = []
     for spec in all_specs:
-        if spec.valid and any(isinstance(item, Step) or "gp" in item for item in spec.body):
+        if spec.valid and spec.version != "1.0" and any(isinstance(item, Step) or "gp" in item for item in spec.body):
             extra = ("S-4-6", "S-10.3-1") if spec.statements else ()
             out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0",
                                "statements": tuple(sorted({*spec.statements, *extra}))}))
