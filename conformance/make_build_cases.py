@@ -14,7 +14,7 @@ Deterministic (fixed parameters and a seeded generator). It writes, under the su
   face numbering is normative, SPEC.md 10.1);
 - ``invalid/geometry/<case>.tee`` and ``<case>.json`` (``{"error": code}``, authored here, and
   checked against the reference);
-- the build cases' ``codebook``, ``seed`` and ``options`` in ``manifest.json`` (then the
+- the build cases' ``codebook``, ``seed``, ``options`` and given ``statements`` in ``manifest.json`` (then the
   manifest is rebuilt with ``conformance/regenerate.py``'s ``regenerate``).
 
 Selection loops are not typed in: each ``gp P<n> sv`` loop is computed from the remembered
@@ -194,6 +194,7 @@ class Spec:
     seed_file: str | None = "auto"      # the seed file given to the build ("auto": the %seed mesh one)
     comment: str = ""
     version: str = "1.1"                # %TEE version: "1.0" selects in the harmonic map (SPEC 11.1)
+    statements: tuple = ()              # SPEC.md statement ids; () keeps the manifest's
 
 
 class Maker:
@@ -414,8 +415,18 @@ def specs(seed_faces) -> list[Spec]:
         V("cube-union-opposite-lowest", ["E0 P1 Re\n", S([Sel(1, (6,)), Sel(1, (8,))], "E0")]),
         V("cube-union-ring-filled", ["E0 P1 Re\n", S([Sel(1, (6, 7)), Sel(1, (8, 9))], "E3")],
           comment="a ring of loop faces around the cap: the cap, a hole of the union, is filled"),
+        V("cube-reextruded-stored-faces", ["E0 P1 Re\n", S([Sel(1, (1,))], "E0"),
+                                           S([Sel(1, (1, 6)), Sel(1, (7,))], "E2")],
+          comment="the cap was extruded again; in the faces stored with P1 it still meets face 6, so the "
+                  "first selection stays a disk (SPEC 11.3 rule 2) and the union keeps faces 6 and 7",
+          statements=("S-11.1-2", "S-11.3-1")),
         V("cube-union-reference-second", ["E0 P1 Re E0 P2 Re\n", S([Sel(1, (6,)), Sel(2, (1,))], "E0")],
           comment="the first selection's face is dropped: the reference vertex comes from the second"),
+        # -- a %TEE 1.0 selection in the map of the remembered positions, not smoothed (SPEC 10.3, 10.6)
+        V("v10-unsmoothed-twisted-cap", ["E1 P1 Re\n", S([Sel(1, (1, 7))], "E3 P2 Re"), S([Sel(2, (1, 7))], "E2")], version="1.0",
+          comment="%TEE 1.0: the map of P2 is of its twisted positions, not smoothed (smoothed, the "
+                  "second selection picks other faces)",
+          statements=("S-4-6", "S-10.3-1", "S-11.1-2")),
         # -- invalid: executor faults
         X("union-covers-whole-mesh", "TEE-E091",
           ["E0 P1 Re\n", S([Sel(0, (0, 2, 3, 4, 5)), Sel(1, (1, 6, 7, 8, 9))], "E0")]),
@@ -427,7 +438,8 @@ def specs(seed_faces) -> list[Spec]:
         X("seed-ref-not-on-boundary", "TEE-E094", ["E0\n"], seed="grid3", start=(c3,), ref=far),
         X("codebook-too-small", "TEE-E060", ["E0 E1 E5\n"], codebook="small"),
         X("too-many-faces", "TEE-E084", ["E0 E0 E0\n"], options={"max_output_faces": 12}),
-        X("too-much-work", "TEE-E086", ["E0 E0 E0\n"], options={"max_build_work": 20}),
+        X("too-much-work", "TEE-E086", ["E0 E0 E0\n"], options={"max_build_work": 20},
+          statements=("S-6-1", "S-6-2", "S-14-1")),
         X("result-not-feq", "TEE-E095", ["# no extrusion: the result is the pillow, which is not FEQ\n"],
           seed="pillow"),
         X("codebook-checksum-mismatch", "TEE-E034", ["E0\n"],
@@ -440,8 +452,10 @@ def tee10_specs(all_specs) -> list[Spec]:
     the harmonic map of the remembered patch's positions (SPEC.md 11.1), the fallback cases included."""
     out = []
     for spec in all_specs:
-        if spec.valid and any(isinstance(item, Step) or "gp" in item for item in spec.body):
-            out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0"}))
+        if spec.valid and spec.version != "1.0" and any(isinstance(item, Step) or "gp" in item for item in spec.body):
+            extra = ("S-4-6", "S-10.3-1") if spec.statements else ()
+            out.append(Spec(**{**spec.__dict__, "name": f"tee10-{spec.name}", "version": "1.0",
+                               "statements": tuple(sorted({*spec.statements, *extra}))}))
     return out
 
 
@@ -494,6 +508,8 @@ def generate(root: Path) -> dict:
             entry["seed"] = f"{DATA}/seed-{seed_name}.obj"
         if spec.options:
             entry["options"] = dict(spec.options)
+        if spec.statements:
+            entry["statements"] = list(spec.statements)
         fields[f"{kind}/{CATEGORY}/{spec.name}"] = entry
     return fields
 
@@ -516,7 +532,7 @@ def _merged_manifest(suite: Path, fields: dict) -> dict:
             kind = name.split("/")[0]
             suffix = ".obj" if kind == "valid" else ".json"
             cases.append({"name": name, "category": CATEGORY, "path": name + ".tee", "expected": name + suffix,
-                          "valid": kind == "valid", "mode": "build"})
+                          "valid": kind == "valid", "mode": "build", "statements": []})
     for c in cases:
         if c["name"] in fields:
             for key in ("codebook", "seed", "options"):

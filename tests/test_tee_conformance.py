@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -9,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from teemesh.tee import CODES
-from teemesh.tee.conformance import default_suite, load_suite, main, reference_build, reference_impl, regenerate
+from teemesh.tee.conformance import (Violation, default_suite, load_suite, main, parse_stdout, reference_build,
+                                     reference_impl, regenerate)
 
 ROOT = Path(__file__).resolve().parents[1]
 SUITE = ROOT / "conformance" / "tee-1.1"
@@ -23,7 +25,7 @@ def test_default_suite_is_the_repository_suite():
 def test_suite_size_and_coverage():
     valid = [c for c in CASES if c.valid]
     invalid = [c for c in CASES if not c.valid]
-    assert len(valid) >= 60 and len(invalid) >= 60
+    assert len(valid) >= 60 and len(invalid) >= 60 and len(CASES) >= 260
     build = [c for c in CASES if c.mode == "build"]
     assert sum(c.valid for c in build) >= 25 and sum(not c.valid for c in build) >= 6
     expected = {json.loads(c.expected.read_text())["error"] for c in invalid}
@@ -45,6 +47,7 @@ def test_case_names_and_layout():
         kind, category, name = c.name.split("/")
         assert (kind == "valid") == c.valid and category == c.category
         assert (c.mode == "build") == (category == "geometry")
+        assert all(re.fullmatch(r"S-[0-9.]+-[0-9]+", s) for s in c.statements)
         suffix = ".obj" if c.mode == "build" and c.valid else ".json"
         assert c.path == SUITE / f"{c.name}.tee" and c.expected == SUITE / f"{c.name}{suffix}"
         if c.mode == "build":
@@ -70,7 +73,24 @@ def test_reference_reports_exactly_the_named_fault(case, tmp_path):
         _, out, _ = reference_impl(case.path, case.options)
     want = json.loads(case.expected.read_text())["error"]
     assert out["valid"] is False
-    assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) == {want}
+    assert set(out["codes"]) - ({"TEE-E004"} if want == "TEE-E085" else set()) - {SECOND_FAULT.get(case.name)} == {want}
+
+
+# the cases that test which checks run after another fault (SPEC 5, 8.1) carry that fault on purpose
+SECOND_FAULT = {
+    "invalid/semantic/semantic-after-control-character": "TEE-E002",
+    "invalid/semantic/semantic-after-byte-order-mark": "TEE-E003",
+    "invalid/semantic/semantic-after-header-error": "TEE-E023",
+    "invalid/semantic/index-above-given-size-zero-k": "TEE-E029",
+    "invalid/semantic/index-above-given-size-malformed-k": "TEE-E027",
+    "invalid/limit/loop-too-long-after-syntax-error": "TEE-E046",
+}
+
+
+def test_second_faults_are_reported():
+    for name, code in SECOND_FAULT.items():
+        case = next(c for c in CASES if c.name == name)
+        assert code in reference_impl(case.path, case.options)[1]["codes"], name
 
 
 def test_runner_with_the_reference(capsys):
@@ -84,9 +104,38 @@ def test_runner_with_the_reference(capsys):
 def test_runner_filter(capsys):
     assert main(["--impl", "reference", "--filter", "invalid/limit/*"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[-1] == "5 passed, 0 failed"
+    assert out[-1] == "6 passed, 0 failed"
     assert main(["--impl", "reference", "--filter", "bow-tie"]) == 0
     assert capsys.readouterr().out.splitlines() == ["PASS invalid/semantic/bow-tie", "1 passed, 0 failed"]
+    # a pattern matches a substring of the name: zoom* keeps the cases whose name contains zoom
+    assert main(["--impl", "reference", "--filter", "zoom*", "--mode", "check"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    zoom = [c.name for c in CASES if "zoom" in c.name and c.mode == "check"]
+    assert len(zoom) >= 4 and out == [f"PASS {n}" for n in zoom] + [f"{len(zoom)} passed, 0 failed"]
+
+
+def test_parse_stdout():
+    assert parse_stdout(b' {"valid": true}\n') == {"valid": True}
+    assert parse_stdout(b'{"valid": true}\n{"valid": false}\n') == "several JSON objects on stdout (expected one)"
+    assert parse_stdout(b'{"valid": true} done\n') == "text after the JSON object on stdout"
+    assert parse_stdout(b" \n") is None and parse_stdout(b"[1]").startswith("stdout holds")
+    assert parse_stdout(b"hello") == "no JSON object on stdout"
+    assert isinstance(parse_stdout(b"\xff"), Violation)
+
+
+def test_runner_reports_protocol_violations_as_such(capsys, tmp_path, monkeypatch):
+    two = tmp_path / "two.py"
+    two.write_text("import json\nfor _ in range(2):\n    print(json.dumps({'valid': False, 'codes': ['TEE-E020']}))\n"
+                   "raise SystemExit(1)\n")
+    assert main(["--impl", f"{shlex.quote(sys.executable)} {two}", "--filter", "empty-file"]) == 1
+    assert "protocol violation: several JSON objects on stdout" in capsys.readouterr().out
+    # a build that exits 0 without writing an OBJ is a protocol violation, not "built an invalid file"
+    lazy = tmp_path / "lazy.py"
+    lazy.write_text("print('{}')\n")
+    monkeypatch.chdir(tmp_path)                 # a relative path in CMD: against the current directory
+    assert main(["--impl", f"{shlex.quote(sys.executable)} lazy.py", "--filter", "geometry/too-many-faces"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL invalid/geometry/too-many-faces: protocol violation: exit status 0 but no OBJ was written" in out
 
 
 def test_runner_reports_failures(capsys, tmp_path):

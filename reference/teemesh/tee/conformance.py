@@ -5,7 +5,8 @@
     tee-conformance --impl CMD [--suite DIR] [--filter PATTERN] [--mode MODE] [--timeout S]
 
 ``--impl reference`` runs this package in-process; any other ``CMD`` is
-split like a shell word list and run as ``CMD check FILE [options]`` per
+split like a shell word list (a relative path resolved against the current
+directory) and run as ``CMD check FILE [options]`` per
 check case and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
 [options]`` per build case (the protocol of
 :mod:`teemesh.tee.conformance_impl`). Prints one ``PASS name`` or ``FAIL
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import json
+import re
 import shlex
 import subprocess
 import sys
@@ -44,8 +46,8 @@ from .diagnostics import CODES
 from .limits import Limits
 
 __all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "reference_build",
-           "command_impl", "compare_meshes", "run_case", "run_suite", "regenerate", "main",
-           "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
+           "command_impl", "compare_meshes", "parse_stdout", "Violation", "run_case", "run_suite", "regenerate",
+           "spec_statements", "untested_statements", "main", "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
 
 MANIFEST = "manifest.json"
 MODES = ("check", "build")
@@ -79,6 +81,8 @@ class Case:
     codebook, seed : Path or None
         Build cases: the codebook file and, optionally, the base mesh of
         ``%seed mesh``. A valid build case's ``expected`` is an ``.obj``.
+    statements : tuple of str
+        Ids of the SPEC.md statements the case tests (``S-5.1-4``).
     """
 
     name: str
@@ -90,6 +94,7 @@ class Case:
     mode: str = "check"
     codebook: Path | None = None
     seed: Path | None = None
+    statements: tuple = ()
 
 
 def default_suite() -> Path:
@@ -124,11 +129,14 @@ def load_suite(suite: Path) -> list[Case]:
             case = Case(e["name"], e["category"], inside(e["path"]), inside(e["expected"]), bool(e["valid"]),
                         dict(e.get("options", {})), e.get("mode", "check"),
                         inside(e["codebook"]) if e.get("codebook") is not None else None,
-                        inside(e["seed"]) if e.get("seed") is not None else None)
+                        inside(e["seed"]) if e.get("seed") is not None else None,
+                        tuple(e.get("statements", ())))
         except (KeyError, TypeError, AttributeError) as exc:
             raise SuiteError(f"{suite / MANIFEST}: malformed case {str(e)[:200]}: {exc}") from None
         except InputFileError as exc:
             raise SuiteError(exc.message) from None
+        if not all(isinstance(x, str) for x in case.statements):
+            raise SuiteError(f"{case.name}: 'statements' must be a list of statement ids")
         if case.mode not in MODES:
             raise SuiteError(f"{case.name}: mode {case.mode!r} is not supported by this runner")
         unknown = set(case.options) - (_BUILD_OPTIONS if case.mode == "build" else _OPTIONS)
@@ -205,6 +213,35 @@ def _options_argv(options: dict) -> list[str]:
     return argv
 
 
+class Violation(str):
+    """What is wrong with an implementation's standard output (a protocol violation)."""
+
+
+def parse_stdout(data: bytes) -> dict | Violation | None:
+    """The one JSON object of ``data``, None for no output, or the :class:`Violation` that stops it being one."""
+    try:
+        text = data.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        return Violation("standard output is not UTF-8")
+    if not text:
+        return None
+    decoder = json.JSONDecoder()
+    try:
+        out, end = decoder.raw_decode(text)
+    except ValueError:
+        return Violation("no JSON object on stdout")
+    rest = text[end:].strip()
+    if rest:
+        try:
+            decoder.raw_decode(rest)
+        except ValueError:
+            return Violation("text after the JSON object on stdout")
+        return Violation("several JSON objects on stdout (expected one)")
+    if not isinstance(out, dict):
+        return Violation(f"stdout holds a JSON {type(out).__name__}, not an object")
+    return out
+
+
 class CommandImpl:
     """An implementation run as a command: ``CMD check FILE --option value ...``
     (calling the object) and ``CMD build FILE --codebook CB [--seed MESH] --out OBJ
@@ -222,11 +259,7 @@ class CommandImpl:
             return None, None, f"timed out after {self.timeout:g} s"
         except OSError as exc:
             return None, None, f"cannot run {self.argv0[0] if self.argv0 else self.cmd!r}: {exc}"
-        try:
-            out = json.loads(proc.stdout.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError):
-            out = None
-        return proc.returncode, out, proc.stderr.decode("utf-8", "replace").strip()
+        return proc.returncode, parse_stdout(proc.stdout), proc.stderr.decode("utf-8", "replace").strip()
 
     def __call__(self, path: Path, options: dict):
         return self._run(["check", str(path), *_options_argv(options)])
@@ -304,19 +337,25 @@ def _run_build_case(case: Case, impl) -> tuple[bool, str]:
             if status != 0:
                 codes = out.get("codes") if isinstance(out, dict) else None
                 return False, f"build failed (exit {status}{', codes ' + str(codes) if codes else ''}{tail})"
+            if isinstance(out, Violation):
+                return False, f"protocol violation: {out}"
             if isinstance(out, dict) and out.get("valid") is False:
-                return False, "exit status 0 but the JSON object says valid=false"
+                return False, "protocol violation: exit status 0 but the JSON object says valid=false"
             if not obj.is_file():
-                return False, "exit status 0 but no OBJ was written"
+                return False, "protocol violation: exit status 0 but no OBJ was written"
             why = compare_meshes(obj, case.expected)
             return (why is None), (why or "")
         code = expected.get("error")
-        if status == 0 and (obj.is_file() or isinstance(out, dict) and out.get("valid") is True):
+        if status == 0 and isinstance(out, dict) and out.get("valid") is False:
+            return False, "protocol violation: exit status 0 but the JSON object says valid=false"
+        if status == 0 and not obj.is_file():
+            return False, "protocol violation: exit status 0 but no OBJ was written"
+        if status == 0:
             return False, f"built an invalid file (expected {code})"
-        if not isinstance(out, dict):                 # a protocol violation, not a build
-            return False, f"no JSON object on stdout (exit {status}{tail})"
+        if not isinstance(out, dict):
+            return False, f"protocol violation: {out or 'no JSON object on stdout'} (exit {status}{tail})"
         if out.get("valid") is not False or not isinstance(out.get("codes"), list):
-            return False, f"protocol object lacks 'valid': false or 'codes' (list) (exit {status})"
+            return False, "protocol violation: the JSON object lacks 'valid': false or 'codes' (list)"
         if status != 1:
             return False, f"exit status {status} (expected 1 for an invalid file)"
         if code not in out["codes"]:
@@ -333,12 +372,13 @@ def run_case(case: Case, impl: Callable) -> tuple[bool, str]:
     except (OSError, ValueError) as exc:
         return False, f"unreadable expected output: {exc}"
     status, out, err = impl(case.path, case.options)
-    if out is None or not isinstance(out, dict):
-        return False, f"no JSON object on stdout (exit {status}{'; ' + err[:200] if err else ''})"
+    if not isinstance(out, dict):
+        return False, (f"protocol violation: {out or 'no JSON object on stdout'} "
+                       f"(exit {status}{'; ' + err[:200] if err else ''})")
     if not isinstance(out.get("valid"), bool) or not isinstance(out.get("codes", []), list):
-        return False, "protocol object lacks 'valid' (bool) or 'codes' (list)"
+        return False, "protocol violation: the JSON object lacks 'valid' (bool) or 'codes' (list)"
     if status != (0 if out["valid"] else 1):
-        return False, f"exit status {status} does not match valid={out['valid']}"
+        return False, f"protocol violation: exit status {status} does not match valid={out['valid']}"
     if case.valid:
         if not out["valid"]:
             return False, f"rejected a valid file: {out.get('codes')}"
@@ -359,9 +399,8 @@ def _selected(cases: list[Case], pattern: str | None, mode: str | None = None) -
         cases = [c for c in cases if c.mode == mode]
     if not pattern:
         return cases
-    if not any(ch in pattern for ch in "*?["):
-        return [c for c in cases if pattern in c.name]
-    return [c for c in cases if fnmatch.fnmatchcase(c.name, pattern)]
+    # a substring of the name matches the shell pattern (without wildcards: contains the text)
+    return [c for c in cases if fnmatch.fnmatchcase(c.name, f"*{pattern}*")]
 
 
 def run_suite(cases: list[Case], impl: Callable, out=None) -> tuple[int, int]:
@@ -386,8 +425,9 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
 
     The expected output of a valid check case is what the reference reports;
     an invalid case's ``{"error": ...}`` is authored and never rewritten, only
-    checked. Options of existing manifest entries are kept, and so are a build
-    case's ``codebook`` and ``seed``. Build cases (category ``geometry``) are
+    checked. Options and statement ids of existing manifest entries are kept
+    (a new case gets no statement ids), and so are a build case's ``codebook``
+    and ``seed``. Build cases (category ``geometry``) are
     only checked: their ``.obj`` files are written by
     ``conformance/make_build_cases.py``.
 
@@ -423,6 +463,7 @@ def regenerate(suite: Path, *, write: bool = False) -> list[str]:
         entry = {"name": name, "category": category, "path": str(rel).replace("\\", "/"),
                  "expected": str(rel.with_suffix(suffix)).replace("\\", "/"), "valid": valid}
         was = old.get(name, {})
+        entry["statements"] = list(was.get("statements", []))
         options = was.get("options")
         if options:
             entry["options"] = options
@@ -495,14 +536,32 @@ def _check_build_case(case: Case) -> list[str]:
     return _check_invalid_code(case, out["codes"])
 
 
+_STATEMENT = re.compile(r"\[(S-[0-9.]+-[0-9]+)(, untestable:[^\]]*)?\]")
+
+
+def spec_statements(spec_text: str) -> dict[str, bool]:
+    """The statement ids of SPEC.md (``[S-5.1-4]``), each mapped to whether it is marked untestable."""
+    return {m.group(1): m.group(2) is not None for m in _STATEMENT.finditer(spec_text)}
+
+
+def untested_statements(spec_text: str, cases: list[Case]) -> tuple[list[str], list[str]]:
+    """``(untested, unknown)``: testable statement ids no case cites, and cited ids SPEC.md lacks."""
+    statements = spec_statements(spec_text)
+    cited = {s for c in cases for s in c.statements}
+    untested = [s for s, untestable in statements.items() if not untestable and s not in cited]
+    return untested, sorted(cited - set(statements))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tee-conformance", description="Run the TEE conformance suite against an implementation.")
     parser.add_argument("--impl", required=True, metavar="CMD",
                         help="'reference' (this package, in-process) or a command run as CMD check FILE "
-                             "and CMD build FILE ...")
+                             "and CMD build FILE ... (a relative path in CMD is resolved against the "
+                             "current directory)")
     parser.add_argument("--suite", type=Path, metavar="DIR", help="suite directory (default: conformance/tee-1.1)")
     parser.add_argument("--filter", metavar="PATTERN",
-                        help="only cases whose name matches this shell pattern (or contains it, without wildcards)")
+                        help="only cases whose name contains a match of this shell pattern "
+                             "(zoom, zoom*, invalid/limit/*)")
     parser.add_argument("--mode", choices=MODES, help="only the cases of this mode (default: all)")
     parser.add_argument("--timeout", type=positive_finite, default=30.0, metavar="S",
                         help="seconds per case (default 30)")
