@@ -110,3 +110,12 @@ def test_render_without_hint():
     assert d.render("a.tee") == "a.tee:3:7: error[TEE-E004]: unknown token 'x'"
     assert d.to_dict() == {"code": "TEE-E004", "message": "unknown token 'x'", "line": 3, "col": 7, "hint": None}
     assert d.syntax
+
+
+def test_a_long_digit_run_in_an_unknown_word_is_reported_at_once():
+    # the hint's "tokens run together" pattern used to backtrack exponentially on digit runs
+    import time
+
+    t0 = time.perf_counter()
+    res = check("%TEE 1.1\n%seed cube\n" + "9" * 400 + "e400\n")
+    assert not res.valid and time.perf_counter() - t0 < 1.0

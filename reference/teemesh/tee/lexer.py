@@ -41,7 +41,7 @@ _SCAN = re.compile(
 )
 _CTRL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]|\r(?!\n)")
 _NUMBERISH = re.compile(r"([EP]?)([+-]?)([0-9]+)")
-_TOKEN_RUN = re.compile(r"(?:E[0-9]+|P[0-9]+|Re|gp|sv|[0-9]+){2,}")
+_TOKEN_RUN = re.compile(r"(?:E[0-9]++|P[0-9]++|Re|gp|sv|[0-9]++){2,}")     # possessive: linear on long digit runs
 
 _CTRL_NAMES = {0: "NUL", 9: "tab", 10: "line feed", 13: "carriage return", 127: "DEL"}
 
