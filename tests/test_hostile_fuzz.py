@@ -102,14 +102,18 @@ def test_mesh_readers_never_crash(mesh_seeds, data):
     check_feq(V, F)                                           # a verdict, never an exception
 
 
+def _fuzzed_file(data, tmp: Path, seeds: list, name: str) -> Path:
+    """``tmp / name`` holding a mutation of one of ``seeds`` (bytes) or raw bytes, drawn from ``data``."""
+    seed = data.draw(st.sampled_from(seeds))
+    path = tmp / name
+    path.write_bytes(data.draw(st.one_of(EDITS.map(lambda e: _mutate(seed, e)), st.binary(max_size=400))))
+    return path
+
+
 @FUZZ
 @given(data=st.data())
 def test_codebook_loader_never_crashes(codebook_seeds, data):
-    tmp, seeds = codebook_seeds
-    seed = data.draw(st.sampled_from(seeds))
-    raw = data.draw(st.one_of(EDITS.map(lambda e: _mutate(seed, e)), st.binary(max_size=400)))
-    path = tmp / "cb.bin"
-    path.write_bytes(raw)
+    path = _fuzzed_file(data, *codebook_seeds, "cb.bin")
     try:
         cb = load_codebook(path)
     except InputError as e:
@@ -132,11 +136,7 @@ def program_seeds(tmp_path_factory):
 @FUZZ
 @given(data=st.data())
 def test_program_reader_never_crashes(program_seeds, data):
-    tmp, seeds = program_seeds
-    seed = data.draw(st.sampled_from(seeds))
-    raw = data.draw(st.one_of(EDITS.map(lambda e: _mutate(seed, e)), st.binary(max_size=400)))
-    path = tmp / "p.tee"
-    path.write_bytes(raw)
+    path = _fuzzed_file(data, *program_seeds, "p.tee")
     res = check(read_source(str(path)), path=str(path), codebook_size=3)
     assert res.valid == (not res.diagnostics)
     for d in res.diagnostics:
