@@ -272,12 +272,19 @@ def test_rewritten_programs_keep_their_structure(specs, k):
 def _rebuild(data, cbfile, name, text):
     from teemesh.mesh import QuadMesh
 
+    """Build a rewritten program on the mesh's own seed pillow in place of the family seed."""
+    from dataclasses import replace
+
+    from teemesh.tee.nodes import Seed as SeedLine
+
     cb = load_codebook(cbfile)
     res = check(text, codebook_size=cb.size, codebook_sha256=cb.sha256)
     assert res.valid, res.diagnostics
-    assert res.program.header.seed.kind == "pillow"
+    head = res.program.header
+    assert head.seed.kind == "mesh" and head.seed.faces == (0,) and head.seed.ref == 0
     V, F = read_mesh(data / "decomposed" / f"{name}.seed.obj")
-    return build(res.program, cb.records, Seed(QuadMesh(V, F), (0,), 0)).mesh
+    program = replace(res.program, header=replace(head, seed=SeedLine("pillow")))
+    return build(program, cb.records, Seed(QuadMesh(V, F), (0,), 0)).mesh
 
 
 def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
@@ -299,9 +306,37 @@ def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
         orig_V, _ = read_mesh(data / f"{entry['name']}.obj")
         for f in entry["files"]:
             text = (tmp_path / "cb.programs" / f).read_text()
-            assert text.startswith(f"%TEE 1.1\n%codebook {meta['checksum']} {n_train}\n%seed pillow\n")
+            assert text.startswith(f"%TEE 1.1\n%codebook {meta['checksum']} {n_train}\n"
+                                   f"%seed mesh {index['seed_mesh']['sha256']} faces 0 ref 0\n")
             got = _rebuild(data, out, entry["name"], text)       # the test mesh repeats a training mesh
             assert np.allclose(np.sort(got.V, axis=0), np.sort(orig_V, axis=0), atol=1e-9)
+
+
+def test_programs_start_on_the_family_seed(data, tmp_path):
+    from teemesh.codebook import family_seed, load_decomposed
+    from teemesh.mesh import QuadMesh
+    from teemesh.tee.execute import mesh_checksum
+
+    out = tmp_path / "cb.npz"
+    build_codebook(data, 1000, out)
+    index = json.loads((tmp_path / "cb.programs" / "index.json").read_text())
+    entry = index["seed_mesh"]
+    assert entry["file"] == "seed.obj"
+    seed = QuadMesh(*read_mesh(tmp_path / "cb.programs" / "seed.obj"))
+    assert mesh_checksum(seed) == entry["sha256"] and seed.n_faces == 2
+    # the medoid of the training seeds, by the sum of squared corner distances
+    meshes = load_decomposed(data, read_manifest(data))
+    train = [m.name for m in meshes if m.split == "train"]
+    seeds = {n: read_mesh(data / "decomposed" / f"{n}.seed.obj")[0] for n in train}
+    cost = {a: sum(((seeds[a] - seeds[b]) ** 2).sum() for b in train) for a in train}
+    assert entry["source"] == min(cost, key=cost.get) and family_seed(data, meshes)[0] == entry["source"]
+    assert np.array_equal(seed.V, seeds[entry["source"]])
+    # the seed's own mesh rebuilds exactly on it, as written
+    cb = load_codebook(out)
+    text = (tmp_path / "cb.programs" / f"{entry['source']}.tee").read_text()
+    got = build(check(text, codebook_size=cb.size).program, cb.records, Seed(seed, (0,), 0)).mesh
+    orig_V, _ = read_mesh(data / f"{entry['source']}.obj")
+    assert np.allclose(np.sort(got.V, axis=0), np.sort(orig_V, axis=0), atol=1e-9)
 
 
 def test_small_codebook_programs_check_and_are_deterministic(data, tmp_path):
@@ -330,6 +365,6 @@ def test_build_refuses_to_overwrite(data, tmp_path, capsys):
     assert main(["codebook", "build", str(data), "--k", "5", "-o", str(out), "--force", "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["k"] == 5 and meta["size"] == len(load_records(out)[0])
+    listed = json.loads((tmp_path / "cb.programs" / "index.json").read_text())["programs"]
     assert sorted(p.name for p in (tmp_path / "cb.programs").iterdir()) == sorted(
-        ["index.json"] + [f for e in json.loads((tmp_path / "cb.programs" / "index.json").read_text())["programs"]
-                          for f in e["files"]])
+        ["index.json", "seed.obj"] + [f for e in listed for f in e["files"]])

@@ -4,13 +4,14 @@
 :mod:`.build`) and the reconstruction study (:mod:`.study`). The dataset
 folder's layout is in :mod:`.store`."""
 
-from .build import ClusteredCodebook, CodebookResult, build_codebook, cluster_dataset, mesh_features, programs_dir
+from .build import (ClusteredCodebook, CodebookResult, build_codebook, cluster_dataset, family_seed, mesh_features,
+                    programs_dir)
 from .cluster import ROW_WEIGHTS, Clustering, cluster_features, clustering_rows, generic_patch, record_features
 from .parallel import decompose_dataset, decompose_mesh
 from .rewrite import parse_program, rewrite_program
 from .store import CodebookError, DecomposedMesh, load_decomposed, read_manifest
 
-__all__ = ["decompose_dataset", "decompose_mesh", "build_codebook", "cluster_dataset", "mesh_features",
+__all__ = ["decompose_dataset", "decompose_mesh", "build_codebook", "family_seed", "cluster_dataset", "mesh_features",
            "programs_dir", "ClusteredCodebook", "CodebookResult", "Clustering", "cluster_features", "generic_patch",
            "record_features", "clustering_rows", "ROW_WEIGHTS", "parse_program", "rewrite_program", "CodebookError", "DecomposedMesh",
            "load_decomposed", "read_manifest"]

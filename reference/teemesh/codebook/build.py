@@ -11,8 +11,13 @@ holds the provenance: ``format`` (``teemesh.codebook/1``), ``manifest_sha256``,
 ``k`` (asked), ``size``, ``seed``, ``method``, ``checksum`` (the records
 checksum TEE headers reference), ``records`` (training records clustered),
 ``base_patch``, ``row_weights`` (:data:`teemesh.codebook.cluster.ROW_WEIGHTS`)
-and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``)
-and ``index.json``.
+and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``),
+``index.json`` and ``seed.obj``, the *family seed*: every program starts on
+it (``%seed mesh sha256:... faces 0 ref 0``). It is the medoid of the
+training meshes' seed pillows (the pillow whose corners are nearest, in sum
+of squares, to the other pillows' corners), since records are displacements
+in local frames, so the seed's proportions carry into every extrusion built
+on it: the unit ``%seed pillow`` would build hands as curled slabs.
 """
 
 from __future__ import annotations
@@ -26,16 +31,21 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry.records import records_checksum, save_records
-from ..mesh.io import atomic_write
+from ..inputs import read_regular
+from ..mesh.halfedge import QuadMesh
+from ..mesh.io import MeshIOError, atomic_write, read_mesh
+from ..tee.execute import mesh_checksum
 from ..tee.writer import write
 from .cluster import GENERIC_PATCH_N, ROW_WEIGHTS, cluster_features, clustering_rows, record_features
 from .rewrite import parse_program, rewrite_program
-from .store import CodebookError, load_decomposed, read_manifest
+from .store import CodebookError, decomposed_dir, load_decomposed, read_manifest
 
 __all__ = ["CODEBOOK_FORMAT", "ClusteredCodebook", "mesh_features", "cluster_dataset", "CodebookResult",
-           "build_codebook", "programs_dir"]
+           "build_codebook", "programs_dir", "family_seed", "SEED_FILE"]
 
 CODEBOOK_FORMAT = "teemesh.codebook/1"
+#: The family seed's file name in ``CB.programs/``.
+SEED_FILE = "seed.obj"
 
 
 @dataclass(frozen=True)
@@ -147,6 +157,52 @@ def programs_dir(out) -> Path:
     return out.with_name(out.stem + ".programs")
 
 
+def family_seed(data_dir, meshes) -> tuple[str, bytes, str]:
+    """The training meshes' medoid seed pillow.
+
+    Parameters
+    ----------
+    data_dir : path
+        The decomposed dataset.
+    meshes : list of DecomposedMesh
+
+    Returns
+    -------
+    name : str
+        The mesh whose seed it is.
+    data : bytes
+        Its seed OBJ file, as the decomposition wrote it.
+    checksum : str
+        ``sha256:<hex>`` (:func:`teemesh.tee.execute.mesh_checksum`) of the mesh that file reads as.
+
+    Raises
+    ------
+    CodebookError
+        No training mesh, an unreadable seed, or seeds of differing connectivity.
+    """
+    folder = decomposed_dir(data_dir)
+    train = [m for m in meshes if m.split == "train"]
+    if not train:
+        raise CodebookError("no decomposed training mesh", hint="the dataset's train split is empty")
+    seeds = []
+    for m in train:
+        try:
+            seeds.append(read_mesh(folder / m.seed_path))
+        except MeshIOError as e:
+            raise CodebookError(f"{folder / m.seed_path}: {e}", hint=f"delete {m.name}.json and decompose again") \
+                from None
+    F0 = seeds[0][1]
+    odd = [m.name for m, (V, F) in zip(train, seeds) if F.shape != F0.shape or not np.array_equal(F, F0)]
+    if odd:
+        raise CodebookError(f"the seed of {odd[0]} has another connectivity than that of {train[0].name}",
+                            hint="decompositions end on the pillow; decompose the dataset again")
+    X = np.stack([V.ravel() for V, _ in seeds])
+    sq = (X * X).sum(axis=1)
+    best = int(np.argmin((sq[:, None] + sq[None, :] - 2.0 * X @ X.T).sum(axis=1)))
+    V, F = seeds[best]
+    return train[best].name, read_regular(folder / train[best].seed_path, "mesh"), mesh_checksum(QuadMesh(V, F))
+
+
 def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False) -> CodebookResult:
     """Cluster a decomposed dataset into ``k`` records and rewrite its programs.
 
@@ -180,6 +236,7 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
     manifest = read_manifest(data_dir)
     meshes = load_decomposed(data_dir, manifest)
     cb = cluster_dataset(meshes, mesh_features(meshes), k, seed=seed)
+    seed_name, seed_data, seed_sha = family_seed(data_dir, meshes)
     meta = {"format": CODEBOOK_FORMAT, "manifest_sha256": manifest.get("sha256"), "k": int(k), "size": cb.size,
             "seed": int(seed), "method": cb.method, "checksum": cb.checksum, "records": cb.fitted,
             "base_patch": f"top {GENERIC_PATCH_N}x{GENERIC_PATCH_N} side of grid_box({GENERIC_PATCH_N})",
@@ -189,13 +246,15 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
     for m in meshes:
         files = []
         for fname, text in m.programs:
-            prog = rewrite_program(parse_program(text, path=fname), cb.mappings[m.name], cb.checksum, cb.size)
+            prog = rewrite_program(parse_program(text, path=fname), cb.mappings[m.name], cb.checksum, cb.size,
+                                   seed_sha)
             texts[fname] = write(prog)
             files.append(fname)
         entries.append({"name": m.name, "split": m.split, "files": files})
     index = {"codebook": cb.checksum, "k": cb.size, "k_requested": int(k), "seed": int(seed),
-             "manifest_sha256": manifest.get("sha256"), "programs": entries}
-    _write_folder(progdir, texts, index)
+             "manifest_sha256": manifest.get("sha256"), "programs": entries,
+             "seed_mesh": {"file": SEED_FILE, "sha256": seed_sha, "source": seed_name}}
+    _write_folder(progdir, {**texts, SEED_FILE: seed_data}, index)
     save_records(out, cb.records, meta=meta)
     return CodebookResult(out, progdir, cb, meta, index)
 
@@ -206,7 +265,7 @@ def _write_folder(progdir: Path, texts: dict, index: dict) -> None:
     try:
         tmp.chmod(0o755)
         for fname, text in texts.items():
-            atomic_write(tmp / fname, text.encode("utf-8"), overwrite=False)
+            atomic_write(tmp / fname, text if isinstance(text, bytes) else text.encode("utf-8"), overwrite=False)
         atomic_write(tmp / "index.json", (json.dumps(index, indent=1, sort_keys=True) + "\n").encode(),
                      overwrite=False)
         old = None

@@ -1,6 +1,6 @@
 """Rewrite a decomposed program to a clustered codebook: each ``E<k>`` becomes
 its record's representative, selections and ``P<n> Re`` stay as they are,
-and the header names the new codebook and the built-in pillow seed."""
+and the header names the new codebook and the family seed (or the built-in pillow)."""
 
 from __future__ import annotations
 
@@ -25,9 +25,11 @@ def parse_program(text: str, *, path: str | None = None) -> Program:
     return res.program
 
 
-def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str, size: int) -> Program:
+def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str, size: int,
+                    seed_sha256: str | None = None) -> Program:
     """``program`` with ``E<k>`` replaced by ``E<mapping[k]>`` and the header
-    ``%codebook sha256:<codebook_sha256> <size>`` / ``%seed pillow``.
+    ``%codebook sha256:<codebook_sha256> <size>`` / ``%seed mesh sha256:<seed_sha256> faces 0 ref 0``
+    (``%seed pillow`` without ``seed_sha256``).
 
     Parameters
     ----------
@@ -40,6 +42,8 @@ def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str,
         64 hex digits (or ``sha256:<hex>``) of the new codebook's records checksum.
     size : int
         Records in the new codebook.
+    seed_sha256 : str, optional
+        64 hex digits (or ``sha256:<hex>``) of the seed pillow every rewritten program starts on.
     """
     seed = program.header.seed
     if seed.kind == "mesh" and (tuple(seed.faces) != (0,) or seed.ref != 0):
@@ -51,6 +55,7 @@ def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str,
         if not 0 <= st.extrusion < len(mapping):
             raise CodebookError(f"E{st.extrusion} is outside the program's own codebook of {len(mapping)} records")
         steps.append(replace(st, extrusion=int(mapping[st.extrusion])))
-    head = Header(program.header.version, Seed("pillow"),
+    start = Seed("pillow") if seed_sha256 is None else Seed("mesh", seed_sha256.removeprefix("sha256:"), (0,), 0)
+    head = Header(program.header.version, start,
                   Codebook(codebook_sha256.removeprefix("sha256:"), int(size)))
     return Program(head, tuple(steps))
