@@ -16,7 +16,7 @@ from teemesh.learn import LearnError  # noqa: E402
 from teemesh.learn.prepare import prepare  # noqa: E402
 from teemesh.learn.train import TrainConfig, train  # noqa: E402
 
-TINY = dict(hidden_size=16, layers=1, heads=2, intermediate_size=32, block_size=32, batch_size=2, warmup=1,
+TINY = dict(hidden_size=16, layers=1, heads=2, intermediate_size=32, batch_size=2, warmup=1,
             lr=1e-2, min_lr=1e-3, eval_interval=4, eval_windows=2, threads=1, quiet=True)
 
 

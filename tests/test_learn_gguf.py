@@ -41,7 +41,7 @@ def test_fine_tune_smollm2_and_sample(base, tmp_path):
     assert meta["tokenizer"] == "base" and meta["vocab_size"] == 49152 and meta["dtype"] == "uint16"
     # LoRA (peft) keeps the two CPU steps short; the adapters are merged into the saved model
     lora = importlib.util.find_spec("peft") is not None
-    info = train(TrainConfig(prep=str(tmp_path / "PREP"), out=str(tmp_path / "MODEL"), steps=2, block_size=16,
+    info = train(TrainConfig(prep=str(tmp_path / "PREP"), out=str(tmp_path / "MODEL"), steps=2,
                              batch_size=1, lr=1e-4, min_lr=1e-5, warmup=0, eval_windows=1, checkpoint_interval=0,
                              threads=2, lora=lora))
     assert info["tokenizer"] == "base" and info["base_model"] == str(base.resolve()) and info["lora"] == lora

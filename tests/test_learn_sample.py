@@ -80,10 +80,18 @@ def test_constrained_samples_of_a_random_model_all_validate(model_dir, records):
 
 def test_settings_and_codebook_are_checked(model_dir, records):
     model, tok, meta = load_model(model_dir)
-    with pytest.raises(LearnError, match="temperature"):
-        sample_programs(model, tok, meta, records, 2, temperature=3.0)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(LearnError, match="temperature"):
+            sample_programs(model, tok, meta, records, 2, temperature=bad)
     with pytest.raises(LearnError, match="top-k"):
-        sample_programs(model, tok, meta, records, 2, top_k=1)
+        sample_programs(model, tok, meta, records, 2, top_k=-1)
+    for bad in (0.0, 1.5):
+        with pytest.raises(LearnError, match="top-p"):
+            sample_programs(model, tok, meta, records, 2, top_p=bad)
+    # any temperature above 0 is a setting, not an error (the paper's 0.5 to 1.5 is a range, not a law)
+    for t, k, p in ((0.05, 1, 1.0), (3.0, 0, 0.5)):
+        res = sample_programs(model, tok, meta, records, 2, temperature=t, top_k=k, top_p=p, seed=2)
+        assert all(r.validated for r in res)
     with pytest.raises(LearnError, match="not the model's"):
         sample_programs(model, tok, meta, records[:2], 2)
 

@@ -18,12 +18,13 @@ from learn_programs import CODEBOOK, K, write_programs  # noqa: E402
 from teemesh.cli import main  # noqa: E402
 from teemesh.learn import LearnError  # noqa: E402
 from teemesh.learn.model import load_model  # noqa: E402
-from teemesh.learn.prepare import load_split, prepare, read_programs  # noqa: E402
+from teemesh.learn.constrain import reserve_tokens  # noqa: E402
+from teemesh.learn.prepare import load_prepared, load_split, prepare, read_programs  # noqa: E402
 from teemesh.learn.tokenizer import (DIGIT_PIECES, SPECIAL_TOKENS, body_text, encode_sample,  # noqa: E402
                                      make_tokenizer, word_vocabulary)
-from teemesh.learn.train import TrainConfig, train  # noqa: E402
+from teemesh.learn.train import TrainConfig, _rows, context_length, sample_starts, train  # noqa: E402
 
-TINY = dict(hidden_size=32, layers=2, heads=2, intermediate_size=64, block_size=64, batch_size=4, warmup=2,
+TINY = dict(hidden_size=32, layers=2, heads=2, intermediate_size=64, batch_size=4, warmup=2,
             lr=1e-2, min_lr=1e-3, eval_interval=5, eval_windows=8, threads=2)
 
 
@@ -239,6 +240,37 @@ def test_train_rejects_bad_settings(prep, tmp_path):
         train(_cfg(tmp_path, tmp_path / "x"))
     with pytest.raises(LearnError, match="prepared with the digit tokenizer"):
         train(_cfg(prep, tmp_path / "x", base_model=str(tmp_path / "none")))
+    need = context_length(load_prepared(prep))
+    with pytest.raises(LearnError, match=f"shorter than {need} tokens"):
+        train(_cfg(prep, tmp_path / "x", block_size=need - 1))
+
+
+def test_context_holds_the_longest_sample_and_the_reserve(prep, tmp_path):
+    meta = load_prepared(prep)
+    need = context_length(meta)
+    assert need % 64 == 0 and need - 64 < meta["max_sample_tokens"] + reserve_tokens(meta["k"]) <= need
+    info = train(_cfg(prep, tmp_path / "M", steps=1, checkpoint_interval=0))
+    assert info["max_length"] == need == info["config"]["block_size"]
+
+
+def test_every_training_row_is_one_whole_sample(prep):
+    meta = load_prepared(prep)
+    data = load_split(prep, "train", meta)
+    starts = sample_starts(data, meta)
+    assert starts[0] == 0 and np.all(data[starts] == meta["bos_token_id"])
+    ends = np.append(starts[1:], data.size)
+    assert np.all(data[ends - 1] == meta["eos_token_id"])
+    assert (ends - starts).max() <= meta["max_sample_tokens"]  # the longest may be a validation sample
+    pick = np.array([0, len(starts) - 1, 1])
+    x, y = _rows(data, starts, pick, context_length(meta), meta["pad_token_id"])
+    for r, i in enumerate(pick):
+        n = ends[i] - starts[i]
+        assert np.array_equal(x[r, :n], data[starts[i]:ends[i]]) and np.array_equal(y[r, :n], x[r, :n])
+        assert np.all(y[r, n:] == -100) and np.all(x[r, n:] == meta["pad_token_id"])
+    # a base model's end-of-text is both markers: every other one starts a sample
+    same = {**meta, "bos_token_id": meta["eos_token_id"]}
+    merged = np.where(np.asarray(data) == meta["bos_token_id"], meta["eos_token_id"], data)
+    assert np.array_equal(sample_starts(merged, same), starts)
 
 
 # ---- command line ----------------------------------------------------------------------------
@@ -253,7 +285,7 @@ def test_cli_prepare_and_train(programs, tmp_path, capsys):
     assert main(["prepare", str(programs), "--out", str(prep_dir), "--force"]) == 0
     assert "digit tokenizer" in capsys.readouterr().out
     args = ["train", str(prep_dir), "--out", str(model_dir), "--steps", "3", "--hidden-size", "32", "--heads", "2",
-            "--layers", "1", "--block-size", "32", "--batch-size", "2", "--warmup", "1"]
+            "--layers", "1", "--batch-size", "2", "--warmup", "1"]
     assert main(args + ["--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["steps"] == 3 and info["tokenizer"] == "digit"

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import TeemeshError
+from .learn.sample import DEFAULTS as SAMPLING
 
 __all__ = ["DemoConfig", "DemoError", "REPORT_FORMAT", "STAGES", "run_demo", "report_markdown"]
 
@@ -65,31 +66,33 @@ class DemoConfig:
     quick: bool = False
     family: str = "hands"
     meshes: int = 60
+    orders: int = 3
     workers: int = 2
-    k: int = 24
-    study_ks: tuple = (4, 8, 16, 24, 48, "all")
+    k: int = 96
+    study_ks: tuple = (8, 24, 96, "all")
     study_meshes: int | None = 12
     study_samples: int = 4000
-    tokenizer: str = "digit"
+    tokenizer: str = "word"
     train_steps: int = 200
     hidden_size: int = 128
     layers: int = 4
     heads: int = 4
     intermediate_size: int = 256
-    block_size: int = 512
-    batch_size: int = 4
+    batch_size: int = 8
     samples: int = 32
     unconstrained_samples: int = 8
-    temperature: float = 0.9
-    top_k: int = 20
+    temperature: float = SAMPLING["temperature"]
+    top_k: int = SAMPLING["top_k"]
+    top_p: float = SAMPLING["top_p"]
+    retries: int = 2
     eval_points: int = 1024
     completion_attempts: int = 8
 
     @classmethod
     def quick_preset(cls, **overrides) -> "DemoConfig":
-        base = cls(quick=True, meshes=16, k=8, study_ks=(2, 8, "all"), study_meshes=6, study_samples=1500,
-                   train_steps=40, hidden_size=64, layers=2, heads=2, intermediate_size=128, block_size=256,
-                   batch_size=8, samples=8, unconstrained_samples=4, eval_points=256)
+        base = cls(quick=True, meshes=16, orders=1, k=8, study_ks=(2, 8, "all"), study_meshes=6, study_samples=1500,
+                   train_steps=40, hidden_size=64, layers=2, heads=2, intermediate_size=128,
+                   samples=8, unconstrained_samples=4, retries=0, eval_points=256)
         return replace(base, **overrides)
 
 
@@ -167,7 +170,7 @@ def _stage_decompose(run: _Run) -> None:
     codebook = _need("codebook", "decompose")
     store = _need("codebook.store", "decompose")
     summary = _attr(codebook, "decompose_dataset", "decompose")(run.data, workers=run.cfg.workers,
-                                                                 seed=run.cfg.seed)
+                                                                 orders=run.cfg.orders, seed=run.cfg.seed)
     manifest = store.read_manifest(run.data)
     statuses = [store.read_status(run.data, m["name"]) for m in manifest["meshes"]]
     done = [s for s in statuses if s is not None]
@@ -175,7 +178,7 @@ def _stage_decompose(run: _Run) -> None:
     exact = [s for s in ok if s["connectivity_exact"]]
     errors = [s["max_error"] for s in ok if s["max_error"] is not None]
     run.report["roundtrip"] = {
-        "meshes": len(statuses), "decomposed": len(ok), "failed": len(statuses) - len(ok),
+        "meshes": len(statuses), "orders": run.cfg.orders, "decomposed": len(ok), "failed": len(statuses) - len(ok),
         "failures": summary.get("failures", [])[:10],
         "connectivity_exact": len(exact), "exact_rate": len(exact) / len(statuses) if statuses else None,
         "max_error": float(max(errors)) if errors else None,
@@ -221,7 +224,7 @@ def _stage_train(run: _Run) -> None:
     c = run.cfg
     cfg = train.TrainConfig(prep=str(run.out / "prep"), out=str(run.out / "model"), hidden_size=c.hidden_size,
                             layers=c.layers, heads=c.heads, intermediate_size=c.intermediate_size,
-                            block_size=c.block_size, batch_size=c.batch_size, steps=c.train_steps, seed=c.seed,
+                            batch_size=c.batch_size, steps=c.train_steps, seed=c.seed,
                             eval_interval=max(10, c.train_steps // 4), checkpoint_interval=0, quiet=True)
     meta = train.train(cfg)
     run.report["train"] = {k: meta.get(k) for k in ("parameters", "steps", "train_loss", "val_loss",
@@ -230,14 +233,13 @@ def _stage_train(run: _Run) -> None:
 
 
 def _load_trained(run: _Run, stage: str):
+    """``(model, tokenizer, meta, codebook records, seed)``: the trained model with the codebook and seed it carries."""
     model_mod = _need("learn.model", stage)
-    checker = _need("tee.checker", stage)
     model, tokenizer, meta = model_mod.load_model(run.out / "model")
-    try:
-        codebook = checker.load_codebook(run.out / "codebook.npz").records
-    except checker.InputError as e:
-        raise DemoError(f"stage {stage!r}: {e.message}", stage=stage) from None
-    return model, tokenizer, meta, codebook
+    codebook = model_mod.model_codebook(run.out / "model", meta)
+    if codebook is None:
+        raise DemoError(f"stage {stage!r}: the trained model carries no codebook", stage=stage)
+    return model, tokenizer, meta, codebook.records, model_mod.model_seed(run.out / "model", meta)
 
 
 def _stage_sample(run: _Run) -> None:
@@ -245,7 +247,7 @@ def _stage_sample(run: _Run) -> None:
     sample_programs = _attr(sample, "sample_programs", "sample")
     from .mesh.io import write_mesh
 
-    model, tokenizer, meta, codebook = _load_trained(run, "sample")
+    model, tokenizer, meta, codebook, start = _load_trained(run, "sample")
     c = run.cfg
     rates, built = {}, []
     folder = run.out / "samples"
@@ -254,7 +256,8 @@ def _stage_sample(run: _Run) -> None:
         timing = {}
         n_draw = c.samples if constrained else c.unconstrained_samples
         results = sample_programs(model, tokenizer, meta, codebook, n_draw, temperature=c.temperature,
-                                  top_k=c.top_k, seed=c.seed, constrained=constrained, timing=timing)
+                                  top_k=c.top_k, top_p=c.top_p, seed=c.seed, constrained=constrained, start=start,
+                                  retries=c.retries if constrained else 0, timing=timing)
         name = "constrained" if constrained else "unconstrained"
         n = len(results)
         parsed = sum(r.parsed for r in results)
@@ -263,6 +266,9 @@ def _stage_sample(run: _Run) -> None:
         rates[name] = {"samples": n, "parsed_rate": parsed / n if n else None,
                        "valid_rate": valid / n if n else None,
                        "built_rate": sum(m is not None for m in meshes) / n if n else None,
+                       "geometric_ok_rate": sum(bool(getattr(r, "geometric_ok", None)) for r in results) / n
+                       if n else None,
+                       "draws": sum(r.attempts for r in results),
                        "tokens_mean": float(np.mean([r.tokens for r in results])) if n else None,
                        "seconds": timing.get("seconds"), "constraint_seconds": timing.get("constraint_seconds"),
                        "errors": sorted({str(r.error) for r in results if r.error})[:5]}
@@ -272,7 +278,8 @@ def _stage_sample(run: _Run) -> None:
                 write_mesh(folder / f"{name}_{i:03d}.obj", m.V, m.F, overwrite=True)
                 if constrained:
                     built.append((f"{name}_{i:03d}", m, r.text))
-    run.report["sampling"] = {"temperature": c.temperature, "top_k": c.top_k, **rates}
+    run.report["sampling"] = {"temperature": c.temperature, "top_k": c.top_k, "top_p": c.top_p,
+                              "retries": c.retries, **rates}
     run.samples = built
 
 
@@ -302,7 +309,7 @@ def _stage_complete(run: _Run) -> None:
     from .mesh.feq import check_feq
     from .mesh.io import read_mesh, write_mesh
 
-    model, tokenizer, meta, codebook = _load_trained(run, "complete")
+    model, tokenizer, meta, codebook, _ = _load_trained(run, "complete")
     manifest = json.loads((run.data / "manifest.json").read_text())
     entry = next(m for m in manifest["meshes"] if m["split"] == "test")
     mesh = check_feq(*read_mesh(run.data / entry["file"])).mesh
@@ -311,7 +318,7 @@ def _stage_complete(run: _Run) -> None:
     face = int(np.argmax(area))                      # the base patch: the mesh's largest face
     c = run.cfg
     result = complete(model, tokenizer, meta, codebook, mesh, [face], temperature=c.temperature, top_k=c.top_k,
-                      seed=c.seed, attempts=c.completion_attempts)
+                      top_p=c.top_p, seed=c.seed, attempts=c.completion_attempts)
     run.report["completion"] = {"mesh": entry["name"], "faces": int(mesh.n_faces), "base_patch": list(result.faces),
                                 "ref": int(result.ref), "attempts": len(result.attempts),
                                 "built": result.mesh is not None,
@@ -438,8 +445,11 @@ def _md_train(t: dict) -> list:
 def _md_sampling(sm: dict) -> list:
     rows = [[name, x["samples"], x["parsed_rate"], x["valid_rate"], x["built_rate"], x["tokens_mean"]]
             for name, x in sm.items() if name in ("constrained", "unconstrained")]
-    return ["## Sampling", "", f"Temperature {sm['temperature']}, top-k {sm['top_k']}; programs and built meshes "
-            "in `samples/`.", ""] + _table(["decoding", "samples", "parse", "valid", "built (FEQ)", "tokens"], rows)
+    rows = [[*r, sm[r[0]].get("geometric_ok_rate"), sm[r[0]].get("draws")] for r in rows]
+    return ["## Sampling", "", f"Temperature {sm['temperature']}, top-k {sm['top_k']}, top-p {sm.get('top_p')}, "
+            f"up to {sm.get('retries', 0)} redraws of a sample that does not build into a valid mesh; programs and "
+            "built meshes in `samples/`.", ""] + _table(
+        ["decoding", "samples", "parse", "valid", "built (FEQ)", "tokens", "geometric ok", "draws"], rows)
 
 
 def _md_evaluation(e: dict) -> list:

@@ -1,9 +1,12 @@
 """``teemesh sample``, ``teemesh complete`` and ``teemesh evaluate``: using a trained TEE model.
 
-    teemesh sample --model M --n N --out DIR [--json] [--codebook CB] [--temperature T] [--top-k K]
-                   [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B] [--force]
-    teemesh complete MESH.obj --faces 10,11,12 [--ref-vertex 7] --model M -o OUT.obj [--codebook CB]
+    teemesh sample --out DIR [--model M] [--n N] [--json] [--codebook CB] [--temperature T] [--top-k K]
+                   [--top-p P] [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B] [--force]
+    teemesh complete MESH.obj --faces 10,11,12 [--ref-vertex 7] [--model M] -o OUT.obj [--codebook CB]
                    [--seed S] [--attempts N] [--prefix TEXT] [--json] [--force]
+
+Without ``--model`` the hands model shipped in the package is used; without
+``--codebook``, the codebook the model folder carries.
     teemesh evaluate DIR --data DATA [--split test] [--points N] [--seed S] [--gallery PNG] [--json] [--force]
 
 ``sample`` writes ``DIR/sample_XXX.tee`` for every sample (failures keep
@@ -34,18 +37,29 @@ _SAMPLES_FORMAT = "teemesh.samples/1"
 
 
 def _sampling_flags(p, *, n: bool) -> None:
-    p.add_argument("--model", required=True, metavar="M", help="folder written by `teemesh train`")
-    p.add_argument("--codebook", metavar="CB", help="the model's codebook (.npz or .json), to build the samples")
+    from ..learn.constrain import SPEC_LIMITS
+    from ..learn.sample import DEFAULTS
+
+    p.add_argument("--model", metavar="M", help="folder written by `teemesh train` (default: the hands model "
+                                                "shipped in the package)")
+    p.add_argument("--codebook", metavar="CB", help="the model's codebook (.npz or .json), to build the samples "
+                                                    "(default: the one the model folder carries)")
     if n:
         p.add_argument("--n", type=positive, default=16, help="number of samples (default 16)")
-    p.add_argument("--temperature", type=positive_finite, default=1.0, help="0.5 to 1.5 (default 1.0)")
-    p.add_argument("--top-k", type=positive, default=50, help="5 to 100 (default 50)")
+    p.add_argument("--temperature", type=positive_finite, default=DEFAULTS["temperature"],
+                   help="softmax temperature, any number > 0 (default %(default)s)")
+    p.add_argument("--top-k", type=count, default=DEFAULTS["top_k"],
+                   help="sample from the k likeliest tokens; 0: all (default %(default)s)")
+    p.add_argument("--top-p", type=positive_finite, default=DEFAULTS["top_p"],
+                   help="nucleus sampling, 0 < p <= 1; 1: all (default %(default)s)")
     p.add_argument("--seed", type=count, default=0)
     p.add_argument("--max-new-tokens", type=positive, metavar="N", help="default: the model's context length")
-    p.add_argument("--max-loop-ids", type=positive, default=16, metavar="N", help="most ids per sv loop (default 16)")
-    p.add_argument("--max-selections", type=positive, default=3, metavar="N",
-                   help="most selections before one extrusion (default 3)")
-    p.add_argument("--max-extrusions", type=positive, default=256, metavar="N", help="most extrusions (default 256)")
+    p.add_argument("--max-loop-ids", type=positive, default=SPEC_LIMITS.max_loop_ids, metavar="N",
+                   help="most ids per sv loop (default: SPEC's %(default)s)")
+    p.add_argument("--max-selections", type=positive, metavar="N",
+                   help="most selections before one extrusion (default: no limit, as in SPEC)")
+    p.add_argument("--max-extrusions", type=positive, default=SPEC_LIMITS.max_extrusions, metavar="N",
+                   help="most extrusions (default: SPEC's %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
@@ -58,6 +72,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--unconstrained", action="store_true", help="sample without the constraint (for comparison)")
     p.add_argument("--batch-size", type=positive, default=16, help="sequences generated together (default 16)")
+    p.add_argument("--retries", type=count, default=0, metavar="N",
+                   help="redraw a sample that does not build into a valid mesh up to N times (default 0)")
     p.set_defaults(func=_cmd_sample)
 
     c = subparsers.add_parser("complete", help="grow a feature from a base patch of a mesh with a trained model",
@@ -99,24 +115,30 @@ def _usage(message: str, hint: str | None = None) -> int:
 
 
 def _load(args):
-    """``(model, tokenizer, meta, codebook or None)`` of the flags ``--model`` and ``--codebook``."""
-    from ..learn.model import load_model
+    """``(model, tokenizer, meta, codebook or None, seed mesh or None)`` of ``--model`` and ``--codebook``.
+
+    Without ``--model``, the shipped hands model; without ``--codebook``, the one the model carries.
+    """
+    from ..learn.model import default_model, load_model, model_codebook, model_seed
+    from ..learn.sample import check_codebook
     from ..tee.checker import InputError, load_codebook
 
-    model, tokenizer, meta = load_model(args.model)
-    codebook = None
-    if args.codebook is not None:
+    path = default_model() if args.model is None else args.model
+    model, tokenizer, meta = load_model(path)
+    if args.codebook is None:
+        codebook = model_codebook(path, meta)
+    else:
         try:
             codebook = load_codebook(args.codebook)
         except InputError as e:
             raise TeemeshError(e.message, hint="pass the codebook the model was trained on") from None
-    return model, tokenizer, meta, codebook
+        check_codebook(codebook, meta)
+    return model, tokenizer, meta, codebook, model_seed(path, meta)
 
 
 def _options(args) -> dict:
-    if args.max_loop_ids < 3 or args.max_selections < 1 or args.max_extrusions < 1:
-        raise TeemeshError("--max-loop-ids must be at least 3, --max-selections and --max-extrusions at least 1",
-                           hint="e.g. --max-loop-ids 16 --max-selections 3")
+    if args.max_loop_ids < 3:
+        raise TeemeshError("--max-loop-ids must be at least 3", hint="e.g. --max-loop-ids 16")
     return {"max_loop_ids": args.max_loop_ids, "max_selections": args.max_selections,
             "max_extrusions": args.max_extrusions}
 
@@ -139,6 +161,7 @@ def _gallery(meshes, labels, path: Path, force: bool) -> bool:
 
 
 def _cmd_sample(args) -> int:
+    from ..learn.model import default_model
     from ..learn.sample import sample_programs
     from ..mesh.io import write_mesh
 
@@ -152,12 +175,13 @@ def _cmd_sample(args) -> int:
         return _usage(problem)
     try:
         options = _options(args)
-        model, tokenizer, meta, codebook = _load(args)
+        model, tokenizer, meta, codebook, start = _load(args)
         timing: dict = {}
         results = sample_programs(model, tokenizer, meta, codebook, args.n, temperature=args.temperature,
-                                  top_k=args.top_k, seed=args.seed, constrained=not args.unconstrained,
+                                  top_k=args.top_k, top_p=args.top_p, seed=args.seed, constrained=not args.unconstrained,
                                   max_new_tokens=args.max_new_tokens, batch_size=args.batch_size,
-                                  constraint_options=options if not args.unconstrained else None, timing=timing)
+                                  constraint_options=options if not args.unconstrained else None, start=start,
+                                  retries=args.retries, timing=timing)
     except TeemeshError as e:
         return _error(e)
     out.mkdir(parents=True, exist_ok=True)
@@ -172,9 +196,10 @@ def _cmd_sample(args) -> int:
             built.append(r.mesh)
             labels.append(f"{name} ({r.mesh.n_faces} faces)")
         records.append(rec)
-    summary = {"format": _SAMPLES_FORMAT, "model": str(args.model), "codebook": meta.get("codebook"),
+    summary = {"format": _SAMPLES_FORMAT, "model": str(args.model or default_model()), "codebook": meta.get("codebook"),
                "k": meta.get("k"), "constrained": not args.unconstrained, "temperature": args.temperature,
-               "top_k": args.top_k, "seed": args.seed, "n": len(results),
+               "top_k": args.top_k, "top_p": args.top_p, "seed": args.seed, "retries": args.retries,
+               "n": len(results),
                "parsed": sum(r.parsed for r in results), "validated": sum(r.validated for r in results),
                "built_feq": sum(r.built_feq for r in results) if codebook is not None else None,
                "faces": [int(r.mesh.n_faces) for r in results if r.mesh is not None]}
@@ -196,7 +221,7 @@ def _cmd_sample(args) -> int:
         print(f"{summary['n']} samples ({'constrained' if summary['constrained'] else 'unconstrained'}): "
               f"{summary['parsed']} parse, {summary['validated']} valid, {built_text} -> {out}")
         if codebook is None:
-            print("  hint: pass --codebook CB to build the samples", file=sys.stderr)
+            print("  hint: the model carries no codebook; pass --codebook CB to build the samples", file=sys.stderr)
     return 0
 
 
@@ -229,12 +254,14 @@ def _cmd_complete(args) -> int:
         print(f"{args.mesh}: not an FEQ mesh: {report.violation.kind}: {report.violation.message}", file=sys.stderr)
         return 1
     try:
-        if args.codebook is None:
-            raise TeemeshError("completion needs the model's codebook", hint="pass --codebook CB (.npz or .json)")
         options = _options(args)
-        model, tokenizer, meta, codebook = _load(args)
+        model, tokenizer, meta, codebook, _ = _load(args)
+        if codebook is None:
+            raise TeemeshError("completion needs the model's codebook, and the model carries none",
+                               hint="pass --codebook CB (.npz or .json)")
         res = complete(model, tokenizer, meta, codebook, report.mesh, faces, args.ref_vertex,
-                       temperature=args.temperature, top_k=args.top_k, seed=args.seed, attempts=args.attempts,
+                       temperature=args.temperature, top_k=args.top_k, top_p=args.top_p, seed=args.seed,
+                       attempts=args.attempts,
                        prefix=args.prefix, max_new_tokens=args.max_new_tokens, constraint_options=options)
     except TeemeshError as e:
         return _error(e)

@@ -30,6 +30,9 @@ def register(subparsers) -> None:
                    help="digit-split (vocabulary 20, the default) or whole-word")
     p.add_argument("--base-model", metavar="PATH",
                    help="use this local checkpoint folder's (or .gguf file's) own tokenizer instead")
+    p.add_argument("--codebook", metavar="CB.npz",
+                   help="the programs' codebook, copied into PREP so the model carries it "
+                        "(default: CB.npz or CB.json beside CB.programs, when there is one)")
     p.add_argument("--force", action="store_true", help="overwrite an existing PREP")
     p.add_argument("--json", action="store_true", help="print meta.json")
     p.set_defaults(func=_cmd_prepare)
@@ -58,7 +61,7 @@ def _cmd_prepare(args) -> int:
 
     try:
         meta = prepare(args.programs, args.out, tokenizer=args.tokenizer, base_model=args.base_model,
-                       force=args.force)
+                       codebook=args.codebook, force=args.force)
     except TeemeshError as e:
         return fail(e)
     if args.json:

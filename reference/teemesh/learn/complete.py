@@ -102,7 +102,8 @@ def _portable(text: str, mesh, faces, ref) -> str:
 
 
 def complete(model, tokenizer, meta: dict, codebook, mesh, faces, ref: int | None = None, *,
-             temperature: float = 1.0, top_k: int = 50, seed: int = 0, attempts: int = 8, prefix: str = "",
+             temperature: float | None = None, top_k: int | None = None, top_p: float | None = None, seed: int = 0,
+             attempts: int = 8, prefix: str = "",
              max_new_tokens: int | None = None, constraint_options: dict | None = None) -> Completion:
     """Grow a feature from a base patch of ``mesh`` with the model.
 
@@ -118,8 +119,8 @@ def complete(model, tokenizer, meta: dict, codebook, mesh, faces, ref: int | Non
         The base patch (a disk).
     ref : int, optional
         Its reference vertex (see :func:`base_patch`).
-    temperature, top_k, seed
-        Sampling settings (:func:`teemesh.learn.sample.sample_programs`).
+    temperature, top_k, top_p, seed
+        Sampling settings (:func:`teemesh.learn.sample.sample_programs`; None: its defaults).
     attempts : int
         Samples drawn; the first that builds is kept.
     prefix : str
@@ -137,15 +138,17 @@ def complete(model, tokenizer, meta: dict, codebook, mesh, faces, ref: int | Non
         A bad base patch, settings out of range, a codebook that is not the model's.
     """
     from ..tee.execute import Seed
-    from .sample import _check_settings, _records, check_program, generate_bodies, program_header
+    from .sample import DEFAULTS, check_codebook, check_program, check_settings, generate_bodies, program_header
 
     if codebook is None:
         raise LearnError("completion needs the model's codebook", hint="pass --codebook CB.npz")
     faces, ref = base_patch(mesh, faces, ref)
-    _check_settings(temperature, top_k, attempts)
-    records, sha = _records(codebook, meta)
+    settings = {"temperature": temperature, "top_k": top_k, "top_p": top_p}
+    settings = {k: DEFAULTS[k] if v is None else v for k, v in settings.items()}
+    check_settings(**settings, n=attempts)
+    records, sha = check_codebook(codebook, meta)
     try:
-        gen = generate_bodies(model, tokenizer, meta, attempts, temperature=temperature, top_k=top_k, seed=seed,
+        gen = generate_bodies(model, tokenizer, meta, attempts, **settings, seed=seed,
                               max_new_tokens=max_new_tokens, batch_size=attempts, prefix=prefix,
                               constraint_options=constraint_options)
     except ValueError as e:

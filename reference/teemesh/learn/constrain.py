@@ -10,7 +10,8 @@ program (SPEC.md sections 3 and 5) are allowed:
 - ``sv`` ids below ``N_IDS``, never repeated, each keeping the closed loop a
   simple polygon (section 5.2, the same orientation test and tolerance as
   the checker), so a loop of at least 3 ids may close at any time;
-- limits: ids per loop, selections per step, extrusions, and the token
+- limits: ids per loop and extrusions (SPEC.md section 9's defaults unless
+  tightened), selections per step (none unless set), and the token
   budget (``max_new_tokens``: when little is left, the program is steered to
   its shortest valid end); EOS only where the program may end.
 
@@ -38,8 +39,13 @@ from functools import lru_cache
 import numpy as np
 
 from ..geometry.generic import N_IDS, generic_points
+from ..tee.limits import Limits
 
-__all__ = ["TeeConstraint", "TokenPieces", "token_pieces", "appendable_ids", "ConstraintState"]
+#: SPEC.md section 9's default limits, the constraint's defaults.
+SPEC_LIMITS = Limits()
+
+__all__ = ["TeeConstraint", "TokenPieces", "token_pieces", "appendable_ids", "ConstraintState", "first_forbidden",
+           "reserve_tokens", "SPEC_LIMITS"]
 
 _EPS = 1e-13          # SPEC.md section 5.2: |orient| <= 1e-13 counts as zero
 _KEYWORDS = ("Re", "gp", "sv")
@@ -415,6 +421,17 @@ class ConstraintState:
     done: bool = False
 
 
+def reserve_tokens(codebook_size: int, max_extrusions: int = SPEC_LIMITS.max_extrusions) -> int:
+    """Tokens of budget below which :class:`TeeConstraint` steers a program to its end.
+
+    Finishing from any state takes at most the rest of a word, then
+    ``P<m> sv id id id E<k>`` and EOS, with one whitespace token and one token
+    per character each (any tokenizer writes a word in at most that many).
+    """
+    word = 1 + max(4, len(str(codebook_size - 1)), len(str(max_extrusions)))
+    return 8 * (1 + word) + 2
+
+
 class TeeConstraint:
     """``LogitsProcessor`` that keeps every sampled TEE body valid.
 
@@ -426,10 +443,11 @@ class TeeConstraint:
     max_new_tokens : int
         The generation budget; the program is steered to an end in time.
     max_extrusions : int
+        Most ``E<k>`` (default: SPEC's ``max_extrusions``, 100,000).
     max_loop_ids : int
-        Most ids of one ``sv`` loop (at least 3).
-    max_selections : int
-        Most selections before one ``E<k>``.
+        Most ids of one ``sv`` loop, at least 3 (default: SPEC's ``max_loop_ids``, 1,024).
+    max_selections : int, optional
+        Most selections before one ``E<k>`` (default: no limit, as in SPEC).
     prompt_length : int, optional
         Tokens of the prompt (default: the width of the first ``input_ids``).
         Prompt tokens after leading special tokens are read as a body prefix.
@@ -440,8 +458,11 @@ class TeeConstraint:
         Time spent in calls, for measuring the constraint's cost.
     """
 
-    def __init__(self, pieces: TokenPieces, codebook_size: int, *, max_new_tokens: int, max_extrusions: int = 256,
-                 max_loop_ids: int = 16, max_selections: int = 3, prompt_length: int | None = None):
+    def __init__(self, pieces: TokenPieces, codebook_size: int, *, max_new_tokens: int,
+                 max_extrusions: int = SPEC_LIMITS.max_extrusions, max_loop_ids: int = SPEC_LIMITS.max_loop_ids,
+                 max_selections: int | None = None, prompt_length: int | None = None):
+        if max_selections is None:
+            max_selections = max_new_tokens
         if codebook_size < 1 or max_new_tokens < 1 or max_extrusions < 1 or max_loop_ids < 3 or max_selections < 1:
             raise ValueError("codebook_size, max_new_tokens, max_extrusions, max_selections >= 1 and max_loop_ids >= 3")
         self.pieces = pieces
@@ -452,10 +473,7 @@ class TeeConstraint:
         self.max_sel = int(max_selections)
         self.prompt_length = prompt_length
         self._E = _Numbers(np.arange(self.K))
-        word = 1 + max(4, len(str(self.K - 1)), len(str(self.max_ext)))
-        # finishing from any state takes at most: the rest of a word, then P<m> sv id id id E<k> EOS,
-        # one whitespace token and one token per character each
-        self.reserve = 8 * (1 + word) + 2
+        self.reserve = reserve_tokens(self.K, self.max_ext)
         # words the vocabulary can write at all: gp needs some P<m>, P<n> needs Re
         g = pieces.groups.get((True, "P"))
         self._any_p = g is not None and pieces.extendable and bool((g.lens == 0).any())
@@ -718,3 +736,22 @@ class TeeConstraint:
         scores[torch.from_numpy(mask).to(scores.device)] = float("-inf")     # index_put: faster than masked_fill
         self.seconds += time.perf_counter() - t0
         return scores
+
+
+def first_forbidden(constraint: TeeConstraint, ids) -> int | None:
+    """Replay a sequence through ``constraint``: the position of its first forbidden token, or None.
+
+    Parameters
+    ----------
+    constraint : TeeConstraint
+        Used as in generation: the budget left before token ``i`` is
+        ``constraint.max_new - i``.
+    ids : sequence of int
+        The tokens after BOS: a body's tokens, then EOS.
+    """
+    st = ConstraintState()
+    for i, t in enumerate(ids):
+        if t not in set(constraint.allowed(st, constraint.max_new - i).tolist()):
+            return i
+        st = constraint.feed(st, t)
+    return None

@@ -1,8 +1,11 @@
 """Loading trained TEE models, local base models and GGUF files.
 
 A model folder written by :func:`teemesh.learn.train.train` holds
-``save_pretrained`` weights and config, the tokenizer and ``teemesh.json``;
-:func:`load_model` returns all three. Base models are only ever read from
+``save_pretrained`` weights and config, the tokenizer, ``teemesh.json`` and
+(when its programs were prepared with them) copies of its codebook and of
+its programs' seed mesh; :func:`load_model` returns the first three,
+:func:`model_codebook` and :func:`model_seed` the others.
+:func:`default_model` is the small hands model shipped in the package. Base models are only ever read from
 local paths (nothing is downloaded): a Hugging Face checkpoint folder, or a
 ``.gguf`` file, which transformers dequantises to float32 (needs ``gguf``);
 :func:`gguf_to_checkpoint` does that once and writes a checkpoint folder.
@@ -19,7 +22,8 @@ from pathlib import Path
 from ..inputs import InputFileError, open_regular, read_json
 from . import LearnError, check_keys
 
-__all__ = ["load_model", "load_base_model", "load_base_tokenizer", "gguf_to_checkpoint", "smollm2_gguf"]
+__all__ = ["load_model", "model_codebook", "model_seed", "default_model", "load_base_model", "load_base_tokenizer",
+           "gguf_to_checkpoint", "smollm2_gguf"]
 
 _SMOLLM2 = "SmolLM2-135M-Instruct.Q4_1.gguf"
 
@@ -165,6 +169,81 @@ def load_model(path):
             from None
     model.eval()
     return model, tokenizer, meta
+
+
+def model_codebook(path, meta: dict):
+    """The codebook a model folder carries (``meta["codebook_file"]``), or None when it has none.
+
+    Returns
+    -------
+    LoadedCodebook or None
+
+    Raises
+    ------
+    LearnError
+        The file is missing or unreadable, or its checksum is not ``meta["codebook"]``.
+    """
+    from ..tee.checker import InputError, load_codebook
+
+    name = meta.get("codebook_file")
+    if not name:
+        return None
+    file = Path(path) / name
+    hint = "train the model again, or pass --codebook CB (the codebook it was trained on)"
+    if Path(name).name != name or not file.is_file():
+        raise LearnError(f"{file}: the model's codebook is missing", hint=hint)
+    try:
+        book = load_codebook(file)
+    except InputError as e:
+        raise LearnError(f"{file}: {e.message}", hint=hint) from None
+    if "sha256:" + book.sha256 != meta.get("codebook"):
+        raise LearnError(f"{file}: checksum sha256:{book.sha256[:12]}... is not the model's "
+                         f"{str(meta.get('codebook'))[:19]}...", hint=hint)
+    return book
+
+
+def model_seed(path, meta: dict):
+    """The seed its programs start on (``%seed mesh``, ``meta["seed_file"]``), or None for a built-in seed.
+
+    Returns
+    -------
+    teemesh.tee.execute.Seed or None
+        The mesh with the start faces and reference vertex of the header's ``%seed``.
+
+    Raises
+    ------
+    LearnError
+        The file is missing or unreadable, or is not the header's mesh.
+    """
+    from ..errors import MeshIOError
+    from ..mesh.halfedge import QuadMesh
+    from ..mesh.io import read_mesh
+    from ..tee import check
+    from ..tee.execute import Seed, mesh_checksum
+
+    name = meta.get("seed_file")
+    if not name:
+        return None
+    file = Path(path) / name
+    hint = "train the model again from `teemesh prepare` output"
+    res = check(f"{meta.get('header', '')}\nE0\n")
+    head = res.program.header.seed if res.program is not None else None
+    if head is None or head.kind != "mesh":
+        raise LearnError(f"{path}/teemesh.json: a seed file but no %seed mesh line in its header", hint=hint)
+    if Path(name).name != name or not file.is_file():
+        raise LearnError(f"{file}: the model's seed mesh is missing", hint=hint)
+    try:
+        mesh = QuadMesh(*read_mesh(file))
+    except MeshIOError as e:
+        raise LearnError(f"{file}: {e}", hint=hint) from None
+    if mesh_checksum(mesh) != f"sha256:{head.sha256}":
+        raise LearnError(f"{file}: not the mesh of the model's %seed line", hint=hint)
+    return Seed(mesh, tuple(head.faces), int(head.ref))
+
+
+def default_model() -> Path:
+    """The folder of the hands model shipped in the package (``teemesh/models/hands``)."""
+    return Path(__file__).resolve().parent.parent / "models" / "hands"
 
 
 def gguf_to_checkpoint(gguf_path, out, *, force: bool = False) -> Path:

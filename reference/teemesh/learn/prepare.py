@@ -10,7 +10,12 @@ a mesh is one more sample: the paper's augmentation). Output folder ``PREP/``:
   little-endian ``uint16`` (``uint32`` when the vocabulary needs it), readable
   with ``np.memmap(path, dtype=meta["dtype"], mode="r")``;
 - ``meta.json``: see :func:`prepare`;
-- ``tokenizer/``: the tokenizer (``save_pretrained``).
+- ``tokenizer/``: the tokenizer (``save_pretrained``);
+- ``codebook.npz`` (or ``.json``): a copy of the programs' codebook, when it
+  is given or lies beside the programs folder (``CB.npz`` for
+  ``CB.programs/``), so that the trained model carries it;
+- ``seed.obj``: a copy of the programs' family seed (``CB.programs/seed.obj``,
+  listed in ``index.json``), when their header is ``%seed mesh``.
 
 Programs of the ``test`` split are held out: counted, never tokenised.
 """
@@ -119,7 +124,57 @@ def _sha256(data: bytes) -> str:
     return "sha256:" + hashlib.sha256(data).hexdigest()
 
 
-def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, force: bool = False) -> dict:
+def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] | None:
+    """``(file bytes, suffix)`` of the programs' codebook, or None when none is given or beside the folder."""
+    from ..tee.checker import InputError, load_codebook
+
+    root = Path(programs_dir)
+    if codebook is None:
+        stem = root.name.removesuffix(".programs")
+        found = [root.with_name(stem + s) for s in (".npz", ".json") if root.with_name(stem + s).is_file()]
+        if not found:
+            return None
+        codebook = found[0]
+    try:
+        loaded = load_codebook(codebook)
+        data = read_regular(codebook, "codebook")
+    except (InputError, InputFileError) as e:
+        raise LearnError(f"{codebook}: {getattr(e, 'message', None) or e.detail}",
+                         hint="give the codebook written with the programs (CB.npz)") from None
+    if "sha256:" + loaded.sha256 != checksum:
+        raise LearnError(f"{codebook}: its checksum sha256:{loaded.sha256[:12]}... is not the programs' "
+                         f"{checksum[:19]}...", hint="give the codebook written with the programs (CB.npz)")
+    return data, ".npz" if data.startswith(b"PK") else ".json"
+
+
+def _seed_bytes(programs_dir, index: dict, header: str) -> bytes | None:
+    """The family seed file the programs start on (``%seed mesh``), checked against its checksum; else None."""
+    from ..mesh.halfedge import QuadMesh
+    from ..mesh.io import MeshIOError, read_mesh
+    from ..tee.execute import mesh_checksum
+
+    line = next((ln.split() for ln in header.splitlines() if ln.startswith("%seed")), [])
+    if len(line) < 3 or line[1] != "mesh":
+        return None
+    hint = "run `teemesh codebook build` again (it writes CB.programs/seed.obj)"
+    entry = index.get("seed_mesh")
+    if not (isinstance(entry, dict) and isinstance(entry.get("file"), str)):
+        raise LearnError(f"{programs_dir}: the programs start on %seed mesh, but index.json names no seed_mesh",
+                         hint=hint)
+    try:
+        path = contained(Path(programs_dir), entry["file"], listed_in=Path(programs_dir) / "index.json")
+        data = read_regular(path, "mesh")
+        V, F = read_mesh(path)
+    except (InputFileError, MeshIOError) as e:
+        raise LearnError(f"{programs_dir}: the seed mesh {entry['file']!r} is unreadable: "
+                         f"{getattr(e, 'detail', None) or e}", hint=hint) from None
+    if mesh_checksum(QuadMesh(V, F)) != line[2]:
+        raise LearnError(f"{path}: not the mesh of the programs' %seed {line[2][:19]}...", hint=hint)
+    return data
+
+
+def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, codebook=None,
+            force: bool = False) -> dict:
     """Tokenise a programs folder into ``out/{train.bin, val.bin, meta.json, tokenizer/}``.
 
     Parameters
@@ -134,6 +189,9 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
     base_model : path-like, optional
         A local checkpoint folder or ``.gguf`` file whose own tokenizer is used
         (``meta["tokenizer"] == "base"``).
+    codebook : path-like, optional
+        The programs' codebook, copied into ``out`` (default: ``CB.npz`` or
+        ``CB.json`` beside ``CB.programs/``, when there is one).
     force : bool
 
     Returns
@@ -142,8 +200,10 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         The ``meta.json`` object: ``format``, ``tokenizer`` (digit|word|base),
         ``base_model`` (absolute path or null), ``vocab_size``, ``dtype``,
         ``bos_token_id``, ``eos_token_id``, ``pad_token_id``, ``codebook``,
-        ``k``, ``header`` (the directive lines shared by the programs, to
-        rebuild a generated program), ``max_sample_tokens``, ``source``,
+        ``k``, ``codebook_file`` (the copy's file name, or null),
+        ``seed_file`` (``seed.obj``, or null for a built-in seed), ``header``
+        (the directive lines shared by the programs, to rebuild a generated
+        program), ``max_sample_tokens`` (BOS and EOS included), ``source``,
         ``index_sha256`` and ``splits`` = ``{split: {"meshes", "samples",
         "words", "tokens", "sha256"}}`` (``words``: TEE words plus one EOS per
         sample; ``tokens``/``sha256`` of the ``.bin``; the ``test`` split only
@@ -153,7 +213,8 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
     ------
     LearnError
         Bad input (see :func:`read_programs`), no training program, a word
-        the tokenizer does not know, differing headers, or an existing ``out``.
+        the tokenizer does not know, differing headers, a codebook that is not
+        the programs', or an existing ``out``.
     """
     from ..mesh.io import atomic_write
 
@@ -168,6 +229,9 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
     if len(headers) > 1:
         raise LearnError(f"{programs_dir}: programs have {len(headers)} different headers",
                          hint="one programs folder must share one codebook and one seed")
+    book = _codebook_bytes(programs_dir, codebook, index["codebook"])
+    header = headers.pop()
+    seed_data = _seed_bytes(programs_dir, index, header)
     tok, kind = _tokenizer_for(tokenizer, base_model, index["k"], programs)
     vocab_size = len(tok)
     dtype = np.uint16 if vocab_size <= 65536 else np.uint32
@@ -199,6 +263,13 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
             atomic_write(out / f"{s}.bin", data, overwrite=force)
             entry.update(tokens=int(arr.size), sha256=_sha256(data))
         splits[s] = entry
+    for old in ("codebook.npz", "codebook.json", "seed.obj"):      # no stale file of another run
+        if (out / old).is_file():
+            (out / old).unlink()
+    if book is not None:
+        atomic_write(out / f"codebook{book[1]}", book[0], overwrite=force)
+    if seed_data is not None:
+        atomic_write(out / "seed.obj", seed_data, overwrite=force)
     if (out / "tokenizer").is_dir():  # no stale files of another tokenizer
         shutil.rmtree(out / "tokenizer")
     tok.save_pretrained(str(out / "tokenizer"))
@@ -209,7 +280,9 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, for
         "vocab_size": vocab_size, "dtype": np.dtype(dtype).name,
         "bos_token_id": int(bos), "eos_token_id": int(eos),
         "pad_token_id": None if tok.pad_token_id is None else int(tok.pad_token_id),
-        "codebook": index["codebook"], "k": index["k"], "header": headers.pop(),
+        "codebook": index["codebook"], "k": index["k"], "header": header,
+        "codebook_file": None if book is None else f"codebook{book[1]}",
+        "seed_file": None if seed_data is None else "seed.obj",
         "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
         "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
     }

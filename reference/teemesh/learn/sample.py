@@ -14,18 +14,18 @@ selects no disk, degenerate geometry), and is counted.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 from ..tee.header import VERSION
 from . import LearnError
 
-__all__ = ["SampleResult", "Generation", "program_header", "generate_bodies", "check_program", "sample_programs",
-           "TEMPERATURE_RANGE", "TOP_K_RANGE"]
+__all__ = ["SampleResult", "Generation", "program_header", "generate_bodies", "check_program", "check_settings",
+           "check_codebook", "sample_programs", "DEFAULTS"]
 
-#: Sampling settings of the paper (temperature 0.5 to 1.5, top-k 5 to 100).
-TEMPERATURE_RANGE = (0.5, 1.5)
-TOP_K_RANGE = (5, 100)
+#: Default sampling settings, from the sweep in docs/generator.md (hands, the shipped model's recipe).
+DEFAULTS = {"temperature": 0.7, "top_k": 0, "top_p": 0.95}
 
 
 @dataclass
@@ -46,6 +46,8 @@ class SampleResult:
         The built mesh when it was built and is FEQ.
     error : str or None
         The first problem (``line:col: error[TEE-Exxx]: message``), None when built.
+    attempts : int
+        Draws it took (:func:`sample_programs` with ``retries``).
     """
 
     text: str
@@ -54,16 +56,22 @@ class SampleResult:
     validated: bool
     mesh: object = None
     error: str | None = None
+    attempts: int = 1
 
     @property
     def built_feq(self) -> bool:
         return self.mesh is not None
 
+    @property
+    def valid(self) -> bool:
+        """Built into an FEQ mesh that is geometrically valid."""
+        return self.built_feq and getattr(self, "geometric_ok", True) is not False
+
     def to_dict(self) -> dict:
-        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error"}``."""
+        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error", "attempts"}``."""
         return {"tokens": self.tokens, "parsed": self.parsed, "validated": self.validated,
                 "built_feq": self.built_feq, "faces": int(self.mesh.n_faces) if self.mesh is not None else None,
-                "error": self.error}
+                "error": self.error, "attempts": self.attempts}
 
 
 @dataclass
@@ -99,19 +107,25 @@ def program_header(meta: dict) -> str:
     return f"%TEE {VERSION}\n%codebook {meta['codebook']} {meta['k']}\n%seed pillow"
 
 
-def _check_settings(temperature: float, top_k: int, n: int) -> None:
-    lo, hi = TEMPERATURE_RANGE
-    if not lo <= temperature <= hi:
-        raise LearnError(f"temperature {temperature} is outside {lo}..{hi}", hint="the paper samples with 0.5 to 1.5")
-    lo, hi = TOP_K_RANGE
-    if not lo <= top_k <= hi:
-        raise LearnError(f"top-k {top_k} is outside {lo}..{hi}", hint="the paper samples with top-k 5 to 100")
+def check_settings(temperature: float, top_k: int, top_p: float, n: int) -> None:
+    """Refuse sampling settings that mean nothing: temperature <= 0, top-k < 0, top-p outside (0, 1], n < 1.
+
+    Raises
+    ------
+    LearnError
+    """
+    if not (math.isfinite(temperature) and temperature > 0):
+        raise LearnError(f"temperature {temperature} is not a positive number", hint="e.g. --temperature 0.7")
+    if int(top_k) != top_k or top_k < 0:
+        raise LearnError(f"top-k {top_k} is not a whole number >= 0", hint="0 keeps every token, e.g. --top-k 20")
+    if not (math.isfinite(top_p) and 0 < top_p <= 1):
+        raise LearnError(f"top-p {top_p} is outside (0, 1]", hint="1 keeps every token, e.g. --top-p 0.95")
     if n < 1:
         raise LearnError(f"n must be at least 1, got {n}", hint="e.g. --n 16")
 
 
-def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float = 1.0, top_k: int = 50,
-                    seed: int = 0, constrained: bool = True, max_new_tokens: int | None = None,
+def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float = DEFAULTS["temperature"],
+                    top_k: int = DEFAULTS["top_k"], top_p: float = DEFAULTS["top_p"], seed: int = 0, constrained: bool = True, max_new_tokens: int | None = None,
                     batch_size: int = 16, prefix: str = "", constraint_options: dict | None = None) -> Generation:
     """Sample ``n`` program bodies.
 
@@ -122,7 +136,8 @@ def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float 
     meta : dict
         The model's ``teemesh.json`` (``k``, ``max_length``, ``bos_token_id``, ``eos_token_id``).
     n : int
-    temperature, top_k : float, int
+    temperature, top_k, top_p : float, int, float
+        Softmax temperature (> 0), the top-k cut (0: none) and the nucleus (1: none).
     seed : int
         Same seed and settings, same bodies (on the same machine and torch version).
     constrained : bool
@@ -173,7 +188,7 @@ def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float 
                 processors.append(proc)
             t0 = time.perf_counter()
             gen = model.generate(inp, attention_mask=torch.ones_like(inp), do_sample=True, temperature=temperature,
-                                 top_k=top_k, max_new_tokens=max_new, logits_processor=processors,
+                                 top_k=top_k, top_p=top_p, max_new_tokens=max_new, logits_processor=processors,
                                  eos_token_id=eos, pad_token_id=pad, bos_token_id=bos)
             out.seconds += time.perf_counter() - t0
             if constrained:
@@ -239,7 +254,7 @@ def check_program(text: str, codebook, *, k: int, codebook_sha256: str | None = 
     return SampleResult(text, tokens, True, True, report.mesh, None)
 
 
-def _records(codebook, meta: dict):
+def check_codebook(codebook, meta: dict):
     """``(records or None, sha256 hex or None)``; a codebook that is not the model's is refused."""
     if codebook is None:
         return None, None
@@ -257,9 +272,9 @@ def _records(codebook, meta: dict):
     return records, sha.removeprefix("sha256:")
 
 
-def sample_programs(model, tokenizer, meta: dict, codebook, n: int, *, temperature: float = 1.0, top_k: int = 50,
-                    seed: int = 0, constrained: bool = True, max_new_tokens: int | None = None,
-                    batch_size: int = 16, constraint_options: dict | None = None,
+def sample_programs(model, tokenizer, meta: dict, codebook, n: int, *, temperature: float = DEFAULTS["temperature"],
+                    top_k: int = DEFAULTS["top_k"], top_p: float = DEFAULTS["top_p"], seed: int = 0, constrained: bool = True, max_new_tokens: int | None = None,
+                    batch_size: int = 16, constraint_options: dict | None = None, start=None, retries: int = 0,
                     timing: dict | None = None) -> list[SampleResult]:
     """Sample ``n`` programs, then parse, validate and build each.
 
@@ -271,15 +286,19 @@ def sample_programs(model, tokenizer, meta: dict, codebook, n: int, *, temperatu
         The model's codebook (its checksum must match ``meta["codebook"]``);
         None: samples are parsed and validated but not built.
     n : int
-    temperature : float
-        0.5 to 1.5 (:data:`TEMPERATURE_RANGE`).
-    top_k : int
-        5 to 100 (:data:`TOP_K_RANGE`).
+    temperature, top_k, top_p : float, int, float
+        See :func:`generate_bodies` (defaults: :data:`DEFAULTS`).
     seed : int
     constrained : bool
         Decode through :class:`~teemesh.learn.constrain.TeeConstraint`.
     max_new_tokens, batch_size, constraint_options
         See :func:`generate_bodies`.
+    start : teemesh.tee.execute.Seed, optional
+        The seed mesh of a ``%seed mesh`` header (:func:`teemesh.learn.model.model_seed`).
+    retries : int
+        Redraw a sample that does not build into a valid mesh (FEQ and
+        ``geometric_ok``) up to this many times; redraw ``r`` uses the seed
+        ``seed + r * 2**20``, so the result is still a function of ``seed``.
     timing : dict, optional
         Filled with ``seconds``, ``constraint_seconds`` and ``tokens``.
 
@@ -292,13 +311,28 @@ def sample_programs(model, tokenizer, meta: dict, codebook, n: int, *, temperatu
     LearnError
         Settings out of range, or a codebook that is not the model's.
     """
-    _check_settings(temperature, top_k, n)
-    records, sha = _records(codebook, meta)
-    gen = generate_bodies(model, tokenizer, meta, n, temperature=temperature, top_k=top_k, seed=seed,
-                          constrained=constrained, max_new_tokens=max_new_tokens, batch_size=batch_size,
-                          constraint_options=constraint_options)
-    if timing is not None:
-        timing.update(seconds=gen.seconds, constraint_seconds=gen.constraint_seconds, tokens=sum(gen.tokens))
+    check_settings(temperature, top_k, top_p, n)
+    if retries < 0:
+        raise LearnError(f"retries must not be negative, got {retries}", hint="e.g. --retries 4")
+    records, sha = check_codebook(codebook, meta)
     head = program_header(meta)
-    return [check_program(f"{head}\n{body}\n", records, k=int(meta["k"]), codebook_sha256=sha, tokens=t)
-            for body, t in zip(gen.bodies, gen.tokens)]
+    results: list = [None] * n
+    todo = list(range(n))
+    cost = {"seconds": 0.0, "constraint_seconds": 0.0, "tokens": 0}
+    for r in range(retries + 1):
+        gen = generate_bodies(model, tokenizer, meta, len(todo), temperature=temperature, top_k=top_k, top_p=top_p,
+                              seed=seed + r * 2**20, constrained=constrained, max_new_tokens=max_new_tokens,
+                              batch_size=batch_size, constraint_options=constraint_options)
+        cost["seconds"] += gen.seconds
+        cost["constraint_seconds"] += gen.constraint_seconds
+        cost["tokens"] += sum(gen.tokens)
+        for i, body, t in zip(todo, gen.bodies, gen.tokens):
+            results[i] = check_program(f"{head}\n{body}\n", records, k=int(meta["k"]), codebook_sha256=sha,
+                                       seed=start, tokens=t)
+            results[i].attempts = r + 1
+        todo = [i for i in todo if not results[i].valid]
+        if not todo or records is None:
+            break
+    if timing is not None:
+        timing.update(cost)
+    return results

@@ -1,11 +1,16 @@
 """Training a causal language model on TEE token files (``teemesh train``).
 
-One readable loop in the manner of nanoGPT's ``train.py``: random windows of
-``block_size`` tokens from ``PREP/train.bin`` (window offsets drawn for step
-``s`` from ``numpy.random.default_rng([seed, s, process])``, so the data
-order is fixed by the seed and a resumed run sees the same batches), AdamW
-with linear warm-up and cosine decay, gradient clipping, a validation loss
-every ``eval_interval`` steps.
+One readable loop in the manner of nanoGPT's ``train.py``: every training
+example is one whole sample (BOS, a program body, EOS) of ``PREP/train.bin``,
+padded after its EOS with the loss masked there; the samples of step ``s``
+are drawn from ``numpy.random.default_rng([seed, s, process])``, so the data
+order is fixed by the seed and a resumed run sees the same batches. The
+context (``block_size``) holds the longest prepared sample and the sampler's
+finishing reserve (:func:`context_length`; a shorter one is refused), so the
+model always sees a program's start and end together and sampling with the
+default budget can write every training program. AdamW with linear warm-up
+and cosine decay, gradient clipping, a validation loss over the first
+``eval_windows`` validation samples every ``eval_interval`` steps.
 
 The model is a small ``LlamaForCausalLM`` built from a ``LlamaConfig`` by
 default, or a local base model (``base_model``: full fine-tuning, or LoRA
@@ -45,7 +50,8 @@ from ..progress import progress
 from . import LearnError
 from .prepare import load_prepared, load_split
 
-__all__ = ["MODEL_FORMAT", "TrainConfig", "add_arguments", "config_from_args", "train", "model_size"]
+__all__ = ["MODEL_FORMAT", "TrainConfig", "add_arguments", "config_from_args", "train", "model_size",
+           "context_length", "sample_starts"]
 
 MODEL_FORMAT = "teemesh.model/1"
 _CHECKPOINT = "checkpoint.pt"
@@ -76,7 +82,8 @@ class TrainConfig:
     layers: int = _opt(4, "small Llama: decoder layers")
     heads: int = _opt(4, "small Llama: attention heads")
     intermediate_size: int = _opt(256, "small Llama: MLP size")
-    block_size: int = _opt(1024, "tokens per training window (the model's context length)")
+    block_size: int | None = _opt(None, "the model's context length in tokens (default: the longest prepared "
+                                        "sample plus the sampler's finishing reserve, rounded up to 64)")
     batch_size: int = _opt(4, "windows per step (per process)")
     steps: int = _opt(150, "optimiser steps")
     lr: float = _opt(3e-3, "peak learning rate (use about 1e-4 for a pretrained base model)")
@@ -85,7 +92,7 @@ class TrainConfig:
     weight_decay: float = _opt(0.1, "AdamW weight decay of the matrices")
     grad_clip: float = _opt(1.0, "clip the gradient norm to this (0: off)")
     eval_interval: int = _opt(25, "steps between validation losses")
-    eval_windows: int = _opt(32, "most validation windows per evaluation")
+    eval_windows: int = _opt(32, "most validation samples per evaluation")
     checkpoint_interval: int = _opt(25, "steps between checkpoints (0: none)")
     seed: int = _opt(0, "seed of the initial weights and of the data order")
     threads: int | None = _opt(None, "torch threads (default: the CPU cores this process may use)")
@@ -104,8 +111,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         text = f.metadata["help"]
         if f.type == "bool":
             parser.add_argument(flag, action="store_true", help=text)
-        elif f.name in ("base_model", "threads"):
-            parser.add_argument(flag, type=positive if f.name == "threads" else str, default=None,
+        elif f.name in ("base_model", "threads", "block_size"):
+            parser.add_argument(flag, type=str if f.name == "base_model" else positive, default=None,
                                 metavar="PATH" if f.name == "base_model" else "N", help=text)
         elif f.name == "mixed_precision":
             parser.add_argument(flag, choices=("no", "fp16", "bf16"), default=f.default, help=text)
@@ -118,6 +125,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def config_from_args(args) -> TrainConfig:
     """The :class:`TrainConfig` of parsed ``teemesh train`` arguments."""
     return TrainConfig(**{f.name: getattr(args, f.name) for f in fields(TrainConfig)})
+
+
+def context_length(meta: dict) -> int:
+    """The default context of a prepared folder: ``max_sample_tokens`` plus the finishing reserve, rounded up to 64."""
+    from .constrain import reserve_tokens
+
+    need = meta["max_sample_tokens"] + reserve_tokens(meta["k"])
+    return -(-need // 64) * 64
+
+
+def sample_starts(data: np.ndarray, meta: dict) -> np.ndarray:
+    """``(n,) int64``: where each sample (BOS ... EOS) of a prepared token stream starts.
+
+    When BOS and EOS are one token (a base model's end-of-text), samples are
+    marker pairs and every other marker starts one.
+    """
+    marks = np.flatnonzero(np.asarray(data) == meta["bos_token_id"])
+    return marks[0::2] if meta["bos_token_id"] == meta["eos_token_id"] else marks
+
+
+def _rows(data: np.ndarray, starts: np.ndarray, pick: np.ndarray, length: int, pad: int
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """``(input_ids, labels)``, both ``(len(pick), w) int64``: samples ``pick`` padded to the longest of them.
+
+    ``w <= length``; labels are -100 (ignored) after each sample's EOS.
+    """
+    ends = np.append(starts[1:], data.size)
+    n = np.minimum(ends[pick] - starts[pick], length)
+    w = int(n.max())
+    x = np.full((len(pick), w), pad, dtype=np.int64)
+    y = np.full((len(pick), w), -100, dtype=np.int64)
+    for r, (s, m) in enumerate(zip(starts[pick].tolist(), n.tolist())):
+        x[r, :m] = y[r, :m] = data[s:s + m]
+    return x, y
 
 
 def _check(cfg: TrainConfig) -> None:
@@ -147,17 +188,9 @@ def _lr(cfg: TrainConfig, step: int) -> float:
     return cfg.min_lr + 0.5 * (cfg.lr - cfg.min_lr) * (1.0 + math.cos(math.pi * min(1.0, t)))
 
 
-def _windows(data: np.ndarray, length: int, batch: int, seed: int, step: int, process: int) -> np.ndarray:
-    """``(batch, length) int64``: windows at offsets drawn for this step."""
-    rng = np.random.default_rng([seed, step, process])
-    starts = rng.integers(0, data.size - length + 1, size=batch)
-    return np.stack([np.asarray(data[s:s + length], dtype=np.int64) for s in starts])
-
-
-def _val_windows(data: np.ndarray, length: int, most: int) -> np.ndarray:
-    """``(w, length) int64``: the first ``most`` non-overlapping windows of the validation stream."""
-    w = min(most, data.size // length) if length else 0
-    return np.asarray(data[:w * length], dtype=np.int64).reshape(w, length)
+def _draw(n: int, batch: int, seed: int, step: int, process: int) -> np.ndarray:
+    """``(batch,) int64``: the samples of this step."""
+    return np.random.default_rng([seed, step, process]).integers(0, n, size=batch)
 
 
 def model_size(model) -> int:
@@ -244,19 +277,18 @@ def _comparable(cfg: dict) -> dict:
     return {k: v for k, v in cfg.items() if k not in _RUNTIME_FIELDS}
 
 
-def _evaluate(model, val: np.ndarray, batch: int, device) -> float | None:
-    """Mean token NLL (nats) over the validation windows, or None without any."""
+def _evaluate(model, val: list, device) -> float | None:
+    """Mean token NLL (nats) over the validation batches ``[(input_ids, labels)]``, or None without any."""
     import torch
 
-    if len(val) == 0:
+    if not val:
         return None
     model.eval()
     total, count = 0.0, 0
     with torch.no_grad():
-        for i in range(0, len(val), batch):
-            x = torch.from_numpy(val[i:i + batch]).to(device)
-            loss = model(input_ids=x, labels=x).loss
-            n = x.shape[0] * (x.shape[1] - 1)
+        for x, y in val:
+            loss = model(input_ids=torch.from_numpy(x).to(device), labels=torch.from_numpy(y).to(device)).loss
+            n = int((y[:, 1:] != -100).sum())
             total += float(loss) * n
             count += n
     model.train()
@@ -289,12 +321,19 @@ def _plot_losses(history: dict, path: Path) -> bool:
     return True
 
 
-def _save_final(model, tokenizer, out: Path, info: dict, history: dict) -> None:
-    """save_pretrained into a temp folder, then move each file into ``out`` (atomic per file)."""
+def _save_final(model, tokenizer, out: Path, info: dict, history: dict, carried: list) -> None:
+    """save_pretrained into a temp folder, then move each file into ``out`` (atomic per file), with the
+    ``carried`` files of the prepared folder (its codebook and seed mesh copies)."""
+    from ..inputs import read_regular
     from ..mesh.io import atomic_write
     from .model import save_pretrained_atomic
 
     save_pretrained_atomic(model, tokenizer, out)
+    for old in ("codebook.npz", "codebook.json", "seed.obj"):
+        if (out / old).is_file() and old not in {p.name for p in carried}:
+            (out / old).unlink()
+    for path in carried:
+        atomic_write(out / path.name, read_regular(path, "codebook"), overwrite=True)
     atomic_write(out / "history.json", (json.dumps(history) + "\n").encode(), overwrite=True)
     atomic_write(out / "teemesh.json", (json.dumps(info, indent=1, sort_keys=True) + "\n").encode(),
                  overwrite=True)
@@ -329,8 +368,10 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
     -------
     dict
         The ``MODEL/teemesh.json`` object: ``format``, ``codebook``, ``k``,
-        ``tokenizer`` (digit|word|base), ``header``, ``max_length`` (context
-        length), ``max_sample_tokens``, ``bos_token_id``, ``eos_token_id``,
+        ``tokenizer`` (digit|word|base), ``codebook_file`` (``codebook.npz``
+        or ``.json`` in the model folder, or null), ``seed_file`` (``seed.obj``,
+        the programs' seed mesh, or null), ``header``, ``max_length``
+        (context length), ``max_sample_tokens``, ``bos_token_id``, ``eos_token_id``,
         ``pad_token_id``, ``base_model``, ``lora``, ``parameters``, ``steps``,
         ``train_loss`` (mean of the last 10 steps), ``val_loss`` (nats/token,
         null without a validation split), ``val_nats_per_word``,
@@ -361,15 +402,30 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
     if cfg.base_model is not None and meta["tokenizer"] != "base":
         raise LearnError(f"{cfg.prep} was prepared with the {meta['tokenizer']} tokenizer, not the base model's",
                          hint="run `teemesh prepare ... --base-model PATH` for fine-tuning")
+    need = context_length(meta)
+    if cfg.block_size is None:
+        cfg = dataclasses.replace(cfg, block_size=need)
     _check(cfg)
+    if cfg.block_size < need:
+        raise LearnError(f"--block-size {cfg.block_size} is shorter than {need} tokens: the longest sample of "
+                         f"{cfg.prep} ({meta['max_sample_tokens']} tokens) and the sampler's finishing reserve",
+                         hint=f"leave --block-size out (it then is {need}), or give at least {need}")
     out = _prepare_out(cfg)
     torch.set_num_threads(cfg.threads or len(os.sched_getaffinity(0)))
     train_data = load_split(cfg.prep, "train", meta)
     val_data = load_split(cfg.prep, "val", meta)
-    if train_data.size < 2:
-        raise LearnError(f"{cfg.prep}: the train split has {train_data.size} tokens", hint="prepare more programs")
-    length = min(cfg.block_size, int(train_data.size))
-    val = _val_windows(val_data, min(length, int(val_data.size)), cfg.eval_windows)
+    train_starts, val_starts = sample_starts(train_data, meta), sample_starts(val_data, meta)
+    if not train_starts.size:
+        raise LearnError(f"{cfg.prep}: the train split has no sample", hint="prepare more programs")
+    length = cfg.block_size
+    pad = meta["pad_token_id"] if meta["pad_token_id"] is not None else meta["eos_token_id"]
+    first = np.arange(min(cfg.eval_windows, val_starts.size))
+    val = [_rows(val_data, val_starts, first[i:i + cfg.batch_size], length, pad)
+           for i in range(0, first.size, cfg.batch_size)]
+    carried = [Path(cfg.prep) / meta[k] for k in ("codebook_file", "seed_file") if meta.get(k)]
+    for path in carried:
+        if not path.is_file() or path.parent != Path(cfg.prep):
+            raise LearnError(f"{path}: missing", hint="run `teemesh prepare` again")
     tok_dir = Path(cfg.prep) / "tokenizer"
     if not tok_dir.is_dir():
         raise LearnError(f"{tok_dir}: missing", hint="run `teemesh prepare` again")
@@ -420,9 +476,10 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         t0 = time.perf_counter()
         for group in optimizer.param_groups:
             group["lr"] = _lr(cfg, step)
-        x = torch.from_numpy(_windows(train_data, length, cfg.batch_size, cfg.seed, step,
-                                      accelerator.process_index)).to(device)
-        loss = model(input_ids=x, labels=x).loss
+        x, y = _rows(train_data, train_starts, _draw(train_starts.size, cfg.batch_size, cfg.seed, step,
+                                                     accelerator.process_index), length, pad)
+        x, y = torch.from_numpy(x).to(device), torch.from_numpy(y).to(device)
+        loss = model(input_ids=x, labels=y).loss
         accelerator.backward(loss)
         if cfg.grad_clip > 0:
             accelerator.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -430,12 +487,12 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         optimizer.zero_grad(set_to_none=True)
         value = float(loss.detach())
         seconds += time.perf_counter() - t0
-        tokens += x.numel() * accelerator.num_processes
+        tokens += int((y != -100).sum()) * accelerator.num_processes
         done = step + 1
         history["step"].append(done)
         history["train_loss"].append(value)
         if done % cfg.eval_interval == 0 or done == cfg.steps:
-            v = _evaluate(model, val, cfg.batch_size, device)
+            v = _evaluate(model, val, device)
             if v is not None:
                 history["val_step"].append(done)
                 history["val_loss"].append(v)
@@ -459,7 +516,8 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
     words = meta["splits"]["val"].get("words")
     info = {
         "format": MODEL_FORMAT, "codebook": meta["codebook"], "k": meta["k"], "tokenizer": meta["tokenizer"],
-        "header": meta["header"], "max_length": length, "max_sample_tokens": meta["max_sample_tokens"],
+        "codebook_file": meta.get("codebook_file"), "seed_file": meta.get("seed_file"), "header": meta["header"],
+        "max_length": length, "max_sample_tokens": meta["max_sample_tokens"],
         "bos_token_id": meta["bos_token_id"], "eos_token_id": meta["eos_token_id"],
         "pad_token_id": meta["pad_token_id"], "base_model": base, "lora": cfg.lora, "parameters": n_params,
         "steps": cfg.steps, "train_loss": float(np.mean(tail)) if tail else None, "val_loss": val_loss,
@@ -473,7 +531,7 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         final.generation_config.eos_token_id = meta["eos_token_id"]
         final.generation_config.pad_token_id = meta["pad_token_id"] if meta["pad_token_id"] is not None \
             else meta["eos_token_id"]
-        _save_final(final, tokenizer, out, info, history)
+        _save_final(final, tokenizer, out, info, history, carried)
         _plot_losses(history, out / "loss.png")
         if ckpt_path.exists():
             ckpt_path.unlink()
