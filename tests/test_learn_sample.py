@@ -10,6 +10,7 @@ torch = pytest.importorskip("torch")
 transformers = pytest.importorskip("transformers")
 
 from teemesh.cli import main  # noqa: E402
+from teemesh.geometry import geometric_check  # noqa: E402
 from teemesh.geometry.records import records_checksum, records_from_json  # noqa: E402
 from teemesh.learn import LearnError  # noqa: E402
 from teemesh.learn.complete import base_patch, complete  # noqa: E402
@@ -100,9 +101,10 @@ def test_sample_command(model_dir, tmp_path, capsys):
     assert len(list(out.glob("sample_*.tee"))) == 16
     assert len(list(out.glob("sample_*.obj"))) == got["built_feq"] and (out / "gallery.png").exists()
     for s in saved["samples"]:
+        assert (s["geometric_ok"] is None) == (s["mesh"] is None)
         if s["mesh"]:
             V, F = read_mesh(out / s["mesh"])
-            assert len(F) == s["faces"]
+            assert len(F) == s["faces"] and s["geometric_ok"] == geometric_check(V, F)["ok"]
     assert main(argv) == 2 and "exists" in capsys.readouterr().err          # no overwrite without --force
 
 

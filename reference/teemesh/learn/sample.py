@@ -46,6 +46,9 @@ class SampleResult:
         The built mesh when it was built and is FEQ.
     error : str or None
         The first problem (``line:col: error[TEE-Exxx]: message``), None when built.
+    geometric_ok : bool or None
+        :func:`teemesh.geometry.geometric_check`'s ``ok`` for the built mesh (no self-intersection,
+        folded or degenerate face, outward); None when not built.
     """
 
     text: str
@@ -54,16 +57,17 @@ class SampleResult:
     validated: bool
     mesh: object = None
     error: str | None = None
+    geometric_ok: bool | None = None
 
     @property
     def built_feq(self) -> bool:
         return self.mesh is not None
 
     def to_dict(self) -> dict:
-        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error"}``."""
+        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error", "geometric_ok"}``."""
         return {"tokens": self.tokens, "parsed": self.parsed, "validated": self.validated,
                 "built_feq": self.built_feq, "faces": int(self.mesh.n_faces) if self.mesh is not None else None,
-                "error": self.error}
+                "error": self.error, "geometric_ok": self.geometric_ok}
 
 
 @dataclass
@@ -212,6 +216,7 @@ def check_program(text: str, codebook, *, k: int, codebook_sha256: str | None = 
     -------
     SampleResult
     """
+    from ..geometry import geometric_check
     from ..mesh.feq import check_feq
     from ..tee import check
     from ..tee.execute import BuildError, build
@@ -236,7 +241,8 @@ def check_program(text: str, codebook, *, k: int, codebook_sha256: str | None = 
     if not report.feq:
         v = report.violation
         return SampleResult(text, tokens, True, True, None, f"error[TEE-E095]: the built mesh is not FEQ: {v.kind}")
-    return SampleResult(text, tokens, True, True, report.mesh, None)
+    ok = geometric_check(report.mesh.V, report.mesh.F)["ok"]
+    return SampleResult(text, tokens, True, True, report.mesh, None, ok)
 
 
 def _records(codebook, meta: dict):
