@@ -4,7 +4,8 @@
                    [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B] [--force]
     teemesh complete MESH.obj --faces 10,11,12 [--ref-vertex 7] --model M -o OUT.obj [--codebook CB]
                    [--seed S] [--attempts N] [--prefix TEXT] [--json] [--force]
-    teemesh evaluate DIR --data DATA [--split test] [--points N] [--seed S] [--gallery PNG] [--json] [--force]
+    teemesh evaluate DIR --data DATA [--split test] [--codebook CB [--programs DIR]] [--points N] [--seed S]
+                   [--gallery PNG] [--json] [--force]
 
 ``sample`` writes ``DIR/sample_XXX.tee`` for every sample (failures keep
 their text), ``DIR/sample_XXX.obj`` for those built into FEQ meshes,
@@ -12,8 +13,9 @@ their text), ``DIR/sample_XXX.obj`` for those built into FEQ meshes,
 ``DIR/gallery.png``. ``complete`` writes the edited mesh and, beside it,
 ``OUT.tee`` (the program, with ``%seed mesh``). ``evaluate`` compares the
 built samples of a ``sample`` folder with a dataset's held-out split
-(:mod:`teemesh.learn.evaluate`) and draws each sample beside its nearest
-training shape. Exit status: 0 done, 1 an input that fails (a mesh that is
+(:mod:`teemesh.learn.evaluate`), next to two ceilings (the training meshes,
+and with ``--codebook`` the held-out meshes rebuilt from their programs in
+``CB.programs/``), and draws each sample beside its nearest training shape. Exit status: 0 done, 1 an input that fails (a mesh that is
 not FEQ, no completion attempt that builds), 2 unreadable input or bad usage.
 torch and transformers are imported only when a command runs.
 """
@@ -73,11 +75,19 @@ def register(subparsers) -> None:
     c.set_defaults(func=_cmd_complete)
 
     e = subparsers.add_parser("evaluate", help="MMD, coverage, 1-NNA and novelty of sampled shapes",
-                              description="Compare the built samples of a `teemesh sample` folder with a dataset.")
+                              description="Compare the built samples of a `teemesh sample` folder with a dataset, "
+                                          "beside two ceilings: the training meshes, and (--codebook) the held-out "
+                                          "meshes rebuilt from their programs. --json adds \"ceiling\": {\"train\": "
+                                          "ROW, \"codebook\": ROW, \"codebook_failed\": N}, ROW = {\"n\", \"mmd\", "
+                                          "\"cov\", \"nna\", \"faces_wasserstein\"} or null.")
     e.add_argument("samples", metavar="DIR", help="folder written by `teemesh sample`")
     e.add_argument("--data", required=True, metavar="DATA", help="dataset folder with manifest.json")
     e.add_argument("--split", default="test", choices=("train", "val", "test"),
                    help="reference split (default test: held out)")
+    e.add_argument("--codebook", metavar="CB", help="the codebook (.npz or .json) whose programs folder rebuilds "
+                                                   "the reference split: the codebook ceiling row")
+    e.add_argument("--programs", metavar="DIR", help="the programs folder of --codebook (default: CB.programs "
+                                                    "beside CB)")
     e.add_argument("--points", type=positive, default=1024, help="surface samples per shape (default 1024)")
     e.add_argument("--seed", type=count, default=0)
     e.add_argument("--gallery", metavar="PNG", help="samples beside their nearest training shapes "
@@ -101,16 +111,21 @@ def _usage(message: str, hint: str | None = None) -> int:
 def _load(args):
     """``(model, tokenizer, meta, codebook or None)`` of the flags ``--model`` and ``--codebook``."""
     from ..learn.model import load_model
-    from ..tee.checker import InputError, load_codebook
 
     model, tokenizer, meta = load_model(args.model)
-    codebook = None
-    if args.codebook is not None:
-        try:
-            codebook = load_codebook(args.codebook)
-        except InputError as e:
-            raise TeemeshError(e.message, hint="pass the codebook the model was trained on") from None
+    codebook = None if args.codebook is None else _read_codebook(args.codebook, "pass the codebook the model "
+                                                                                "was trained on")
     return model, tokenizer, meta, codebook
+
+
+def _read_codebook(path, hint: str):
+    """:func:`teemesh.tee.checker.load_codebook`, its errors as :class:`TeemeshError` with ``hint``."""
+    from ..tee.checker import InputError, load_codebook
+
+    try:
+        return load_codebook(path)
+    except InputError as e:
+        raise TeemeshError(e.message, hint=hint) from None
 
 
 def _options(args) -> dict:
@@ -282,8 +297,25 @@ def _dataset(data: Path) -> list[dict]:
     return meshes
 
 
+def _print_rows(res: dict) -> None:
+    """The samples' metrics beside the ceiling rows, as a small table."""
+    rows = {"samples": {"n": res["samples"], "mmd": res["mmd"], "cov": res["cov"], "nna": res["nna"],
+                        "faces_wasserstein": res["faces"]["wasserstein"]}, **res["ceiling"]}
+    print(f"  {'':9}{'n':>5} {'MMD':>10} {'COV':>7} {'1-NNA':>7} {'faces W1':>9}")
+    for name in ("samples", "train", "codebook"):
+        r = rows[name]
+        if r is None:
+            print(f"  {name:9}{'-':>5}")
+            continue
+        w = "-" if r["faces_wasserstein"] is None else f"{r['faces_wasserstein']:.3g}"
+        nna = "-" if r["nna"] is None else f"{r['nna']:.3f}"
+        print(f"  {name:9}{r['n']:>5} {r['mmd']:>10.4g} {r['cov']:>7.3f} {nna:>7} {w:>9}")
+    if res["ceiling"]["codebook_failed"]:
+        print(f"  codebook: {res['ceiling']['codebook_failed']} {res['split']} programs did not build")
+
+
 def _cmd_evaluate(args) -> int:
-    from ..learn.evaluate import evaluate_sets
+    from ..learn.evaluate import ceiling_rows, evaluate_sets, rebuild_programs
 
     root, data = Path(args.samples), Path(args.data)
     gallery = Path(args.gallery) if args.gallery else root / "nearest.png"
@@ -291,6 +323,8 @@ def _cmd_evaluate(args) -> int:
         return _usage(f"{gallery} exists", hint="pass --force to overwrite it, or --gallery PNG")
     if args.points < 16:
         return _usage("--points must be at least 16")
+    if args.programs and not args.codebook:
+        return _usage("--programs needs --codebook", hint="give the codebook the programs are written for")
     from ..inputs import InputFileError, read_json
 
     try:
@@ -307,6 +341,13 @@ def _cmd_evaluate(args) -> int:
         reference = _read_meshes(data, [m["file"] for m in entries if m["split"] == args.split])
         train_entries = [m for m in entries if m["split"] == "train"]
         train = _read_meshes(data, [m["file"] for m in train_entries])
+        rebuilt = failures = None
+        if args.codebook:
+            from ..codebook.build import programs_dir
+
+            codebook = _read_codebook(args.codebook, "give a codebook written by `teemesh codebook build`")
+            rebuilt, failures = rebuild_programs(args.programs or programs_dir(args.codebook), codebook,
+                                                 args.split)
     except TeemeshError as e:
         return _error(e)
     if not samples:
@@ -318,6 +359,9 @@ def _cmd_evaluate(args) -> int:
     res["validity"] = {key: (summary[key] / n if n and summary.get(key) is not None else None)
                        for key in ("parsed", "validated", "built_feq")}
     res.update(split=args.split, constrained=summary.get("constrained"), gallery=None)
+    res["ceiling"] = ceiling_rows(train, reference, rebuilt, size=len(samples), n_points=args.points,
+                                  seed=args.seed)
+    res["ceiling"]["codebook_failed"] = None if failures is None else len(failures)
     near = res.pop("nearest_train")
     if near is not None:
         from ..render import grid, render_mesh, write_png
@@ -336,9 +380,10 @@ def _cmd_evaluate(args) -> int:
     else:
         nov = res["novelty"]
         print(f"{res['samples']} samples vs {res['reference']} {args.split} shapes: MMD {res['mmd']:.4g}, "
-              f"COV {res['cov']:.3f}, 1-NNA {res['nna']:.3f}"
+              f"COV {res['cov']:.3f}, 1-NNA " + ("-" if res["nna"] is None else f"{res['nna']:.3f}")
               + (f", novelty median {nov['median']:.4g}" if nov else "")
               + f"; faces median {res['faces']['samples']['median']:.0f} vs {res['faces']['reference']['median']:.0f}")
+        _print_rows(res)
         if res["gallery"]:
             print(f"gallery: {res['gallery']}")
     return 0

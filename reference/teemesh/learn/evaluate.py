@@ -19,6 +19,22 @@ their bounding-box centre and unit bounding-box diagonal:
 - validity rates and the face-count distributions (with their 1-D
   Wasserstein distance).
 
+The scores mean little alone, so :func:`ceiling_rows` gives the same metrics
+for two generators that cannot be beaten in their own way: the training meshes
+themselves (a perfect copy-the-training-set generator) and the held-out meshes
+rebuilt from their own programs through the codebook on the built-in pillow
+(:func:`rebuild_programs`: a generator that writes the test programs exactly;
+what is lost is the codebook's quantisation and the shape of the seed pillow
+that decomposition left, which sampled programs do not have either). 1-NNA is 0.5 at best only for
+sets of equal size, so the training row uses as many training shapes as
+there are samples.
+
+No render-based (FID-like) score is given: it needs image features from a
+network trained on many shapes. No pretrained weights can be downloaded here,
+and features from a network trained on the few dozen meshes of a dataset
+would describe that training run more than the shapes, so the score would not
+be comparable between datasets or with the paper's.
+
 All functions are plain NumPy/SciPy on ``(V, F)`` arrays and distance matrices.
 """
 
@@ -28,7 +44,8 @@ import numpy as np
 
 from ..geometry.distance import chamfer_matrix, sample_surface
 
-__all__ = ["normalise", "point_clouds", "mmd_coverage", "one_nna", "nearest", "face_stats", "evaluate_sets"]
+__all__ = ["normalise", "point_clouds", "mmd_coverage", "one_nna", "nearest", "face_stats", "evaluate_sets",
+           "ceiling_rows", "rebuild_programs"]
 
 
 def normalise(V: np.ndarray) -> np.ndarray:
@@ -115,6 +132,14 @@ def face_stats(sample_faces, reference_faces) -> dict:
     return {"samples": _summary(sample_faces), "reference": _summary(reference_faces), "wasserstein": w}
 
 
+def _metrics(S: list, R: list, D_rr: np.ndarray) -> tuple[float, float, float | None]:
+    """``(MMD, COV, 1-NNA)`` of sample clouds ``S`` against reference clouds ``R`` (``D_rr``: their
+    distances); 1-NNA is None for fewer than three shapes in all."""
+    D_sr = chamfer_matrix(S, R)
+    mmd, cov = mmd_coverage(D_sr)
+    return mmd, cov, one_nna(chamfer_matrix(S, S), D_rr, D_sr) if len(S) + len(R) >= 3 else None
+
+
 def evaluate_sets(samples, reference, train=None, *, n_points: int = 1024, seed: int = 0) -> dict:
     """Compare generated meshes with a held-out reference set (and a training set for novelty).
 
@@ -135,9 +160,7 @@ def evaluate_sets(samples, reference, train=None, *, n_points: int = 1024, seed:
     """
     S = point_clouds(samples, n_points, seed)
     R = point_clouds(reference, n_points, seed)
-    D_sr = chamfer_matrix(S, R)
-    mmd, cov = mmd_coverage(D_sr)
-    nna = one_nna(chamfer_matrix(S, S), chamfer_matrix(R, R), D_sr)
+    mmd, cov, nna = _metrics(S, R, chamfer_matrix(R, R))
     novelty = near = None
     if train:
         T = point_clouds(train, n_points, seed)
@@ -147,3 +170,93 @@ def evaluate_sets(samples, reference, train=None, *, n_points: int = 1024, seed:
     faces = face_stats([len(F) for _, F in samples], [len(F) for _, F in reference])
     return {"samples": len(S), "reference": len(R), "points": int(n_points), "mmd": mmd, "cov": cov, "nna": nna,
             "novelty": novelty, "nearest_train": near, "faces": faces}
+
+
+def ceiling_rows(train, reference, rebuilt=None, *, size: int | None = None, n_points: int = 1024,
+                 seed: int = 0) -> dict:
+    """The metrics of :func:`evaluate_sets` for the two ceilings of a generator.
+
+    Parameters
+    ----------
+    train, reference : list of (V (n, 3) float64, F (m, 4) int64)
+        The training meshes and the held-out split the samples are compared with.
+    rebuilt : list of (V, F), optional
+        The held-out meshes rebuilt through the codebook (:func:`rebuild_programs`).
+    size : int, optional
+        Training shapes in the ``train`` row (the number of samples, so that its 1-NNA compares
+        like with like), drawn without repetition with ``seed``; default and at most all of them.
+    n_points, seed : int
+        As in :func:`evaluate_sets`.
+
+    Returns
+    -------
+    dict
+        ``{"train": row, "codebook": row}``, each row ``{"n", "mmd", "cov", "nna",
+        "faces_wasserstein"}`` (``n``: the shapes compared with ``reference``; ``nna`` None with
+        fewer than three shapes in all), or None for a row with no shapes.
+    """
+    if not reference:
+        raise ValueError("the ceilings need at least one reference shape")
+    R = point_clouds(reference, n_points, seed)
+    D_rr = chamfer_matrix(R, R)
+    if size is not None and size < len(train):
+        pick = np.sort(np.random.default_rng(seed).choice(len(train), size=size, replace=False))
+        train = [train[i] for i in pick]
+
+    def row(meshes):
+        if not meshes:
+            return None
+        mmd, cov, nna = _metrics(point_clouds(meshes, n_points, seed), R, D_rr)
+        w = face_stats([len(F) for _, F in meshes], [len(F) for _, F in reference])["wasserstein"]
+        return {"n": len(meshes), "mmd": mmd, "cov": cov, "nna": nna, "faces_wasserstein": w}
+
+    return {"train": row(train), "codebook": row(rebuilt or [])}
+
+
+def rebuild_programs(programs_dir, codebook, split: str = "test") -> tuple[list, list[str]]:
+    """Build the default program of every ``split`` mesh of a ``CB.programs/`` folder.
+
+    Parameters
+    ----------
+    programs_dir : path-like
+        Written by ``teemesh codebook build`` (:func:`teemesh.learn.prepare.read_programs`).
+    codebook : LoadedCodebook
+        The codebook the programs were written for (:func:`teemesh.tee.checker.load_codebook`).
+    split : {"train", "val", "test"}
+
+    Returns
+    -------
+    meshes : list of (V (n, 3) float64, F (m, 4) int64)
+        The programs that build into FEQ meshes, on the built-in seed, in index order.
+    failures : list of str
+        ``"<name>: <first error>"`` for each program that does not.
+
+    Raises
+    ------
+    LearnError
+        An unreadable programs folder, one written for another codebook, or no ``split`` program.
+    """
+    from . import LearnError
+    from .prepare import read_programs
+    from .sample import check_program
+
+    index, programs = read_programs(programs_dir)
+    if index["codebook"] != "sha256:" + codebook.sha256:
+        raise LearnError(f"{programs_dir}: the programs are written for {index['codebook'][:19]}..., "
+                         f"the codebook is sha256:{codebook.sha256[:12]}...",
+                         hint="pass the codebook the programs folder was built with (--codebook, --programs)")
+    first = {}
+    for prog in programs:
+        if prog["split"] == split:
+            first.setdefault(prog["name"], prog)
+    if not first:
+        raise LearnError(f"{programs_dir}: no {split} program", hint="choose another --split")
+    meshes, failures = [], []
+    for name, prog in first.items():
+        res = check_program(f"{prog['header']}\n{prog['body']}\n", codebook.records, k=codebook.size,
+                            codebook_sha256=codebook.sha256)
+        if res.mesh is None:
+            failures.append(f"{name}: {res.error}")
+        else:
+            meshes.append((res.mesh.V, res.mesh.F))
+    return meshes, failures
