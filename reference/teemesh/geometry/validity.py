@@ -7,8 +7,8 @@ vertices from their centroid (a stand-in for the bounding-box diagonal that,
 unlike it, does not change under rotation; ``l`` is the diagonal for a cube),
 so its answer does not change under rigid motion or uniform scaling. Each quad ``(a, b, c, d)`` is split along its
 diagonal ``a-c`` into the triangles ``(a, b, c)`` and ``(a, c, d)``. Candidate
-pairs come from a sort-and-sweep over triangle bounding boxes (along the
-longest axis of the mesh), pairs of faces that share a vertex are dropped, and
+pairs come from a uniform grid over triangle bounding boxes, pairs of faces
+that share a vertex are dropped, and
 the rest get an exact test, all vectorised: two triangles in general position
 meet when an edge of one crosses the plane of the other inside it; coplanar
 pairs are tested in 2-D (meeting edges, or a vertex inside the other
@@ -66,10 +66,24 @@ def _det(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", a, np.cross(b, c))
 
 
-def triangle_pairs(X: np.ndarray, T: np.ndarray, block: np.ndarray | None = None) -> np.ndarray:
-    """Pairs ``(p, 2) int64`` (``i < j``) of triangles whose bounding boxes overlap.
+def _distinct(x: np.ndarray) -> np.ndarray:
+    """The distinct values of the ``int64`` array ``x``, ascending (a sort: faster than a hash here)."""
+    x = np.sort(x)
+    return x[np.r_[True, x[1:] != x[:-1]]] if len(x) else x
 
-    Sort-and-sweep along the longest axis of ``X``, then the other two axes filter.
+
+def _run_pairs(ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All ``(k, l)`` with ``k < l < ends[k]``, as two ``int64`` arrays (``ends`` non-decreasing runs)."""
+    count = np.maximum(ends - np.arange(len(ends)) - 1, 0)
+    first = np.repeat(np.arange(len(ends)), count)
+    return first, first + 1 + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+
+
+def triangle_pairs(X: np.ndarray, T: np.ndarray, block: np.ndarray | None = None) -> np.ndarray:
+    """Pairs ``(p, 2) int64`` (``i < j``, ascending) of triangles whose bounding boxes overlap.
+
+    A uniform grid of cells twice the median triangle size (coarser when big triangles would fill
+    too many cells): triangles sharing a cell are candidates, then their boxes are compared.
 
     Parameters
     ----------
@@ -80,18 +94,31 @@ def triangle_pairs(X: np.ndarray, T: np.ndarray, block: np.ndarray | None = None
     """
     P = X[T]
     lo, hi = P.min(axis=1), P.max(axis=1)
-    axis = int(np.argmax(X.max(axis=0) - X.min(axis=0)))
-    order = np.argsort(lo[:, axis], kind="stable")
-    lo_s, hi_s = lo[order], hi[order]
-    # box k overlaps, along the axis, every later box whose start is at most its end
-    end = np.searchsorted(lo_s[:, axis], hi_s[:, axis], side="right")
-    count = np.maximum(end - np.arange(len(order)) - 1, 0)
-    first = np.repeat(np.arange(len(order)), count)
-    offset = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    second = first + 1 + offset
-    keep = ((lo_s[first] <= hi_s[second]) & (lo_s[second] <= hi_s[first])).all(axis=1)
-    i, j = order[first[keep]], order[second[keep]]
-    pairs = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+    h = max(2.0 * float(np.median((hi - lo).max(axis=1))), float(np.abs(X).max()) * 1e-6, 1e-300)
+    while True:
+        a = np.floor((lo - lo.min(axis=0)) / h).astype(np.int64)
+        span = np.floor((hi - lo.min(axis=0)) / h).astype(np.int64) - a + 1
+        cells = span.prod(axis=1)
+        if cells.sum() <= 16 * len(T):
+            break
+        h *= 2.0
+    # every (triangle, cell) it overlaps, the cell as one integer key
+    tri = np.repeat(np.arange(len(T)), cells)
+    r = np.arange(cells.sum()) - np.repeat(np.cumsum(cells) - cells, cells)
+    sx, sy = span[tri, 0], span[tri, 1]
+    c = a[tri] + np.stack([r % sx, (r // sx) % sy, r // (sx * sy)], axis=1)
+    size = c.max(axis=0) + 1
+    key = (c[:, 0] * size[1] + c[:, 1]) * size[2] + c[:, 2]
+    order = np.lexsort((tri, key))
+    key, tri = key[order], tri[order]
+    ends = np.searchsorted(key, key, side="right")
+    first, second = _run_pairs(ends)
+    i, j = tri[first], tri[second]
+    pair = _distinct(np.minimum(i, j) * len(T) + np.maximum(i, j))
+    pairs = np.stack([pair // len(T), pair % len(T)], axis=1)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    keep = ((lo[pairs[:, 0]] <= hi[pairs[:, 1]]) & (lo[pairs[:, 1]] <= hi[pairs[:, 0]])).all(axis=1)
+    pairs = pairs[keep]
     if block is not None:
         pairs = pairs[block[pairs[:, 0]] != block[pairs[:, 1]]]
     return pairs
@@ -227,9 +254,9 @@ def geometric_check(V: np.ndarray, F: np.ndarray) -> dict:
     pairs = pairs[apart]
     hit = np.concatenate([triangles_intersect(X[T[p[:, 0]]], X[T[p[:, 1]]])
                           for p in np.split(pairs, np.arange(_CHUNK, len(pairs), _CHUNK))])
-    face_pairs = np.unique(owner[pairs[hit]], axis=0)
+    face_pairs = _distinct(owner[pairs[hit, 0]] * len(F) + owner[pairs[hit, 1]])
     intersecting = np.zeros(len(F), dtype=bool)
-    intersecting[face_pairs.ravel()] = True
+    intersecting[face_pairs // len(F)] = intersecting[face_pairs % len(F)] = True
     folded = _folded(X, F)
     degenerate = _areas(X, F) < AREA_TOL
     P = X[T]
