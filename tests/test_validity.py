@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from teemesh.datasets import generate_dataset
 from teemesh.errors import InvalidMeshError
 from teemesh.geometry import geometric_check
+from teemesh.geometry.validity import quad_triangles, triangle_pairs
 from teemesh.mesh import catmull_clark
 from teemesh.mesh.io import read_mesh
 from teemesh.mesh.shapes import cube, grid_box, grow
@@ -89,6 +90,23 @@ def test_count_equals_the_all_pairs_reference(seed, amplitude):
     res = geometric_check(V, mesh.F)
     assert res["self_intersections"] == brute_force_intersections(V, mesh.F)
     assert geometric_check(rigid(V, seed), mesh.F)["self_intersections"] == res["self_intersections"]
+
+
+@pytest.mark.parametrize("small", [1.0, 0.01])
+def test_broad_phase_finds_every_overlapping_box(small):
+    """The grid's candidate pairs are exactly the overlapping boxes, also with triangles of very different sizes."""
+    fine = catmull_clark(grow(3, 7).mesh, 2)
+    big = grid_box(1)
+    V = np.vstack([fine.V * small, big.V * 3 - 1]) + np.random.default_rng(0).normal(0, 1e-3, (len(fine.V) + 8, 3))
+    F = np.vstack([fine.F, big.F + len(fine.V)])
+    T = quad_triangles(F)
+    P = V[T]
+    lo, hi = P.min(axis=1), P.max(axis=1)
+    overlap = ((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None])).all(axis=2)
+    i, j = np.nonzero(np.triu(overlap, 1))
+    assert np.array_equal(triangle_pairs(V, T), np.stack([i, j], axis=1))
+    block = np.repeat(np.arange(len(F)), 2)
+    assert np.array_equal(triangle_pairs(V, T, block), np.stack([i, j], axis=1)[block[i] != block[j]])
 
 
 def test_the_reference_sees_intersections():
