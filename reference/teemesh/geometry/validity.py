@@ -1,20 +1,20 @@
 """Geometric validity of a closed quad mesh: self-intersections, folded faces,
 degenerate faces and orientation (issue 13: a generated shape must be a solid).
 
-:func:`geometric_check` works on the mesh moved to its bounding-box centre and
-divided by its *scale* ``l``: twice the root-mean-square distance of the
-vertices from their centroid (a stand-in for the bounding-box diagonal that,
-unlike it, does not change under rotation; ``l`` is the diagonal for a cube),
-so its answer does not change under rigid motion or uniform scaling. Each quad ``(a, b, c, d)`` is split along its
-diagonal ``a-c`` into the triangles ``(a, b, c)`` and ``(a, c, d)``. Candidate
-pairs come from a uniform grid over triangle bounding boxes, pairs of faces
-that share a vertex are dropped, and
-the rest get an exact test, all vectorised: two triangles in general position
-meet when an edge of one crosses the plane of the other inside it; coplanar
-pairs are tested in 2-D (meeting edges, or a vertex inside the other
-triangle). Faces that share no vertex must be disjoint, so touching counts as
-an intersection; decisions use the distance tolerance :data:`EPS` on the
-normalised mesh.
+:func:`geometric_check` works on the mesh moved to its vertex centroid and
+divided by its *scale*: twice the root-mean-square distance of the vertices
+from the centroid (a stand-in for the bounding-box diagonal that, unlike it,
+does not change under rotation; for a cube it is the diagonal). So the answer
+does not change under rigid motion or uniform scaling.
+
+Each quad ``(a, b, c, d)`` is split along its diagonal ``a-c`` into the
+triangles ``(a, b, c)`` and ``(a, c, d)``. Candidate pairs come from a uniform
+grid over the triangles' bounding boxes; pairs of faces that share a vertex are
+dropped, and the rest get an exact test, all vectorised: two triangles in
+general position meet when an edge of one crosses the plane of the other inside
+it; coplanar pairs are tested in 2-D (meeting edges, or a vertex inside the
+other triangle). Faces that share no vertex must be disjoint, so touching
+counts as an intersection, up to the distance :data:`EPS` on the normalised mesh.
 """
 
 from __future__ import annotations
@@ -207,8 +207,11 @@ def _folded(X: np.ndarray, F: np.ndarray) -> np.ndarray:
 def _areas(X: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Quad areas ``(m,)``: the mean over both diagonal splits of the two triangles' areas."""
     a, b, c, d = (X[F[:, i]] for i in range(4))
-    norm = lambda u, v, w: np.linalg.norm(np.cross(v - u, w - u), axis=1)
-    return (norm(a, b, c) + norm(a, c, d) + norm(a, b, d) + norm(b, c, d)) / 4.0
+
+    def twice_area(u, v, w):
+        return np.linalg.norm(np.cross(v - u, w - u), axis=1)
+
+    return (twice_area(a, b, c) + twice_area(a, c, d) + twice_area(a, b, d) + twice_area(b, c, d)) / 4.0
 
 
 def _listed(mask: np.ndarray) -> list[int]:
