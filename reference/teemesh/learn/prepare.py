@@ -36,7 +36,7 @@ from ..progress import progress
 from . import LearnError, check_keys
 from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
 
-__all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "load_split", "load_prepared"]
+__all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "programs_seed", "load_split", "load_prepared"]
 
 FORMAT = "teemesh.prepare/1"
 #: Splits written to token files (``test`` is held out).
@@ -147,11 +147,22 @@ def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] 
     return data, ".npz" if data.startswith(b"PK") else ".json"
 
 
-def _seed_bytes(programs_dir, index: dict, header: str) -> bytes | None:
-    """The family seed file the programs start on (``%seed mesh``), checked against its checksum; else None."""
+def programs_seed(programs_dir, index: dict, header: str):
+    """The family seed the programs start on (``%seed mesh``, ``index["seed_mesh"]``), or None for a built-in seed.
+
+    Returns
+    -------
+    (bytes, teemesh.tee.execute.Seed) or None
+        The seed file's bytes, and the mesh with start face 0 and reference vertex 0.
+
+    Raises
+    ------
+    LearnError
+        No ``seed_mesh`` entry, an unreadable file, or a mesh whose checksum is not the header's.
+    """
     from ..mesh.halfedge import QuadMesh
     from ..mesh.io import MeshIOError, read_mesh
-    from ..tee.execute import mesh_checksum
+    from ..tee.execute import Seed, mesh_checksum
 
     line = next((ln.split() for ln in header.splitlines() if ln.startswith("%seed")), [])
     if len(line) < 3 or line[1] != "mesh":
@@ -168,9 +179,10 @@ def _seed_bytes(programs_dir, index: dict, header: str) -> bytes | None:
     except (InputFileError, MeshIOError) as e:
         raise LearnError(f"{programs_dir}: the seed mesh {entry['file']!r} is unreadable: "
                          f"{getattr(e, 'detail', None) or e}", hint=hint) from None
-    if mesh_checksum(QuadMesh(V, F)) != line[2]:
+    mesh = QuadMesh(V, F)
+    if mesh_checksum(mesh) != line[2]:
         raise LearnError(f"{path}: not the mesh of the programs' %seed {line[2][:19]}...", hint=hint)
-    return data
+    return data, Seed(mesh, (0,), 0)
 
 
 def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, codebook=None,
@@ -231,7 +243,8 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
                          hint="one programs folder must share one codebook and one seed")
     book = _codebook_bytes(programs_dir, codebook, index["codebook"])
     header = headers.pop()
-    seed_data = _seed_bytes(programs_dir, index, header)
+    seed = programs_seed(programs_dir, index, header)
+    seed_data = None if seed is None else seed[0]
     tok, kind = _tokenizer_for(tokenizer, base_model, index["k"], programs)
     vocab_size = len(tok)
     dtype = np.uint16 if vocab_size <= 65536 else np.uint32

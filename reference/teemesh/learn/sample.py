@@ -46,6 +46,9 @@ class SampleResult:
         The built mesh when it was built and is FEQ.
     error : str or None
         The first problem (``line:col: error[TEE-Exxx]: message``), None when built.
+    geometric_ok : bool or None
+        :func:`teemesh.geometry.geometric_check`'s ``ok`` for the built mesh (no self-intersection,
+        folded or degenerate face, outward); None when not built.
     attempts : int
         Draws it took (:func:`sample_programs` with ``retries``).
     """
@@ -56,6 +59,7 @@ class SampleResult:
     validated: bool
     mesh: object = None
     error: str | None = None
+    geometric_ok: bool | None = None
     attempts: int = 1
 
     @property
@@ -65,13 +69,13 @@ class SampleResult:
     @property
     def valid(self) -> bool:
         """Built into an FEQ mesh that is geometrically valid."""
-        return self.built_feq and getattr(self, "geometric_ok", True) is not False
+        return self.built_feq and bool(self.geometric_ok)
 
     def to_dict(self) -> dict:
-        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error", "attempts"}``."""
+        """``{"tokens", "parsed", "validated", "built_feq", "faces", "error", "geometric_ok", "attempts"}``."""
         return {"tokens": self.tokens, "parsed": self.parsed, "validated": self.validated,
                 "built_feq": self.built_feq, "faces": int(self.mesh.n_faces) if self.mesh is not None else None,
-                "error": self.error, "attempts": self.attempts}
+                "error": self.error, "geometric_ok": self.geometric_ok, "attempts": self.attempts}
 
 
 @dataclass
@@ -227,6 +231,7 @@ def check_program(text: str, codebook, *, k: int, codebook_sha256: str | None = 
     -------
     SampleResult
     """
+    from ..geometry import geometric_check
     from ..mesh.feq import check_feq
     from ..tee import check
     from ..tee.execute import BuildError, build
@@ -251,7 +256,8 @@ def check_program(text: str, codebook, *, k: int, codebook_sha256: str | None = 
     if not report.feq:
         v = report.violation
         return SampleResult(text, tokens, True, True, None, f"error[TEE-E095]: the built mesh is not FEQ: {v.kind}")
-    return SampleResult(text, tokens, True, True, report.mesh, None)
+    ok = geometric_check(report.mesh.V, report.mesh.F)["ok"]
+    return SampleResult(text, tokens, True, True, report.mesh, None, ok)
 
 
 def check_codebook(codebook, meta: dict):
