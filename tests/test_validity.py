@@ -166,23 +166,8 @@ def test_bad_arrays_are_clear_errors():
             geometric_check(bad_V, bad_F)
 
 
-#: Faces of the 214-face hand at the thumb's base (palm side and thumb knuckle), where all its faults lie.
-THUMB_BASE = {2, 5, 13, 14, 173, 174, 177, 178, 179, 183}
-
-
-def test_hands_faults_are_confined_to_the_thumb_base(tmp_path):
-    manifest = generate_dataset("hands", 12, 0, tmp_path)
-    for entry in manifest["meshes"]:
-        V, F = read_mesh(tmp_path / entry["file"])
-        res = geometric_check(V, F)
-        assert res["degenerate"] == 0 and not res["inside_out"]
-        assert set(res["intersecting_faces"]) | set(res["inverted_faces"]) <= THUMB_BASE, entry["name"]
-
-
-@pytest.mark.xfail(strict=True, reason="the hands family folds the thumb's base wall (face 177) and often "
-                                       "pushes the thumb knuckle into the palm; fix the generator, then drop this")
-def test_every_training_hand_is_ok(tmp_path):
-    manifest = generate_dataset("hands", 12, 0, tmp_path)
-    bad = [e["name"] for e in manifest["meshes"] if e["split"] == "train"
-           and not geometric_check(*read_mesh(tmp_path / e["file"]))["ok"]]
+def test_every_hand_is_ok(tmp_path):
+    """The check lets the real data through: all 60 hands of the shipped model's dataset (every split)."""
+    manifest = generate_dataset("hands", 60, 0, tmp_path)
+    bad = [e["name"] for e in manifest["meshes"] if not geometric_check(*read_mesh(tmp_path / e["file"]))["ok"]]
     assert bad == []

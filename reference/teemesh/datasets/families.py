@@ -46,6 +46,8 @@ FINGER_PROPORTIONS = (0.92, 1.0, 0.95, 0.76)
 PHALANX_SHARES = (0.45, 0.32, 0.23)
 #: Share of a digit's curl per joint.
 JOINT_SHARES = (0.4, 0.35, 0.25)
+#: Length of the thumb's knuckle (the fingers' is 0.12).
+THUMB_KNUCKLE = 0.3
 
 
 def sample_hand(rng: np.random.Generator) -> dict:
@@ -98,11 +100,18 @@ def hand(p: dict) -> QuadMesh:
                              first=rotation((0.0, 1.0, 0.0), spread))
         mesh = grow_chain(mesh, block.cells(2, 1, k, slice(0, 2)), up, bones).mesh
     side = np.array([-1.0, 0.0, 0.0])
-    R = turn(side, _FRONT, p["thumb_opposition"]) @ turn(side, up, p["thumb_abduction"])
+    # the thumb turns half at its knuckle and half at its proximal phalanx, and its knuckle is
+    # long enough (THUMB_KNUCKLE) that the turned cap clears the palm: a short knuckle turned
+    # by the whole angle folded its wall and pushed the thumb into the palm
+    half = {k: 0.5 * p[k] for k in ("thumb_opposition", "thumb_abduction")}
+    R = turn(side, _FRONT, half["thumb_opposition"]) @ turn(side, up, half["thumb_abduction"])
     bones = _digit_bones(side, p["thumb_length"], p["thumb_bend"], p["finger_width"], first=R)
+    d = R @ side
+    length, R1, scale = bones[1]
+    bones[1] = (length, R1 @ turn(d, _FRONT, half["thumb_opposition"]) @ turn(d, up, half["thumb_abduction"]), scale)
     # the thumb's base is a palm row tall: shrink its z extent to about the finger width
     squeeze = np.diag([1.0, 1.0, min(1.0, 3.0 * W / (4.0 * L))])
-    bones[0] = (bones[0][0], bones[0][1], p["finger_width"] * squeeze)
+    bones[0] = (THUMB_KNUCKLE, bones[0][1], p["finger_width"] * squeeze)
     mesh = grow_chain(mesh, block.cells(0, 0, slice(0, 2), 1), side, bones).mesh
     wrist = block.cells(2, 0, slice(None), slice(None))
     return grow_chain(mesh, wrist, -up, [(p["wrist_length"], np.eye(3), np.diag([0.8, 0.85, 1.0]))]).mesh
