@@ -1,38 +1,53 @@
-"""Training and sampling throughput of the default TEE model on this machine, constrained vs not.
+"""Generation: sample quality against training time, and training and sampling throughput.
 
-The model is the default of ``teemesh train`` (:class:`teemesh.learn.train.TrainConfig`: a small
-Llama from ``LlamaConfig``) with the default digit-split tokenizer, randomly initialised (speed
-does not depend on the weights; an untrained model is the constraint's worst case, its selection
-loops being long random polygons), or a trained model folder given with ``--model``. Measured:
+**Quality** (the shipped model's recipe, docs/make_default_model.py): 60 hands (3 topological orders
+each, K = 96, whole-word tokens) are prepared once into ``--work``; then for each training budget
+(5, 10 and 30 minutes; ``--quick``: 16 hands, 1 order, K = 8, budgets of 1, 2 and 3 minutes) a
+3-step calibration gives the seconds per step, ``teemesh train`` runs ``budget / seconds_per_step``
+steps of the default model, 32 constrained samples (8 with ``--quick``) are drawn with the default
+settings and built, and 1-NNA, COV and the face-count distance (1-D Wasserstein) against the test
+split are measured, beside the ceiling rows (the training meshes, and the test meshes rebuilt through
+the codebook). The curve is written to ``--work``/generate_quality.png.
+
+**Throughput** of the default small Llama at the shipped model's size (whole-word vocabulary of a
+K = 96 codebook), randomly initialised (speed does not depend on the weights; an untrained model is
+the constraint's worst case, its selection loops being long random polygons), or of a trained model
+folder given with ``--model``:
 
 - training tokens/s: AdamW steps (forward, backward, update) on ``batch x block`` windows;
-- sampling tokens/s: ``model.generate`` with temperature 1 and top-k 50, unconstrained (no EOS,
-  so every step is a token) and through :class:`teemesh.learn.constrain.TeeConstraint`, at batch
-  sizes 1 and 16 (the fastest of 2 or 3 identical runs: the machine may be shared); the
-  constraint's share is the time spent in it over the time of ``generate``;
+- sampling tokens/s: ``model.generate`` with temperature 1 and top-k 50, unconstrained (no EOS, so
+  every step is a token) and through :class:`teemesh.learn.constrain.TeeConstraint`, at batch sizes 1
+  and 16 (the fastest of 2 or 3 identical runs: the machine may be shared); the constraint's share is
+  the time spent in it over the time of ``generate``;
 - the share of constrained samples that parse and validate (must be 1).
 
-Usage: ``python benchmarks/bench_generate.py [--quick] [--model MODEL] [--threads N]``. The last line is
-``RESULT train_tok_s=... sample_tok_s=... constrained_tok_s=... overhead=...`` (overhead: the
-constraint's share of sampling time at batch 16, the largest).
+Usage: ``python benchmarks/bench_generate.py [--quick] [--work DIR] [--model MODEL] [--threads N]
+[--no-quality]``. The last line is ``RESULT train_tok_s=... sample_tok_s=... constrained_tok_s=...
+overhead=... overhead_b1=... valid=... params=...`` followed, unless ``--no-quality``, by
+``nna_<m>m=... cov_<m>m=... faces_w_<m>m=... built_<m>m=... geo_ok_<m>m=...`` for each budget of
+``m`` minutes and ``ceiling_train_nna=... ceiling_codebook_nna=...``.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import json
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 from transformers import LlamaConfig, LlamaForCausalLM, LogitsProcessorList
 
 from teemesh.learn.constrain import TeeConstraint, TokenPieces, _closing_clear, appendable_ids
-from teemesh.learn.tokenizer import make_tokenizer
+from teemesh.learn.tokenizer import make_tokenizer, word_vocabulary
 from teemesh.learn.train import TrainConfig
 from teemesh.tee import check
 
-K = 64          # codebook size of the random model (only bounds E<k>)
+K = 96          # codebook size of the random model (the shipped model's)
+BLOCK = 448     # the shipped model's context
 
 
 def make_model(tok) -> LlamaForCausalLM:
@@ -41,7 +56,7 @@ def make_model(tok) -> LlamaForCausalLM:
     return LlamaForCausalLM(LlamaConfig(
         vocab_size=len(tok), hidden_size=cfg.hidden_size, intermediate_size=cfg.intermediate_size,
         num_hidden_layers=cfg.layers, num_attention_heads=cfg.heads, num_key_value_heads=cfg.heads,
-        max_position_embeddings=cfg.block_size, bos_token_id=tok.bos_token_id, eos_token_id=tok.eos_token_id,
+        max_position_embeddings=BLOCK, bos_token_id=tok.bos_token_id, eos_token_id=tok.eos_token_id,
         pad_token_id=tok.pad_token_id, tie_word_embeddings=True))
 
 
@@ -96,11 +111,97 @@ def sample_throughput(model, tok, pieces, batch: int, max_new: int, constrained:
             "constraint_s": proc.seconds if proc else 0.0, "valid": valid, "n": len(rows)}
 
 
+def recipe_data(work: Path, quick: bool) -> Path:
+    """Dataset, decomposition, codebook and token files of the recipe in ``work`` (kept when there)."""
+    from teemesh.codebook import build_codebook, decompose_dataset
+    from teemesh.datasets import generate_dataset
+    from teemesh.learn.prepare import prepare
+
+    if (work / "prep" / "meta.json").exists():
+        return work
+    work.mkdir(parents=True, exist_ok=True)
+    generate_dataset("hands", 16 if quick else 60, 0, work / "data", force=True)
+    decompose_dataset(work / "data", workers=2, orders=1 if quick else 3, seed=0)
+    cb = build_codebook(work / "data", 8 if quick else 96, work / "codebook.npz", seed=0, force=True)
+    prepare(cb.programs, work / "prep", tokenizer="word", force=True)
+    return work
+
+
+def quality(work: Path, quick: bool) -> str:
+    """Train for each budget, sample, build and evaluate; the RESULT fields."""
+    from teemesh.learn.evaluate import ceiling_rows, evaluate_sets, rebuild_programs
+    from teemesh.learn.model import load_model, model_codebook, model_seed
+    from teemesh.learn.sample import sample_programs
+    from teemesh.learn.train import train
+    from teemesh.mesh.io import read_mesh
+
+    recipe_data(work, quick)
+    budgets, n = ((1, 2, 3), 8) if quick else ((5, 10, 30), 32)
+    manifest = json.loads((work / "data" / "manifest.json").read_text())
+    split = {s: [read_mesh(work / "data" / m["file"]) for m in manifest["meshes"] if m["split"] == s]
+             for s in ("train", "test")}
+    probe = train(TrainConfig(prep=str(work / "prep"), out=str(work / "probe"), steps=3, batch_size=8, warmup=1,
+                              checkpoint_interval=0, quiet=True, force=True))
+    per_step = probe["seconds"] / 3
+    rows, fields = [], []
+    for minutes in budgets:
+        steps = max(10, int(minutes * 60 / per_step))
+        out = work / f"model_{minutes}m"
+        info = train(TrainConfig(prep=str(work / "prep"), out=str(out), steps=steps, batch_size=8,
+                                 warmup=max(1, steps // 20), eval_interval=max(1, steps // 4),
+                                 checkpoint_interval=0, quiet=True, force=True))
+        model, tok, meta = load_model(out)
+        res = sample_programs(model, tok, meta, model_codebook(out, meta), n, seed=0, start=model_seed(out, meta))
+        built = [(r.mesh.V, r.mesh.F) for r in res if r.mesh is not None]
+        ev = evaluate_sets(built, split["test"], n_points=512) if built else None
+        row = {"minutes": minutes, "steps": steps, "seconds": info["seconds"], "val_loss": info["val_loss"],
+               "built": len(built) / n, "geo_ok": sum(bool(r.geometric_ok) for r in res) / n,
+               "nna": ev and ev["nna"], "cov": ev and ev["cov"], "faces_w": ev and ev["faces"]["wasserstein"]}
+        rows.append(row)
+        print(f"{minutes} min ({steps} steps, {info['seconds']:.0f} s): val loss {info['val_loss']:.3f}, "
+              f"built {row['built']:.2f}, geometric ok {row['geo_ok']:.2f}, 1-NNA {row['nna']}, COV {row['cov']}, "
+              f"faces W1 {row['faces_w']}")
+        fields += [f"nna_{minutes}m={row['nna']}", f"cov_{minutes}m={row['cov']}",
+                   f"faces_w_{minutes}m={row['faces_w']}", f"built_{minutes}m={row['built']:.2f}",
+                   f"geo_ok_{minutes}m={row['geo_ok']:.2f}"]
+    from teemesh.tee.checker import load_codebook
+
+    rebuilt, _ = rebuild_programs(work / "codebook.programs", load_codebook(work / "codebook.npz"), "test")
+    ceiling = ceiling_rows(split["train"], split["test"], rebuilt, size=n, n_points=512)
+    fields += [f"ceiling_train_nna={ceiling['train']['nna']}", f"ceiling_codebook_nna={ceiling['codebook']['nna']}"]
+    _plot(rows, ceiling, work / "generate_quality.png")
+    (work / "generate_quality.json").write_text(json.dumps({"rows": rows, "ceiling": ceiling}, indent=1) + "\n")
+    return " ".join(fields)
+
+
+def _plot(rows: list, ceiling: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = [r["minutes"] for r in rows]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+    for key, style in (("nna", "o-"), ("cov", "s-")):
+        ax[0].plot(m, [r[key] for r in rows], style, label=key.upper() if key == "cov" else "1-NNA")
+    ax[0].axhline(ceiling["train"]["nna"], color="gray", ls="--", lw=1, label="1-NNA, training meshes")
+    ax[0].axhline(0.5, color="k", lw=0.5)
+    ax[0].set(xlabel="training minutes", ylim=(0, 1.02))
+    ax[0].legend(fontsize=7)
+    ax[1].plot(m, [r["faces_w"] for r in rows], "o-")
+    ax[1].set(xlabel="training minutes", ylabel="face-count distance (W1)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps and tokens")
     ap.add_argument("--model", metavar="MODEL", help="a trained model folder (`teemesh train`) to sample from")
     ap.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    ap.add_argument("--work", metavar="DIR", help="folder for the data and models (reused when it has them)")
+    ap.add_argument("--no-quality", action="store_true", help="throughput only")
     args = ap.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -111,13 +212,13 @@ def main(argv=None) -> None:
         k = int(meta["k"])
     else:
         k = K
-        tok = make_tokenizer("digit")
+        tok = make_tokenizer("word", words=word_vocabulary(K, 64))
         model = make_model(tok)
     pieces = TokenPieces.from_tokenizer(tok)
     n_params = sum(p.numel() for p in model.parameters())
-    cfg = TrainConfig()
+    cfg = TrainConfig(batch_size=8)
     steps = 3 if args.quick else 10
-    block = min(cfg.block_size, model.config.max_position_embeddings)
+    block = model.config.max_position_embeddings
     train = train_throughput(copy.deepcopy(model), len(tok), cfg.batch_size, block, steps)
     print(f"model: {args.model or 'random'}, Llama {n_params / 1e6:.2f}M parameters, {len(tok)} tokens, "
           f"torch threads {torch.get_num_threads()}")
@@ -139,8 +240,12 @@ def main(argv=None) -> None:
               f"{100 * share:.1f}% of sampling time; {con['valid']}/{con['n']} constrained samples valid")
     free, con, share = results[16]
     valid = sum(r[1]["valid"] for r in results.values()) / sum(r[1]["n"] for r in results.values())
-    print(f"RESULT train_tok_s={train:.0f} sample_tok_s={free['tok_s']:.0f} constrained_tok_s={con['tok_s']:.0f} "
-          f"overhead={share:.3f} overhead_b1={results[1][2]:.3f} valid={valid:.3f} params={n_params}")
+    result = (f"RESULT train_tok_s={train:.0f} sample_tok_s={free['tok_s']:.0f} constrained_tok_s={con['tok_s']:.0f} "
+              f"overhead={share:.3f} overhead_b1={results[1][2]:.3f} valid={valid:.3f} params={n_params}")
+    if not args.no_quality:
+        work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix="bench-generate-"))
+        result += " " + quality(work, args.quick)
+    print(result)
 
 
 if __name__ == "__main__":

@@ -95,3 +95,41 @@ def test_quick_demo_writes_pictures_programs_and_meshes(quick_demo):
     assert len(list((out / "samples").glob("*.obj"))) == sum(
         round(report["sampling"][m]["built_rate"] * report["sampling"][m]["samples"])
         for m in ("constrained", "unconstrained"))
+
+
+def test_the_constraint_allows_every_training_program_of_the_demo(quick_demo):
+    """Replayed token by token with the model's own budget and the default (SPEC) limits, no training or
+    validation sample of the demo meets a forbidden token: the sampler can write every one of them."""
+    from teemesh.learn.constrain import TeeConstraint, TokenPieces, first_forbidden
+    from teemesh.learn.model import load_model
+    from teemesh.learn.prepare import load_prepared, load_split
+    from teemesh.learn.train import sample_starts
+
+    out, proc = quick_demo
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    _, tokenizer, meta = load_model(out / "model")
+    prep = load_prepared(out / "prep")
+    pieces = TokenPieces.from_tokenizer(tokenizer, [meta["eos_token_id"]])
+    replayed = 0
+    for split in ("train", "val"):
+        data = load_split(out / "prep", split, prep)
+        starts = sample_starts(data, prep)
+        for s, e in zip(starts, [*starts[1:], data.size]):
+            c = TeeConstraint(pieces, meta["k"], max_new_tokens=meta["max_length"] - 1)
+            assert first_forbidden(c, data[s + 1:e].tolist()) is None
+            replayed += 1
+    assert replayed == sum(prep["splits"][s]["samples"] for s in ("train", "val")) > 0
+
+
+def test_quick_demo_reports_the_ceilings_beside_the_samples(quick_demo):
+    out, proc = quick_demo
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ev = json.loads((out / "report.json").read_text())["evaluation"]
+    if ev.get("skipped"):
+        pytest.skip(ev["skipped"])
+    assert ev["ceiling"]["train"]["n"] == min(ev["samples"], json.loads(
+        (out / "report.json").read_text())["dataset"]["splits"]["train"])
+    assert ev["ceiling"]["codebook"] is not None and ev["ceiling"]["codebook_failed"] == 0
+    assert 0 <= ev["copies"] <= ev["samples"]
+    assert "test meshes through the codebook" in (out / "report.md").read_text()
+    assert (out / "nearest.png").exists()

@@ -103,6 +103,7 @@ class _Run:
     report: dict = field(default_factory=dict)
     samples: list = field(default_factory=list)        # (name, QuadMesh, text) of built constrained samples
     completion: tuple | None = None                    # (existing mesh, completed mesh)
+    nearest: list | None = None                        # index of each built sample's nearest training mesh
 
     @property
     def data(self) -> Path:
@@ -292,16 +293,27 @@ def _split_meshes(run: _Run, split: str):
 
 def _stage_evaluate(run: _Run) -> None:
     evaluate = _need("learn.evaluate", "evaluate")
-    evaluate_sets = _attr(evaluate, "evaluate_sets", "evaluate")
+    from .learn.prepare import read_programs
+    from .learn.tokenizer import body_text
+    from .tee.checker import load_codebook
+
     generated = [(m.V, m.F) for _, m, _ in run.samples]
     if not generated:                                # reported, not hidden: the metrics need shapes
         run.report["evaluation"] = {"samples": 0, "skipped": "no constrained sample built into a mesh"}
         return
-    reference = _split_meshes(run, "test")
-    result = evaluate_sets(generated, reference, _split_meshes(run, "train"), n_points=run.cfg.eval_points,
-                           seed=run.cfg.seed)
-    run.report["evaluation"] = {k: result[k] for k in ("samples", "reference", "points", "mmd", "cov", "nna",
-                                                        "novelty", "faces")}
+    c = run.cfg
+    reference, train = _split_meshes(run, "test"), _split_meshes(run, "train")
+    result = evaluate.evaluate_sets(generated, reference, train, n_points=c.eval_points, seed=c.seed)
+    rebuilt, failures = evaluate.rebuild_programs(run.out / "codebook.programs",
+                                                  load_codebook(run.out / "codebook.npz"), "test")
+    ceiling = evaluate.ceiling_rows(train, reference, rebuilt, size=len(generated), n_points=c.eval_points,
+                                    seed=c.seed)
+    known = {p["body"] for p in read_programs(run.out / "codebook.programs")[1] if p["split"] in ("train", "val")}
+    copies = sum(body_text(text) in known for _, _, text in run.samples)
+    run.report["evaluation"] = {**{k: result[k] for k in ("samples", "reference", "points", "mmd", "cov", "nna",
+                                                           "novelty", "faces")},
+                                "ceiling": {**ceiling, "codebook_failed": len(failures)}, "copies": copies}
+    run.nearest = result["nearest_train"]
 
 
 def _stage_complete(run: _Run) -> None:
@@ -374,9 +386,18 @@ def _pictures(run: _Run) -> list[str]:
     samples = run.samples
     if samples:
         write_png(run.out / "samples.png",
-                  grid([render_mesh(m.V, m.F, size=(180, 180)) for _, m, _ in samples[:12]], 4,
-                       [f"{name} ({m.n_faces} faces)" for name, m, _ in samples[:12]]))
+                  grid([render_mesh(m.V, m.F, size=(180, 180)) for _, m, _ in samples[:16]], 4,
+                       [f"{name} ({m.n_faces} faces)" for name, m, _ in samples[:16]]))
         written.append("samples.png")
+    if samples and run.nearest is not None:
+        train = [m for m in manifest["meshes"] if m["split"] == "train"]
+        images, labels = [], []
+        for (name, m, _), j in list(zip(samples, run.nearest))[:8]:
+            images += [render_mesh(m.V, m.F, size=(180, 180)),
+                       render_mesh(*read_mesh(run.data / train[j]["file"]), size=(180, 180))]
+            labels += [name, f"nearest: {train[j]['name']}"]
+        write_png(run.out / "nearest.png", grid(images, 4, labels))
+        written.append("nearest.png")
     completion = run.completion
     if completion is not None:
         before, after = completion
@@ -455,12 +476,23 @@ def _md_sampling(sm: dict) -> list:
 def _md_evaluation(e: dict) -> list:
     if e.get("skipped"):
         return ["## Generation quality", "", f"Not measured: {e['skipped']}.", ""]
+    ceiling = e.get("ceiling") or {}
+    rows = [["samples", e["samples"], e["mmd"], e["cov"], e["nna"], (e.get("faces") or {}).get("wasserstein")]]
+    for name, what in (("train", "training meshes (ceiling)"), ("codebook", "test meshes through the codebook")):
+        r = ceiling.get(name)
+        if r:
+            rows.append([what, r["n"], r["mmd"], r["cov"], r["nna"], r["faces_wasserstein"]])
+    faces = e.get("faces") or {}
+    median = [_fmt((faces.get(k) or {}).get("median")) for k in ("samples", "reference")]
     return ["## Generation quality", "",
             f"{e['samples']} built constrained samples against {e['reference']} test meshes (Chamfer on "
-            f"{e['points']} surface points per shape, shapes normalised to a unit bounding-box diagonal).", ""] + _table(
-        ["MMD (lower better)", "COV (higher better)", "1-NNA (0.5 ideal)", "novelty (Chamfer to nearest training mesh)",
-         "face-count Wasserstein"],
-        [[e["mmd"], e["cov"], e["nna"], (e.get("novelty") or {}).get("mean"), (e.get("faces") or {}).get("wasserstein")]])
+            f"{e['points']} surface points per shape, shapes normalised to a unit bounding-box diagonal), beside "
+            "the same metrics for the training meshes and for the test meshes rebuilt through the codebook. "
+            f"Median face count {median[0]} (test meshes {median[1]}); "
+            f"{e.get('copies', 0)} samples copy a training program; novelty (Chamfer to the nearest training "
+            f"mesh) median {_fmt((e.get('novelty') or {}).get('median'))}.", ""] + _table(
+        ["shapes", "n", "MMD (lower better)", "COV (higher better)", "1-NNA (0.5 ideal)", "face-count Wasserstein"],
+        rows)
 
 
 def _md_completion(cp: dict) -> list:
@@ -473,11 +505,12 @@ def _md_completion(cp: dict) -> list:
 _SECTIONS = (("dataset", _md_dataset, ["dataset.png"]), ("roundtrip", _md_roundtrip, ["construction.png"]),
              ("study", _md_study, ["study/reconstruction.png", "study/strip.png"]),
              ("codebook", _md_codebook, []), ("train", _md_train, []), ("sampling", _md_sampling, ["samples.png"]),
-             ("evaluation", _md_evaluation, []), ("completion", _md_completion, ["completion.png"]))
+             ("evaluation", _md_evaluation, ["nearest.png"]), ("completion", _md_completion, ["completion.png"]))
 _CAPTIONS = {"dataset.png": "dataset meshes, disjoint face loops coloured",
              "construction.png": "one mesh rebuilt extrusion by extrusion (newest loop orange, its cap light orange)",
              "study/reconstruction.png": "reconstruction against K", "study/strip.png": "one shape at each K",
-             "samples.png": "built samples", "completion.png": "the completed feature (orange)"}
+             "samples.png": "built samples", "nearest.png": "samples beside their nearest training meshes",
+             "completion.png": "the completed feature (orange)"}
 
 
 def report_markdown(report: dict) -> str:
