@@ -52,3 +52,18 @@ def test_sample_without_a_model_flag_uses_the_shipped_model(tmp_path, capsys):
     assert got["built_feq"] == len(got["faces"]) == 4
     saved = json.loads((out / "samples.json").read_text())
     assert all(s["geometric_ok"] is not None for s in saved["samples"])
+
+
+def test_the_generator_guide_python_block_runs():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "generator.md").read_text()
+    start = text.index("```python\n") + len("```python\n")
+    block = text[start:text.index("```", start)]
+    proc = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "TEEMESH_PROGRESS": "0", "HF_HUB_OFFLINE": "1"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.startswith("[(")

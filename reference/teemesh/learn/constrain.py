@@ -10,7 +10,7 @@ program (SPEC.md sections 3 and 5) are allowed:
 - ``sv`` ids below ``N_IDS``, never repeated, each keeping the closed loop a
   simple polygon (section 5.2, the same orientation test and tolerance as
   the checker), so a loop of at least 3 ids may close at any time;
-- limits: ids per loop and extrusions (SPEC.md section 9's defaults unless
+- limits: ids per loop and extrusions (SPEC.md section 6's defaults unless
   tightened), selections per step (none unless set), and the token
   budget (``max_new_tokens``: when little is left, the program is steered to
   its shortest valid end); EOS only where the program may end.
@@ -41,7 +41,7 @@ import numpy as np
 from ..geometry.generic import N_IDS, generic_points
 from ..tee.limits import Limits
 
-#: SPEC.md section 9's default limits, the constraint's defaults.
+#: SPEC.md section 6's default limits, the constraint's defaults.
 SPEC_LIMITS = Limits()
 
 __all__ = ["TeeConstraint", "TokenPieces", "token_pieces", "appendable_ids", "ConstraintState", "first_forbidden",

@@ -130,7 +130,8 @@ def check_settings(temperature: float, top_k: int, top_p: float, n: int) -> None
 
 def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float = DEFAULTS["temperature"],
                     top_k: int = DEFAULTS["top_k"], top_p: float = DEFAULTS["top_p"], seed: int = 0, constrained: bool = True, max_new_tokens: int | None = None,
-                    batch_size: int = 16, prefix: str = "", constraint_options: dict | None = None) -> Generation:
+                    batch_size: int = 16, prefix: str = "", constraint_options: dict | None = None,
+                    threads: int = 1) -> Generation:
     """Sample ``n`` program bodies.
 
     Parameters
@@ -153,6 +154,10 @@ def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float 
         Body text every sample starts with (it must start a valid body when constrained).
     constraint_options : dict, optional
         ``max_extrusions``, ``max_loop_ids``, ``max_selections`` of :class:`TeeConstraint`.
+    threads : int
+        torch threads while generating (restored afterwards). One by default: a small model's
+        steps are too short to share, and on a busy machine two threads waited on each other
+        30 times longer than one computed (4 hand samples: 209 s against 6.4 s).
 
     Returns
     -------
@@ -179,32 +184,37 @@ def generate_bodies(model, tokenizer, meta: dict, n: int, *, temperature: float 
     pieces = TokenPieces.from_tokenizer(tokenizer, [eos]) if constrained else None
     out = Generation()
     model.eval()
-    with torch.random.fork_rng(devices=[]), torch.no_grad():
-        torch.manual_seed(seed)
-        bar = progress(total=n, desc="sampling", unit="sample")
-        for start in range(0, n, batch_size):
-            b = min(batch_size, n - start)
-            inp = torch.tensor([prompt] * b, dtype=torch.long, device=model.device)
-            processors = LogitsProcessorList()
-            if constrained:
-                proc = TeeConstraint(pieces, int(meta["k"]), max_new_tokens=max_new, prompt_length=len(prompt),
-                                     **(constraint_options or {}))
-                processors.append(proc)
-            t0 = time.perf_counter()
-            gen = model.generate(inp, attention_mask=torch.ones_like(inp), do_sample=True, temperature=temperature,
-                                 top_k=top_k, top_p=top_p, max_new_tokens=max_new, logits_processor=processors,
-                                 eos_token_id=eos, pad_token_id=pad, bos_token_id=bos)
-            out.seconds += time.perf_counter() - t0
-            if constrained:
-                out.constraint_seconds += proc.seconds
-            for row in gen[:, len(prompt):].tolist():
-                if eos in row:
-                    row = row[:row.index(eos)]
-                out.tokens.append(len(row))
-                text = tokenizer.decode(row, skip_special_tokens=True)
-                out.bodies.append(" ".join((prefix + " " + text).split()))
-            bar.update(b)
-        bar.close()
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        with torch.random.fork_rng(devices=[]), torch.no_grad():
+            torch.manual_seed(seed)
+            bar = progress(total=n, desc="sampling", unit="sample")
+            for start in range(0, n, batch_size):
+                b = min(batch_size, n - start)
+                inp = torch.tensor([prompt] * b, dtype=torch.long, device=model.device)
+                processors = LogitsProcessorList()
+                if constrained:
+                    proc = TeeConstraint(pieces, int(meta["k"]), max_new_tokens=max_new, prompt_length=len(prompt),
+                                         **(constraint_options or {}))
+                    processors.append(proc)
+                t0 = time.perf_counter()
+                gen = model.generate(inp, attention_mask=torch.ones_like(inp), do_sample=True, temperature=temperature,
+                                     top_k=top_k, top_p=top_p, max_new_tokens=max_new, logits_processor=processors,
+                                     eos_token_id=eos, pad_token_id=pad, bos_token_id=bos)
+                out.seconds += time.perf_counter() - t0
+                if constrained:
+                    out.constraint_seconds += proc.seconds
+                for row in gen[:, len(prompt):].tolist():
+                    if eos in row:
+                        row = row[:row.index(eos)]
+                    out.tokens.append(len(row))
+                    text = tokenizer.decode(row, skip_special_tokens=True)
+                    out.bodies.append(" ".join((prefix + " " + text).split()))
+                bar.update(b)
+            bar.close()
+    finally:
+        torch.set_num_threads(before)
     return out
 
 
