@@ -19,7 +19,7 @@ import numpy as np
 from ..entry import finite, integer, positive
 from ._common import usage, writable_target
 
-__all__ = ["register", "program_frames"]
+__all__ = ["register", "program_frames", "iter_frames"]
 
 _DEFAULT_VIEW = (-35.0, 25.0)
 #: Default of ``--max-pixels``: 2048 x 2048 (the supersampled buffer is 4 times as large).
@@ -152,17 +152,25 @@ def program_frames(program, codebook, seed=None):
     ------
     teemesh.tee.execute.BuildError
     """
-    from ..tee.execute import build, builtin_seed
+    frames = list(iter_frames(program, codebook, seed))
+    return tuple(list(col) for col in zip(*frames))
+
+
+def iter_frames(program, codebook, seed=None, keep=None):
+    """:func:`program_frames` one frame at a time, ``(mesh, new_faces, cap_faces, label)``, only the
+    frames whose index (0 = the seed) is in ``keep`` (default all); the meshes in between are not kept.
+    The whole program is built (a build error is raised even after the last kept frame)."""
+    from ..tee.execute import build_steps
     from ..tee.plan import plan
 
-    result = build(program, codebook, seed)        # %seed mesh without a seed raises here
-    start = seed.mesh if seed is not None else builtin_seed(program.header.seed.kind).mesh
-    steps = list(plan(program))
-    meshes = [start] + [s.mesh for s in result.steps]
-    new_faces = [None] + [s.loop.faces for s in result.steps]
-    cap_faces = [None] + [s.cap_faces for s in result.steps]
-    labels = ["seed"] + [f"{i + 1} E{st.extrusion}" for i, st in enumerate(steps)]
-    return meshes, new_faces, cap_faces, labels
+    steps = plan(program)
+    for i, (mesh, res) in enumerate(build_steps(program, codebook, seed)):   # %seed mesh without a seed raises
+        if keep is not None and i not in keep:
+            continue
+        if res is None:
+            yield mesh, None, None, "seed"
+        else:
+            yield mesh, res.loop.faces, res.cap_faces, f"{i} E{steps[i - 1].extrusion}"
 
 
 def _strip(args, view, size):
@@ -189,15 +197,15 @@ def _strip(args, view, size):
     if program.header.seed.kind == "mesh" and seed_mesh is None:
         return usage("render", f"{args.input} starts from %seed mesh: pass --seed MESH (its base mesh)"), None
     seed = Seed(seed_mesh, (), 0) if seed_mesh is not None else None
+    keep = set(_spread(1 + len(program.steps), args.frames))
     try:
-        meshes, new_faces, cap_faces, labels = program_frames(program, cb.records, seed)
+        frames = list(iter_frames(program, cb.records, seed, keep))
     except BuildError as e:
         print(e.diagnostic.render(args.input), file=sys.stderr)
         return 1, None
-    keep = _spread(len(meshes), args.frames)
-    image = construction_strip([(meshes[i].V, meshes[i].F) for i in keep], new_faces=[new_faces[i] for i in keep],
-                               cap_faces=[cap_faces[i] for i in keep], labels=[labels[i] for i in keep],
-                               size=size, view=view, ncols=args.ncols)
+    meshes, new_faces, cap_faces, labels = zip(*frames)
+    image = construction_strip([(m.V, m.F) for m in meshes], new_faces=list(new_faces), cap_faces=list(cap_faces),
+                               labels=list(labels), size=size, view=view, ncols=args.ncols)
     return 0, image
 
 

@@ -36,16 +36,17 @@ from ..geometry.harmonic import combinatorial_map, parametrize_patch
 from ..geometry.patches import submesh
 from ..geometry.records import ExtrusionRecord, apply_extrusion
 from ..geometry.selection import largest_filled_component, select_faces
-from ..mesh.extrude import ExtrusionResult, patch_boundary
+from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import QuadMesh
+from ..mesh.loops import FaceLoop
 from ..mesh.shapes import cube, pillow
 from .diagnostics import Diagnostic, Pos
 from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Program
 from .plan import plan
 
-__all__ = ["SELECTION_MAPS", "BuildError", "BuildResult", "Remembered", "Seed", "builtin_seed", "mesh_checksum",
-           "remember", "select", "build"]
+__all__ = ["SELECTION_MAPS", "BuildError", "BuildResult", "BuiltStep", "Remembered", "Seed", "builtin_seed",
+           "mesh_checksum", "remember", "select", "build", "build_steps"]
 
 #: The selection map of each TEE version (SPEC.md 11.1): ``"combinatorial"``
 #: (:func:`teemesh.geometry.harmonic.combinatorial_map`, connectivity alone) or
@@ -155,11 +156,36 @@ def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str 
 
 
 @dataclass(frozen=True)
+class BuiltStep:
+    """What one extrusion of a build made, without the mesh (see :class:`teemesh.mesh.extrude.ExtrusionResult`).
+
+    Attributes
+    ----------
+    loop : FaceLoop
+        The new face loop; ``rail_a`` the outer rail, ``rail_b`` its cap copy.
+    cap_faces : (p,) int64
+    """
+
+    loop: FaceLoop
+    cap_faces: np.ndarray
+
+    @property
+    def outer_rail(self) -> np.ndarray:
+        return self.loop.rail_a
+
+    @property
+    def cap_rail(self) -> np.ndarray:
+        """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
+        return self.loop.rail_b
+
+
+@dataclass(frozen=True)
 class BuildResult:
-    """The built mesh and, in order, every extrusion that made it."""
+    """The built mesh and, in order, what every extrusion made (the intermediate meshes are
+    not kept: :func:`build_steps` yields them one at a time)."""
 
     mesh: QuadMesh
-    steps: tuple[ExtrusionResult, ...]
+    steps: tuple[BuiltStep, ...]
 
 
 def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> tuple[np.ndarray, int]:
@@ -249,12 +275,27 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
     Returns
     -------
     BuildResult
-        Always a closed, edge- and vertex-manifold quad mesh.
+        Always a closed, edge- and vertex-manifold quad mesh. Only the last
+        mesh is kept (memory linear in its size).
 
     Raises
     ------
     BuildError
     """
+    mesh, done = None, []
+    for mesh, res in build_steps(program, codebook, seed, limits=limits):
+        if res is not None:
+            done.append(BuiltStep(res.loop, res.cap_faces))
+    return BuildResult(mesh, tuple(done))
+
+
+def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
+                limits: Limits = DEFAULT_LIMITS):
+    """:func:`build` one step at a time: yields ``(seed mesh, None)``, then ``(mesh, ExtrusionResult)``
+   
+    after each extrusion (``mesh is result.mesh``). Arguments and errors as :func:`build`; an error is
+    raised when the generator reaches the failing step. A remembered patch is dropped after the last
+    selection that reads it."""
     head = program.header
     if head.version not in SELECTION_MAPS:
         raise _fail("TEE-E022", f"unsupported TEE version {head.version}", head.version_pos,
@@ -281,8 +322,11 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
             raise
         raise _fail("TEE-E094", f"bad seed: {e.message}", head.seed.pos) from None
     patch, ref = start, seed.ref
-    done = []
     steps = list(plan(program))
+    last_use = {}                               # extrusion -> index of the last step that selects on it
+    for i, step in enumerate(steps):
+        for sel in step.selections:
+            last_use[sel.pref] = i
     # each extrusion adds at least 4 faces: refuse at once what cannot fit max_build_work
     bound = np.cumsum(mesh.n_faces + 4 * np.arange(len(steps), dtype=np.float64))
     over = np.flatnonzero(bound > limits.max_build_work)
@@ -290,7 +334,8 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
         raise _fail("TEE-E086", f"{len(steps)} extrusions on a {mesh.n_faces}-face seed take at least "
                     f"{int(bound[-1])} face-steps (max_build_work = {limits.max_build_work})", steps[over[0]].pos)
     work = 0
-    for step in steps:
+    yield mesh, None
+    for i, step in enumerate(steps):
         work += mesh.n_faces
         if work > limits.max_build_work:
             raise _fail("TEE-E086", f"building takes more than max_build_work = {limits.max_build_work} "
@@ -307,13 +352,14 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
             raise _fail("TEE-E084", f"the mesh would have {res.mesh.n_faces} faces "
                         f"(max_output_faces = {limits.max_output_faces})", step.pos)
         mesh = res.mesh
-        done.append(res)
         if step.remember:
             try:
                 memory[step.number] = remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref,
                                                 selection_map=smap)
             except TeemeshError as e:
                 raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
+        for n in [n for n in memory if last_use.get(n, -1) <= i]:
+            del memory[n]
         patch = res.cap_faces
         ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref)[0]])
-    return BuildResult(mesh, tuple(done))
+        yield mesh, res
