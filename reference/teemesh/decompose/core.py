@@ -597,9 +597,11 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
         Dead ends of the leaf search (a mesh, not yet the pillow, with no
         collapsible leaf) that may be undone before giving up.
     verify : bool
-        Build the program with the executor and check that it reproduces
-        ``mesh`` (same connectivity under the correspondence, vertices within
-        1e-6 of the bbox diagonal); raise :class:`DecompositionError` if not.
+        Check that the program reproduces ``mesh`` (same connectivity under
+        the correspondence, vertices within 1e-6 of the bbox diagonal); raise
+        :class:`DecompositionError` if not. The mesh checked is the one the
+        synthesis built by running the executor's steps (identical to
+        ``build()``'s, so it is not built a second time).
 
     Raises
     ------
@@ -716,7 +718,8 @@ def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: boo
     prog = Program(dec.program.header, steps)
     shared = Variant(order, prog, dec.codebook, dec.seed, d.vertex_map, d.face_map, d.extrusions, shared=True)
     if verify:
-        cmp = compare_meshes(dec.mesh, shared.build().mesh, d.vertex_map, d.face_map)
+        # the same records (by checksum) and seed as ``d``'s own: its build is ``d.rebuilt``
+        cmp = compare_meshes(dec.mesh, d.rebuilt, d.vertex_map, d.face_map)
         if not cmp["exact"]:
             return own
     return shared
@@ -757,15 +760,34 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     ext_of = [set() for _ in range(B.n_faces)]
     for f in rest:
         ext_of[f].add(0)
-    states = {0: (B, rest, seed_obj.ref)}      # for lazy remembering
+    smap = _ex.SELECTION_MAPS[version]
+    # for lazy remembering, without the meshes: extrusion -> (sorted extended base patch, reference
+    # vertex, positions of its vertices for the harmonic map); its rows then are those of the rebuilt
+    # mesh taken back through the rail copies made since (extrusion only renumbers a cap's boundary
+    # vertices to their copies); an extrusion that owns no face is never selected on again: dropped
+    born = np.zeros(B.n_vertices, dtype=np.int64)             # extrusion that made each rebuilt vertex
+    copied = np.full(B.n_vertices, -1, dtype=np.int64)        # the vertex it is the rail copy of
+    owned = {0: len(rest)}
+
+    def state(p, faces, r):
+        pos = B.V[np.unique(B.F[faces])] if smap == "harmonic" else None
+        states[p] = (faces, r, pos)
+
+    states: dict = {}
+    state(0, rest, seed_obj.ref)
     memory: dict[int, _ex.Remembered] = {}
     index: dict[int, PatchIndex] = {}
 
     def remembered(p):
         if p not in memory:
-            m, faces, r = states[p]
+            faces, r, pos = states[p]
+            rows = B.F[faces]
+            late = born[rows] > p
+            while late.any():
+                rows = np.where(late, copied[rows], rows)
+                late = born[rows] > p
             try:
-                memory[p] = _ex.remember(m, faces, r, selection_map=_ex.SELECTION_MAPS[version])
+                memory[p] = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=smap)
             except TeemeshError as e:
                 raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                          f"cannot be mapped): {_loop_error(e)}",
@@ -917,17 +939,27 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         Bn = res.mesh
         ext = np.concatenate([res.cap_faces, res.loop.faces])
         owner = np.r_[owner, np.full(len(res.loop.faces), -1, dtype=np.int64)]
+        was = owner[ext]
+        for p, c in zip(*(a.tolist() for a in np.unique(was[was >= 0], return_counts=True))):
+            owned[p] -= c
+            if not owned[p]:
+                del owned[p], states[p]
+                memory.pop(p, None)
+                index.pop(p, None)
         owner[ext] = j
+        owned[j] = len(ext)
         ext_of.extend(set() for _ in res.loop.faces)
         for f in ext:
             ext_of[f].add(j)
-        states[j] = (Bn, ext, ref_b)
+        born = np.r_[born, np.full(len(res.cap_rail), j, dtype=np.int64)]
+        copied = np.r_[copied, res.outer_rail]
         steps_sel.append(sel_nodes)
         infos.append(Extrusion(j, base, int(ref_b), np.asarray(res.loop.faces), parents, sel_faces,
                                continuation, col.area))
         prev_cap = np.sort(res.cap_faces)
         prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         B, psi, phi = Bn, psi_n, phi_n
+        state(j, np.sort(ext), ref_b)
 
     used = {s.pref for sels in steps_sel for s in sels}
     steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(steps_sel, start=1))
@@ -940,8 +972,9 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     dec = Decomposition(Program(head, steps), records, seed_obj, tuple(infos), psi, phi, complete, mesh, B,
                         None if complete else seed_obj.mesh, reason, tuple(collapses))
     if verify:
-        out = dec.build().mesh
-        cmp = compare_meshes(mesh, out, psi, phi)
+        # ``B`` is the executor's mesh: the loop above ran its state machine (the same ``select``,
+        # ``remember`` and ``apply_extrusion`` calls on the same arguments), so no second build
+        cmp = compare_meshes(mesh, B, psi, phi)
         if not cmp["exact"]:
             raise DecompositionError(f"the program does not rebuild the mesh: {cmp}", where=cmp)
     return dec

@@ -33,7 +33,6 @@ import numpy as np
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
 from ..geometry.harmonic import combinatorial_map, parametrize_patch
-from ..geometry.patches import submesh
 from ..geometry.records import ExtrusionRecord, apply_extrusion
 from ..geometry.selection import largest_filled_component, select_faces
 from ..mesh.extrude import patch_boundary
@@ -46,7 +45,7 @@ from .nodes import Program
 from .plan import plan
 
 __all__ = ["SELECTION_MAPS", "BuildError", "BuildResult", "BuiltStep", "Remembered", "Seed", "builtin_seed",
-           "mesh_checksum", "remember", "select", "build", "build_steps"]
+           "mesh_checksum", "remember", "remember_rows", "select", "build", "build_steps"]
 
 #: The selection map of each TEE version (SPEC.md 11.1): ``"combinatorial"``
 #: (:func:`teemesh.geometry.harmonic.combinatorial_map`, connectivity alone) or
@@ -143,13 +142,32 @@ def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str 
         When the patch cannot be mapped.
     """
     faces = np.sort(np.asarray(faces, dtype=np.int64))
+    rows = mesh.F[faces]
+    return remember_rows(faces, rows, ref, positions=mesh.V[np.unique(rows)] if selection_map == "harmonic" else None,
+                         selection_map=selection_map)
+
+
+def remember_rows(faces: np.ndarray, rows: np.ndarray, ref: int, *, positions=None,
+                  selection_map: str = "combinatorial") -> Remembered:
+    """:func:`remember` from the patch's own rows, without the mesh.
+
+    Parameters
+    ----------
+    faces : (q,) int64, sorted
+    rows : (q, 4) int64
+        ``F[faces]`` of the mesh the patch is remembered in (global vertex ids).
+    ref : int
+    positions : (k, 3) float64, optional
+        For ``"harmonic"``: the positions of the patch's vertices, ``np.unique(rows)`` in order.
+    selection_map : {"combinatorial", "harmonic"}
+    """
+    ids, local = np.unique(rows, return_inverse=True)
+    Fp = local.reshape(len(faces), 4).astype(np.int64)
+    r = int(np.searchsorted(ids, ref))
     if selection_map == "combinatorial":
-        ids, local = np.unique(mesh.F[faces], return_inverse=True)
-        Fp = local.reshape(len(faces), 4).astype(np.int64)
-        pm = combinatorial_map(Fp, ref=int(np.searchsorted(ids, ref)))
+        pm = combinatorial_map(Fp, ref=r)
     elif selection_map == "harmonic":
-        Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
-        pm = parametrize_patch(Vp, Fp, ref=int(np.searchsorted(ids, ref)))
+        pm = parametrize_patch(np.asarray(positions, dtype=np.float64), Fp, ref=r)
     else:
         raise ValueError(f"selection_map must be one of {sorted(set(SELECTION_MAPS.values()))}, got {selection_map!r}")
     return Remembered(faces, ids, Fp, np.asarray(pm.uv), np.asarray(pm.uv_centres))
