@@ -426,3 +426,40 @@ def test_collapse_bad_loop_raises_collapse_error():
     with pytest.raises(CollapseError) as e:
         collapse(c, touch)
     assert e.value.reason == "rails_touch"
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 12), st.integers(0, 10_000), st.integers(1, 6))
+def test_extrusion_updates_the_connectivity_as_a_fresh_mesh_finds_it(n, s, size):
+    # extrude builds the twins, edges and components locally: the same as validating the result anew
+    mesh = grow(n, s).mesh
+    res = extrude(mesh, random_disk_patch(mesh, np.random.default_rng(s), max_faces=size))
+    fresh = QuadMesh(res.mesh.V, res.mesh.F)
+    assert np.array_equal(res.mesh.twin, fresh.twin)
+    assert np.array_equal(res.mesh.he_edge, fresh.he_edge) and np.array_equal(res.mesh.edges, fresh.edges)
+    assert res.mesh.face_components()[0] == fresh.face_components()[0] == 1
+    assert np.array_equal(res.mesh.face_components()[1], fresh.face_components()[1])
+    assert np.array_equal(res.mesh.pass_loops(), fresh.pass_loops())
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 10), st.integers(0, 10_000), st.integers(1, 12), st.booleans())
+def test_patch_boundary_shortcut_agrees_with_the_component_search(n, s, size, disk):
+    # on a connected mesh a disk is recognised without the component search; any other face set
+    # falls back to it: answers and reasons are those of the full search
+    mesh = grow(n, s).mesh
+    rng = np.random.default_rng(s)
+    if disk:
+        faces = random_disk_patch(mesh, rng, max_faces=size)
+    else:
+        faces = rng.choice(mesh.n_faces, size=min(size, mesh.n_faces - 1), replace=False)
+    full = mesh.copy_with()
+    full._face_components = (2, None)                     # as if not connected: no shortcut
+
+    def answer(m):
+        try:
+            f, b = patch_boundary(m, faces)
+            return f.tolist(), b.tolist()
+        except NotDiskError as e:
+            return e.reason, e.where
+    assert answer(mesh) == answer(full)

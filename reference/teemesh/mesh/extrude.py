@@ -98,20 +98,20 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
     if len(sorted_faces) != len(faces):
         raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
     faces = sorted_faces
-    inside = np.zeros(m, dtype=bool)
-    inside[faces] = True
     he = (4 * faces[:, None] + np.arange(4)).ravel()
     tw = mesh.twin[he]
     across = np.where(tw >= 0, tw // 4, 0)
-    inner = (tw >= 0) & inside[across]          # an open mesh's own boundary counts as outside
+    at = np.minimum(np.searchsorted(faces, across), len(faces) - 1)
+    inner = (tw >= 0) & (faces[at] == across)   # an open mesh's own boundary counts as outside
     bnd = he[~inner]
     if len(bnd) == 0:
         raise NotDiskError("whole_mesh", "the base patch has no boundary (it is a whole closed component)",
                            hint="leave at least one face outside the base patch")
     interior = he[inner]
-    local = np.full(m, -1, dtype=np.int64)
-    local[faces] = np.arange(len(faces))
-    ncomp, label = _components(len(faces), local[interior // 4], local[across[inner]])
+    fast = _one_disk(mesh, faces, bnd, len(interior)) if mesh.face_components()[0] == 1 else None
+    if fast is not None:
+        return faces, fast
+    ncomp, label = _components(len(faces), np.searchsorted(faces, interior // 4), at[inner])
     if ncomp > 1:
         raise NotDiskError("disconnected", f"the base patch has {ncomp} edge-connected components",
                            where={"faces": [int(faces[np.flatnonzero(label == c)[0]]) for c in range(ncomp)]})
@@ -121,24 +121,50 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
         v = int(uniq[counts > 1][0])
         raise NotDiskError("pinched", f"the base patch boundary passes through vertex {v} more than once",
                            where={"vertex": v})
-    succ = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    succ[tails] = np.arange(len(bnd))
-    nxt = succ[mesh.head(bnd)]
-    order = [0]
-    i = int(nxt[0])
-    while i != 0:
-        order.append(i)
-        i = int(nxt[i])
-    if len(order) != len(bnd):
+    order = _cycle(mesh, bnd)
+    if order is None or len(order) != len(bnd):
         raise NotDiskError("holes", "the base patch boundary has more than one cycle (the patch has holes)",
-                           where={"boundary_edges": len(bnd), "first_cycle": len(order)})
-    n_vert = len(np.unique(mesh.F[faces]))
-    n_edge = (len(interior) // 2) + len(bnd)
-    chi = n_vert - n_edge + len(faces)
+                           where={"boundary_edges": len(bnd), "first_cycle": len(order) if order is not None else 1})
+    chi = _euler(mesh, faces, bnd, len(interior))
     if chi != 1:
         raise NotDiskError("not_disk", f"the base patch has Euler characteristic {chi}, a disk has 1",
                            where={"euler_characteristic": int(chi)})
-    return faces, bnd[np.asarray(order)]
+    return faces, bnd[order]
+
+
+def _cycle(mesh: QuadMesh, bnd: np.ndarray) -> np.ndarray | None:
+    """Positions in ``bnd`` of the boundary cycle through ``bnd[0]``, in order (tails distinct), or
+    ``None`` when it leaves the boundary."""
+    tails = mesh.tail(bnd)
+    by_tail = np.argsort(tails)
+    at = np.minimum(np.searchsorted(tails[by_tail], mesh.head(bnd)), len(bnd) - 1)
+    nxt = by_tail[at]
+    if not np.array_equal(tails[nxt], mesh.head(bnd)):
+        return None
+    order = [0]
+    i = int(nxt[0])
+    while i != 0 and len(order) <= len(bnd):
+        order.append(i)
+        i = int(nxt[i])
+    return np.asarray(order)
+
+
+def _euler(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: int) -> int:
+    return len(np.unique(mesh.F[faces])) - (n_interior // 2 + len(bnd)) + len(faces)
+
+
+def _one_disk(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: int) -> np.ndarray | None:
+    """The boundary cycle of a patch of a connected mesh when it is a disk (boundary tails distinct,
+    one cycle, Euler characteristic 1), else ``None``. Such a patch is connected: without a repeated
+    vertex each boundary cycle stays in one edge-connected piece, and every piece has a boundary,
+    so :func:`patch_boundary` needs no component search."""
+    tails = mesh.tail(bnd)
+    if len(np.unique(tails)) != len(tails):
+        return None
+    order = _cycle(mesh, bnd)
+    if order is None or len(order) != len(bnd) or _euler(mesh, faces, bnd, n_interior) != 1:
+        return None
+    return bnd[order]
 
 
 def _cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -190,8 +216,18 @@ def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:
     if offset:
         cap = np.unique(F[faces])
         V[cap] += offset * _cap_normal(mesh.V, mesh.F[faces])
-    new = QuadMesh(V, np.vstack([F, loop_F]))
     loop_faces = m + np.arange(L, dtype=np.int64)
+    # twins updated locally: loop face k's halfedge 0 (v[k] -> v[k+1]) meets the outside across the
+    # old boundary edge, 2 meets the cap's boundary halfedge, 1 and 3 meet the neighbouring loop faces
+    h0 = 4 * loop_faces
+    twin = np.concatenate([mesh.twin, np.empty(4 * L, dtype=np.int64)])
+    out = mesh.twin[bnd]
+    twin[out], twin[h0] = h0, out
+    twin[bnd], twin[h0 + 2] = h0 + 2, bnd
+    twin[h0 + 1], twin[h0[nxt] + 3] = h0[nxt] + 3, h0 + 1
+    ncomp, label = mesh.face_components()
+    new = QuadMesh.from_twins(V, np.vstack([F, loop_F]), twin,
+                              (ncomp, np.concatenate([label, np.full(L, label[faces[0]], dtype=label.dtype)])))
     # Face k = (a[k], a[k+1], b[k+1], b[k]) is left by the halfedge a[k+1] -> b[k+1] (index 1).
     loop = FaceLoop(-1, loop_faces, v, c, 4 * loop_faces + 1)
     return ExtrusionResult(new, loop, faces)

@@ -149,6 +149,28 @@ class QuadMesh:
         else:
             self._check_vertex_fans(n)
 
+    @classmethod
+    def from_twins(cls, V: np.ndarray, F: np.ndarray, twin: np.ndarray, components=None) -> "QuadMesh":
+        """A closed mesh from arrays already known to be valid (no validation), for operations that
+        update the connectivity locally (:func:`teemesh.mesh.extrude`).
+
+        Parameters
+        ----------
+        V : (n, 3) float64
+        F : (m, 4) int64
+        twin : (4m,) int64
+            As :attr:`twin`; the caller guarantees it is the twin of ``F``.
+        components : (int, (m,) labels), optional
+            :meth:`face_components`, when known.
+        """
+        mesh = object.__new__(cls)
+        mesh.V = np.ascontiguousarray(V, dtype=np.float64)
+        mesh.F = np.ascontiguousarray(F, dtype=np.int64)
+        mesh.closed, mesh.twin = True, np.asarray(twin, dtype=np.int64)
+        mesh._he_edge = mesh._edges = mesh._edge_csr = None
+        mesh._face_components, mesh._pass_loops = components, None
+        return mesh
+
     # -- construction -------------------------------------------------------
     def _build_twins(self, n: int, m: int) -> None:
         if not (self.closed and self._build_twins_closed(n, m)):
@@ -253,7 +275,18 @@ class QuadMesh:
         return len(self.edges)
 
     def _edge_ids(self) -> None:
-        """Number the edges by ``(lo, hi)`` from the CSR arrays of the closed fast path."""
+        """Number the edges by ``(lo, hi)`` from the CSR arrays of the closed fast path (or, for a mesh
+        made by :meth:`from_twins`, from the twins)."""
+        if self._edge_csr is None:
+            tail, head = self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel()
+            up = np.flatnonzero(tail < head)           # closed: one halfedge per edge
+            up = up[np.lexsort((head[up], tail[up]))]
+            ids = np.arange(len(up), dtype=np.int64)
+            he_edge = np.empty(len(tail), dtype=np.int64)
+            he_edge[up] = ids
+            he_edge[self.twin[up]] = ids
+            self._he_edge, self._edges = he_edge, np.stack([tail[up], head[up]], axis=1)
+            return
         indptr, indices, a_data, b_data = self._edge_csr
         row = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
         upper = row < indices                     # one halfedge per edge, in (lo, hi) order
