@@ -65,7 +65,7 @@ from ..errors import CollapseError, InvalidMeshError, NotDiskError, SelectionErr
 from ..geometry.generic import ids_to_points
 from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
 from ..geometry.selection import check_loop
-from ..mesh.extrude import collapse, patch_boundary
+from ..mesh.extrude import CollapseResult, collapse, patch_boundary
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import face_loops, loop_sides
@@ -516,6 +516,44 @@ def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol:
     return {"same_connectivity": bool(ok), "max_error": err, "exact": bool(ok and err <= rtol)}
 
 
+def _step_correspondence(first: bool, col: Collapse, res, B: QuadMesh, psi: np.ndarray, phi: np.ndarray):
+    """The vertex and face maps ``(psi_n, phi_n)`` from the analysed mesh with the loop of ``col``
+    (``col.before``) to the rebuilt mesh after the extrusion ``res`` applied to ``B``, given those of
+    ``col.after`` -> ``B``; ``psi_n`` is ``None`` when it is not a bijection, ``phi_n`` when some
+    face's corners differ (up to rotation).
+
+    After the first step only what the step changed is checked (exactly what a from-scratch match of
+    all quads would find): the other faces keep both their rows (the collapse renumbers them by
+    ``vertex_map``, the extrusion leaves them) and their match, the vertices off the removed rail
+    keep theirs."""
+    D, Bn = col.before, res.mesh
+    gone = col.gone_rail
+    psi_n = psi[col.vertex_map]
+    by_rail = np.argsort(res.outer_rail)
+    at = np.minimum(np.searchsorted(res.outer_rail[by_rail], psi_n[gone]), len(by_rail) - 1)
+    hit = res.outer_rail[by_rail[at]] == psi_n[gone]
+    psi_n[gone] = np.where(hit, res.cap_rail[by_rail[at]], -1)
+    if first:
+        if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+            return None, None
+        return psi_n, _match_rows(psi_n[D.F], Bn.F)
+    if len(psi_n) != Bn.n_vertices or not np.array_equal(np.sort(psi_n[gone]), np.arange(B.n_vertices, Bn.n_vertices)):
+        return None, None
+    phi_n = np.empty(D.n_faces, dtype=np.int64)
+    alive = col.face_map >= 0
+    phi_n[alive] = phi[col.face_map[alive]]
+    lp = np.asarray(col.loop.faces)
+    new = np.asarray(res.loop.faces)
+    idx = _match_rows(psi_n[D.F[lp]], Bn.F[new])
+    if idx is None:
+        return psi_n, None
+    phi_n[lp] = new[idx]
+    changed = np.concatenate([col.cap_faces, lp])
+    if not np.array_equal(_canonical_rows(psi_n[D.F[changed]]), _canonical_rows(Bn.F[phi_n[changed]])):
+        return psi_n, None
+    return psi_n, phi_n
+
+
 def _loop_error(e: Exception) -> str:
     return getattr(e, "message", str(e))
 
@@ -882,14 +920,17 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
             if len(hit) != 1:
                 raise DecompositionError(f"extrusion {j}: reference vertex {ref_b} is not on the loop's rail",
                                          where={"extrusion": j})
-            D_rec = D_after
+            D_rec, collapsed = D_after, CollapseResult(col.after, col.vertex_map, col.face_map)
             if on_rebuilt:
                 V = D_after.V.copy()
                 V[kept] = B.V[psi[col.vertex_map[kept]]]
                 D_rec = D_after.copy_with(V)
+                Va = col.after.V.copy()
+                Va[col.vertex_map[kept]] = V[kept]
+                collapsed = CollapseResult(col.after.copy_with(Va), col.vertex_map, col.face_map)
             try:
                 rec, _, rbase, rref = record_extrusion(D_rec, col.loop, cap_side=col.cap_side,
-                                                       ref_vertex=int(kept[hit[0]]))
+                                                       ref_vertex=int(kept[hit[0]]), known=(col.cap_faces, collapsed))
             except TeemeshError as e:
                 raise DecompositionError(
                     f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
@@ -905,14 +946,9 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                                          where={"extrusion": j}) from None
             Bn = res.mesh
             # correspondence D_after -> Bn
-            copy_of = np.full(Bn.n_vertices, -1, dtype=np.int64)
-            copy_of[res.outer_rail] = res.cap_rail
-            psi_n = psi[col.vertex_map]
-            gone = col.gone_rail
-            psi_n[gone] = copy_of[psi_n[gone]]
-            if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+            psi_n, phi_n = _step_correspondence(j == 1, col, res, B, psi, phi)
+            if psi_n is None:
                 raise DecompositionError(f"extrusion {j}: vertex correspondence broke", where={"extrusion": j})
-            phi_n = _match_rows(psi_n[D_after.F], Bn.F)
             if phi_n is None:
                 raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
                                          where={"extrusion": j})

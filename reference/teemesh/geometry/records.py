@@ -146,7 +146,8 @@ def _local_patch(mesh: QuadMesh, faces, ref_vertex: int):
     return faces, Vp, Fp, ids, _rotate_to(local, ref_local), int(ref_local)
 
 
-def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref_vertex: int | None = None):
+def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref_vertex: int | None = None,
+                     known=None):
     """Record the extrusion that made ``loop`` and collapse it.
 
     Parameters
@@ -158,6 +159,9 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
         that side is removed by the collapse.
     ref_vertex : int, optional
         Reference vertex: a vertex of the rail that survives (default its first).
+    known : (cap_faces, CollapseResult), optional
+        The cap side's faces (sorted) and the collapse of ``loop`` keeping the other rail, when the
+        caller has them (decomposition): then neither is computed again on the whole mesh.
 
     Returns
     -------
@@ -170,8 +174,11 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     """
     if cap_side not in ("a", "b"):
         raise ValueError("cap_side must be 'a' or 'b'")
-    side_a, side_b = loop_sides(mesh, loop)
-    cap_faces = side_b if cap_side == "b" else side_a
+    if known is None:
+        side_a, side_b = loop_sides(mesh, loop)
+        cap_faces = side_b if cap_side == "b" else side_a
+    else:
+        cap_faces = known[0]
     keep = "a" if cap_side == "b" else "b"
     kept_rail = loop.rail_a if keep == "a" else loop.rail_b
     if ref_vertex is None:
@@ -182,7 +189,7 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     ext_faces = np.concatenate([cap_faces, loop.faces])
     ext_V, ext_F, _ = submesh(mesh.V, mesh.F, ext_faces)
 
-    col = collapse(mesh, loop, keep=keep)
+    col = collapse(mesh, loop, keep=keep) if known is None else known[1]
     new = col.mesh
     base_faces = col.face_map[cap_faces]
     ref_new = int(col.vertex_map[ref_vertex])
@@ -190,7 +197,9 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
 
     # the cap vertex behind each base-patch vertex (a rail copy for boundary vertices)
     cap_of = np.full(new.n_vertices, -1, dtype=np.int64)
-    others = np.setdiff1d(np.arange(mesh.n_vertices), kept_rail)
+    others = np.ones(mesh.n_vertices, dtype=bool)
+    others[kept_rail] = False
+    others = np.flatnonzero(others)
     cap_of[col.vertex_map[others]] = others
     cap_V = mesh.V[cap_of[ids]]
     cap_centres = mesh.V[mesh.F[cap_faces]].mean(axis=1)
