@@ -202,3 +202,16 @@ def test_decomposed_hands_survive_records_scaled_by_one_percent():
         rng = np.random.default_rng(seed)
         cb = [replace(r, displacement=r.displacement * (1 + 0.01 * rng.uniform(-1, 1))) for r in dec.codebook]
         assert build(dec.program, cb, dec.seed).mesh.n_faces == mesh.n_faces, seed
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 60), st.integers(3, 12), st.integers(0, 10_000), st.sampled_from([0.25, 1.0]))
+def test_loop_clearance_measures_only_near_pairs_and_gets_the_brute_force_value(m, L, seed, cap):
+    from teemesh.geometry.selection import _point_segment_distance
+
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-1, 1, (m, 2))
+    s = rng.uniform(0.01, 0.3, m)
+    P = rng.uniform(-1, 1, (L, 2))
+    d = _point_segment_distance(c[:, None], P[None], np.roll(P, -1, axis=0)[None]).min(axis=1)
+    assert loop_clearance(c, s, P, cap=cap) == min(cap, float((d / s).min()))

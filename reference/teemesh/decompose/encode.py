@@ -90,7 +90,7 @@ class PatchIndex:
 
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
-        return loop_clearance(self.rem.uv_centres, self.sizes, pts)
+        return loop_clearance(self.rem.uv_centres, self.sizes, pts, by_x=self._by_x)
 
     def local(self, faces: np.ndarray) -> np.ndarray:
         """Global face ids -> local rows; raises :class:`SelectionError` for faces outside the patch."""

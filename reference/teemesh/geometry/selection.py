@@ -564,7 +564,7 @@ def face_sizes_uv(uv, F) -> np.ndarray:
     return np.sqrt(np.maximum(area, 1e-300))
 
 
-def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0) -> float:
+def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0, by_x=None) -> float:
     """How far a loop keeps from every face centre, in units of each face's own size.
 
     ``min_f dist(c_f, loop) / size_f`` over all faces, capped at ``cap``: a
@@ -581,7 +581,10 @@ def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0) -> float:
     loop_uv : (L, 2) float
         The closed loop (its edges are the segments ``p_t -> p_{t+1 mod L}``).
     cap : float
-        Centres farther than ``cap * size`` do not matter; they are skipped by a box test.
+        Centres farther than ``cap * size`` do not matter: only the (centre, edge) pairs within
+        ``cap * max(size)`` in both u and v are measured.
+    by_x : (m,) int, optional
+        ``argsort(centres[:, 0])``, when the caller keeps it.
 
     Returns
     -------
@@ -593,15 +596,21 @@ def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0) -> float:
     if not len(c):
         return float(cap)
     reach = cap * float(s.max())
-    near = ((c >= P.min(axis=0) - reach) & (c <= P.max(axis=0) + reach)).all(axis=1)
-    c, s = c[near], s[near]
-    best = float(cap)
-    A, B = P[None], np.roll(P, -1, axis=0)[None]
-    rows = _rows_per_chunk(len(P))
-    for k in range(0, len(c), rows):
-        d = _point_segment_distance(c[k:k + rows, None, :], A, B).min(axis=1)
-        best = min(best, float((d / s[k:k + rows]).min()))
-    return best
+    A, B = P, np.roll(P, -1, axis=0)
+    by_x = np.argsort(c[:, 0], kind="stable") if by_x is None else np.asarray(by_x)
+    xs = c[by_x, 0]
+    lo = np.searchsorted(xs, np.minimum(A[:, 0], B[:, 0]) - reach, side="left")
+    n = np.searchsorted(xs, np.maximum(A[:, 0], B[:, 0]) + reach, side="right") - lo
+    seg = np.repeat(np.arange(len(P)), n)
+    face = by_x[np.arange(int(n.sum())) + np.repeat(lo - (np.cumsum(n) - n), n)]
+    y = c[face, 1]
+    near = (y >= np.minimum(A[seg, 1], B[seg, 1]) - reach) & (y <= np.maximum(A[seg, 1], B[seg, 1]) + reach)
+    seg, face = seg[near], face[near]
+    if not len(face):
+        return float(cap)
+    d = np.full(len(c), np.inf)
+    np.minimum.at(d, face, _point_segment_distance(c[face], A[seg], B[seg]))
+    return min(float(cap), float((d / s).min()))
 
 
 def selection_boundary_uv(uv, F, faces, uv_centres=None, *, check: bool = True) -> np.ndarray:
