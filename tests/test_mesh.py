@@ -463,3 +463,18 @@ def test_patch_boundary_shortcut_agrees_with_the_component_search(n, s, size, di
         except NotDiskError as e:
             return e.reason, e.where
     assert answer(mesh) == answer(full)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 300), st.integers(0, 600), st.integers(0, 10_000))
+def test_small_graph_components_are_scipys(n, e, seed):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from teemesh.mesh.halfedge import _components
+
+    rng = np.random.default_rng(seed)
+    a, b = rng.integers(0, n, e), rng.integers(0, n, e)
+    want = connected_components(coo_matrix((np.ones(e), (a, b)), shape=(n, n)), directed=False)
+    got = _components(n, a, b)
+    assert got[0] == want[0] and np.array_equal(got[1], want[1])

@@ -31,8 +31,29 @@ def opposite_he(h: np.ndarray) -> np.ndarray:
     return h ^ 2
 
 
+#: Up to this many nodes :func:`_components` hooks roots in NumPy instead of calling SciPy
+#: (whose set-up costs more than the search on small graphs).
+_SMALL_GRAPH = 1024
+
+
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
-    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``."""
+    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``:
+    ``(count, (n,) int32 labels)``, components numbered by their lowest node (as SciPy numbers them)."""
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    if n <= _SMALL_GRAPH:
+        root = np.arange(n, dtype=np.int64)
+        for _ in range(32):                      # each round hooks every larger root to a smaller one
+            ra, rb = root[a], root[b]
+            cut = ra != rb
+            if not cut.any():
+                count, label = np.unique(root, return_inverse=True)
+                return len(count), label.astype(np.int32)
+            np.minimum.at(root, np.maximum(ra[cut], rb[cut]), np.minimum(ra[cut], rb[cut]))
+            while True:                          # pointer jumping: every node to its root
+                up = root[root]
+                if np.array_equal(up, root):
+                    break
+                root = up
     g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n)).tocsr()
     return connected_components(g, directed=False)
 
