@@ -795,9 +795,13 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     rest = np.setdiff1d(np.arange(B.n_faces), start)
     owner = np.full(B.n_faces, -1, dtype=np.int64)
     owner[rest] = 0
-    ext_of = [set() for _ in range(B.n_faces)]
-    for f in rest:
-        ext_of[f].add(0)
+    # the extrusions whose extended base patch holds each face, shared by the faces with the same
+    # ones: ``history[kind[f]]`` (a step adds itself to the kinds of its cap, splitting a kind it
+    # does not cover, and a new kind for its loop)
+    kind = np.zeros(B.n_faces, dtype=np.int64)
+    kind[rest] = 1
+    history: list[set] = [set(), {0}]
+    size = [len(start), len(rest)]
     smap = _ex.SELECTION_MAPS[version]
     # for lazy remembering, without the meshes: extrusion -> (sorted extended base patch, reference
     # vertex, positions of its vertices for the harmonic map); its rows then are those of the rebuilt
@@ -845,7 +849,7 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         if (base < 0).any():
             raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
         # the first extrusion's base is the seed's start patch: its parent is the seed
-        parents = (0,) if j == 1 else tuple(sorted({p for f in base for p in ext_of[f]}))
+        parents = (0,) if j == 1 else tuple(sorted(set().union(*(history[k] for k in np.unique(kind[base]).tolist()))))
 
         def encode():
             """Selections (nodes, (p, faces)) recovering ``base``, one per parent group."""
@@ -984,9 +988,19 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                 index.pop(p, None)
         owner[ext] = j
         owned[j] = len(ext)
-        ext_of.extend(set() for _ in res.loop.faces)
-        for f in ext:
-            ext_of[f].add(j)
+        cap = np.asarray(res.cap_faces)
+        kinds, inside = np.unique(kind[cap], return_counts=True)
+        for k, c in zip(kinds.tolist(), inside.tolist()):
+            if c < size[k]:
+                kind[cap[kind[cap] == k]] = len(history)
+                history.append(history[k] | {j})
+                size[k] -= c
+                size.append(c)
+            else:
+                history[k].add(j)
+        kind = np.r_[kind, np.full(len(res.loop.faces), len(history), dtype=np.int64)]
+        history.append({j})
+        size.append(len(res.loop.faces))
         born = np.r_[born, np.full(len(res.cap_rail), j, dtype=np.int64)]
         copied = np.r_[copied, res.outer_rail]
         steps_sel.append(sel_nodes)
