@@ -126,15 +126,14 @@ def test_points_in_loop_matches_transcription(seed, L):
     assert got.tolist() == [naive_inside(p, loop) for p in pts]
 
 
-def test_points_in_loop_chunked(monkeypatch):
-    import teemesh.geometry.selection as sel
+def test_points_in_loop_many_points():
+    # each edge tests only the points in its band of v (sorted once): the same answer as all pairs
     rng = np.random.default_rng(5)
     ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     loop = np.c_[np.cos(ang), np.sin(ang)]
     pts = rng.uniform(-1.5, 1.5, (1000, 2))
     whole = points_in_loop(pts, loop)
-    monkeypatch.setattr(sel, "_CHUNK", 97)
-    assert np.array_equal(points_in_loop(pts, loop), whole)
+    assert whole.tolist() == [naive_inside(p, loop) for p in pts]
     r2 = (pts ** 2).sum(axis=1)
     clear = (r2 < 0.98) | (r2 > 1.0)                  # the 40-gon lies between radii 0.9969 and 1
     assert np.array_equal(whole[clear], r2[clear] < 0.98)

@@ -373,14 +373,18 @@ def points_in_loop(points, loop_uv) -> np.ndarray:
     lo = np.where(up[:, None], A, B)
     hi = np.where(up[:, None], B, A)
     dx, dy = hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]
-    out = np.zeros(len(pts), dtype=bool)
-    rows = _rows_per_chunk(len(P))
-    for s in range(0, len(pts), rows):
-        x, y = pts[s:s + rows, 0, None], pts[s:s + rows, 1, None]
-        spans = (A[:, 1] <= y) != (B[:, 1] <= y)
-        left = dx * (y - lo[:, 1]) - (x - lo[:, 0]) * dy > 0
-        out[s:s + rows] = (np.count_nonzero(spans & left, axis=1) & 1).astype(bool)
-    return out
+    # an edge crosses the ray of exactly the points with lo.y <= y < hi.y: with the points sorted by
+    # y those are one run per edge, so only those (point, edge) pairs are tested
+    by_y = np.argsort(pts[:, 1], kind="stable")
+    ys = pts[by_y, 1]
+    first = np.searchsorted(ys, lo[:, 1], side="left")
+    n = np.searchsorted(ys, hi[:, 1], side="left") - first
+    n = np.maximum(n, 0)
+    edge = np.repeat(np.arange(len(P)), n)
+    point = by_y[np.arange(int(n.sum())) + np.repeat(first - (np.cumsum(n) - n), n)]
+    x, y = pts[point, 0], pts[point, 1]
+    left = dx[edge] * (y - lo[edge, 1]) - (x - lo[edge, 0]) * dy[edge] > 0
+    return (np.bincount(point[left], minlength=len(pts)) & 1).astype(bool)
 
 
 # -- rule 1 ---------------------------------------------------------------------------
