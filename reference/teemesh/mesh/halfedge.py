@@ -156,7 +156,7 @@ class QuadMesh:
             raise InvalidMeshError("isolated_vertex", f"vertex {bad} belongs to no face", where={"vertex": bad},
                                    hint="remove unreferenced vertices")
         self.V, self.F, self.closed = V, F, closed
-        self._he_edge = self._edges = self._edge_csr = None
+        self._he_edge = self._edges = None
         self._build_twins(n, m)
         self._face_components = None
         self._pass_loops = None
@@ -188,7 +188,7 @@ class QuadMesh:
         mesh.V = np.ascontiguousarray(V, dtype=np.float64)
         mesh.F = np.ascontiguousarray(F, dtype=np.int64)
         mesh.closed, mesh.twin = True, np.asarray(twin, dtype=np.int64)
-        mesh._he_edge = mesh._edges = mesh._edge_csr = None
+        mesh._he_edge = mesh._edges = None
         mesh._face_components, mesh._pass_loops = components, None
         return mesh
 
@@ -216,7 +216,6 @@ class QuadMesh:
         twin = np.empty(4 * m, dtype=np.int64)
         twin[A.data] = B.data
         self.twin = twin
-        self._edge_csr = (A.indptr, A.indices, A.data, B.data)   # for he_edge / edges, on demand
         return True
 
     def _build_twins_sorted(self, n: int, m: int) -> None:
@@ -296,28 +295,16 @@ class QuadMesh:
         return len(self.edges)
 
     def _edge_ids(self) -> None:
-        """Number the edges by ``(lo, hi)`` from the CSR arrays of the closed fast path (or, for a mesh
-        made by :meth:`from_twins`, from the twins)."""
-        if self._edge_csr is None:
-            tail, head = self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel()
-            up = np.flatnonzero(tail < head)           # closed: one halfedge per edge
-            up = up[np.lexsort((head[up], tail[up]))]
-            ids = np.arange(len(up), dtype=np.int64)
-            he_edge = np.empty(len(tail), dtype=np.int64)
-            he_edge[up] = ids
-            he_edge[self.twin[up]] = ids
-            self._he_edge, self._edges = he_edge, np.stack([tail[up], head[up]], axis=1)
-            return
-        indptr, indices, a_data, b_data = self._edge_csr
-        row = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
-        upper = row < indices                     # one halfedge per edge, in (lo, hi) order
-        he_edge = np.empty(len(a_data), dtype=np.int64)
-        ids = np.arange(int(upper.sum()), dtype=np.int64)
-        he_edge[a_data[upper]] = ids
-        he_edge[b_data[upper]] = ids
-        self._he_edge = he_edge
-        self._edges = np.stack([row[upper], indices[upper].astype(np.int64)], axis=1)
-        self._edge_csr = None
+        """Number the edges by ``(lo, hi)`` from the twins (a closed mesh of the fast path, or of
+        :meth:`from_twins`: one halfedge per edge runs from its lower end)."""
+        tail, head = self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel()
+        up = np.flatnonzero(tail < head)
+        up = up[np.lexsort((head[up], tail[up]))]
+        ids = np.arange(len(up), dtype=np.int64)
+        he_edge = np.empty(len(tail), dtype=np.int64)
+        he_edge[up] = ids
+        he_edge[self.twin[up]] = ids
+        self._he_edge, self._edges = he_edge, np.stack([tail[up], head[up]], axis=1)
 
     @property
     def he_edge(self) -> np.ndarray:
