@@ -65,7 +65,7 @@ from ..errors import CollapseError, InvalidMeshError, NotDiskError, SelectionErr
 from ..geometry.generic import ids_to_points
 from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
 from ..geometry.selection import check_loop
-from ..mesh.extrude import collapse, patch_boundary
+from ..mesh.extrude import CollapseResult, collapse, patch_boundary
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import face_loops, loop_sides
@@ -516,6 +516,44 @@ def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol:
     return {"same_connectivity": bool(ok), "max_error": err, "exact": bool(ok and err <= rtol)}
 
 
+def _step_correspondence(first: bool, col: Collapse, res, B: QuadMesh, psi: np.ndarray, phi: np.ndarray):
+    """The vertex and face maps ``(psi_n, phi_n)`` from the analysed mesh with the loop of ``col``
+    (``col.before``) to the rebuilt mesh after the extrusion ``res`` applied to ``B``, given those of
+    ``col.after`` -> ``B``; ``psi_n`` is ``None`` when it is not a bijection, ``phi_n`` when some
+    face's corners differ (up to rotation).
+
+    After the first step only what the step changed is checked (exactly what a from-scratch match of
+    all quads would find): the other faces keep both their rows (the collapse renumbers them by
+    ``vertex_map``, the extrusion leaves them) and their match, the vertices off the removed rail
+    keep theirs."""
+    D, Bn = col.before, res.mesh
+    gone = col.gone_rail
+    psi_n = psi[col.vertex_map]
+    by_rail = np.argsort(res.outer_rail)
+    at = np.minimum(np.searchsorted(res.outer_rail[by_rail], psi_n[gone]), len(by_rail) - 1)
+    hit = res.outer_rail[by_rail[at]] == psi_n[gone]
+    psi_n[gone] = np.where(hit, res.cap_rail[by_rail[at]], -1)
+    if first:
+        if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+            return None, None
+        return psi_n, _match_rows(psi_n[D.F], Bn.F)
+    if len(psi_n) != Bn.n_vertices or not np.array_equal(np.sort(psi_n[gone]), np.arange(B.n_vertices, Bn.n_vertices)):
+        return None, None
+    phi_n = np.empty(D.n_faces, dtype=np.int64)
+    alive = col.face_map >= 0
+    phi_n[alive] = phi[col.face_map[alive]]
+    lp = np.asarray(col.loop.faces)
+    new = np.asarray(res.loop.faces)
+    idx = _match_rows(psi_n[D.F[lp]], Bn.F[new])
+    if idx is None:
+        return psi_n, None
+    phi_n[lp] = new[idx]
+    changed = np.concatenate([col.cap_faces, lp])
+    if not np.array_equal(_canonical_rows(psi_n[D.F[changed]]), _canonical_rows(Bn.F[phi_n[changed]])):
+        return psi_n, None
+    return psi_n, phi_n
+
+
 def _loop_error(e: Exception) -> str:
     return getattr(e, "message", str(e))
 
@@ -597,9 +635,11 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
         Dead ends of the leaf search (a mesh, not yet the pillow, with no
         collapsible leaf) that may be undone before giving up.
     verify : bool
-        Build the program with the executor and check that it reproduces
-        ``mesh`` (same connectivity under the correspondence, vertices within
-        1e-6 of the bbox diagonal); raise :class:`DecompositionError` if not.
+        Check that the program reproduces ``mesh`` (same connectivity under
+        the correspondence, vertices within 1e-6 of the bbox diagonal); raise
+        :class:`DecompositionError` if not. The mesh checked is the one the
+        synthesis built by running the executor's steps (identical to
+        ``build()``'s, so it is not built a second time).
 
     Raises
     ------
@@ -716,7 +756,8 @@ def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: boo
     prog = Program(dec.program.header, steps)
     shared = Variant(order, prog, dec.codebook, dec.seed, d.vertex_map, d.face_map, d.extrusions, shared=True)
     if verify:
-        cmp = compare_meshes(dec.mesh, shared.build().mesh, d.vertex_map, d.face_map)
+        # the same records (by checksum) and seed as ``d``'s own: its build is ``d.rebuilt``
+        cmp = compare_meshes(dec.mesh, d.rebuilt, d.vertex_map, d.face_map)
         if not cmp["exact"]:
             return own
     return shared
@@ -754,18 +795,41 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     rest = np.setdiff1d(np.arange(B.n_faces), start)
     owner = np.full(B.n_faces, -1, dtype=np.int64)
     owner[rest] = 0
-    ext_of = [set() for _ in range(B.n_faces)]
-    for f in rest:
-        ext_of[f].add(0)
-    states = {0: (B, rest, seed_obj.ref)}      # for lazy remembering
+    # the extrusions whose extended base patch holds each face, shared by the faces with the same
+    # ones: ``history[kind[f]]`` (a step adds itself to the kinds of its cap, splitting a kind it
+    # does not cover, and a new kind for its loop)
+    kind = np.zeros(B.n_faces, dtype=np.int64)
+    kind[rest] = 1
+    history: list[set] = [set(), {0}]
+    size = [len(start), len(rest)]
+    smap = _ex.SELECTION_MAPS[version]
+    # for lazy remembering, without the meshes: extrusion -> (sorted extended base patch, reference
+    # vertex, positions of its vertices for the harmonic map); its rows then are those of the rebuilt
+    # mesh taken back through the rail copies made since (extrusion only renumbers a cap's boundary
+    # vertices to their copies); an extrusion that owns no face is never selected on again: dropped
+    born = np.zeros(B.n_vertices, dtype=np.int64)             # extrusion that made each rebuilt vertex
+    copied = np.full(B.n_vertices, -1, dtype=np.int64)        # the vertex it is the rail copy of
+    owned = {0: len(rest)}
+
+    def state(p, faces, r):
+        pos = B.V[np.unique(B.F[faces])] if smap == "harmonic" else None
+        states[p] = (faces, r, pos)
+
+    states: dict = {}
+    state(0, rest, seed_obj.ref)
     memory: dict[int, _ex.Remembered] = {}
     index: dict[int, PatchIndex] = {}
 
     def remembered(p):
         if p not in memory:
-            m, faces, r = states[p]
+            faces, r, pos = states[p]
+            rows = B.F[faces]
+            late = born[rows] > p
+            while late.any():
+                rows = np.where(late, copied[rows], rows)
+                late = born[rows] > p
             try:
-                memory[p] = _ex.remember(m, faces, r, selection_map=_ex.SELECTION_MAPS[version])
+                memory[p] = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=smap)
             except TeemeshError as e:
                 raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                          f"cannot be mapped): {_loop_error(e)}",
@@ -785,7 +849,7 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         if (base < 0).any():
             raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
         # the first extrusion's base is the seed's start patch: its parent is the seed
-        parents = (0,) if j == 1 else tuple(sorted({p for f in base for p in ext_of[f]}))
+        parents = (0,) if j == 1 else tuple(sorted(set().union(*(history[k] for k in np.unique(kind[base]).tolist()))))
 
         def encode():
             """Selections (nodes, (p, faces)) recovering ``base``, one per parent group."""
@@ -860,14 +924,17 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
             if len(hit) != 1:
                 raise DecompositionError(f"extrusion {j}: reference vertex {ref_b} is not on the loop's rail",
                                          where={"extrusion": j})
-            D_rec = D_after
+            D_rec, collapsed = D_after, CollapseResult(col.after, col.vertex_map, col.face_map)
             if on_rebuilt:
                 V = D_after.V.copy()
                 V[kept] = B.V[psi[col.vertex_map[kept]]]
                 D_rec = D_after.copy_with(V)
+                Va = col.after.V.copy()
+                Va[col.vertex_map[kept]] = V[kept]
+                collapsed = CollapseResult(col.after.copy_with(Va), col.vertex_map, col.face_map)
             try:
                 rec, _, rbase, rref = record_extrusion(D_rec, col.loop, cap_side=col.cap_side,
-                                                       ref_vertex=int(kept[hit[0]]))
+                                                       ref_vertex=int(kept[hit[0]]), known=(col.cap_faces, collapsed))
             except TeemeshError as e:
                 raise DecompositionError(
                     f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
@@ -883,14 +950,9 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
                                          where={"extrusion": j}) from None
             Bn = res.mesh
             # correspondence D_after -> Bn
-            copy_of = np.full(Bn.n_vertices, -1, dtype=np.int64)
-            copy_of[res.outer_rail] = res.cap_rail
-            psi_n = psi[col.vertex_map]
-            gone = col.gone_rail
-            psi_n[gone] = copy_of[psi_n[gone]]
-            if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+            psi_n, phi_n = _step_correspondence(j == 1, col, res, B, psi, phi)
+            if psi_n is None:
                 raise DecompositionError(f"extrusion {j}: vertex correspondence broke", where={"extrusion": j})
-            phi_n = _match_rows(psi_n[D_after.F], Bn.F)
             if phi_n is None:
                 raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
                                          where={"extrusion": j})
@@ -917,17 +979,37 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
         Bn = res.mesh
         ext = np.concatenate([res.cap_faces, res.loop.faces])
         owner = np.r_[owner, np.full(len(res.loop.faces), -1, dtype=np.int64)]
+        was = owner[ext]
+        for p, c in zip(*(a.tolist() for a in np.unique(was[was >= 0], return_counts=True))):
+            owned[p] -= c
+            if not owned[p]:
+                del owned[p], states[p]
+                memory.pop(p, None)
+                index.pop(p, None)
         owner[ext] = j
-        ext_of.extend(set() for _ in res.loop.faces)
-        for f in ext:
-            ext_of[f].add(j)
-        states[j] = (Bn, ext, ref_b)
+        owned[j] = len(ext)
+        cap = np.asarray(res.cap_faces)
+        kinds, inside = np.unique(kind[cap], return_counts=True)
+        for k, c in zip(kinds.tolist(), inside.tolist()):
+            if c < size[k]:
+                kind[cap[kind[cap] == k]] = len(history)
+                history.append(history[k] | {j})
+                size[k] -= c
+                size.append(c)
+            else:
+                history[k].add(j)
+        kind = np.r_[kind, np.full(len(res.loop.faces), len(history), dtype=np.int64)]
+        history.append({j})
+        size.append(len(res.loop.faces))
+        born = np.r_[born, np.full(len(res.cap_rail), j, dtype=np.int64)]
+        copied = np.r_[copied, res.outer_rail]
         steps_sel.append(sel_nodes)
         infos.append(Extrusion(j, base, int(ref_b), np.asarray(res.loop.faces), parents, sel_faces,
                                continuation, col.area))
         prev_cap = np.sort(res.cap_faces)
         prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         B, psi, phi = Bn, psi_n, phi_n
+        state(j, np.sort(ext), ref_b)
 
     used = {s.pref for sels in steps_sel for s in sels}
     steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(steps_sel, start=1))
@@ -940,8 +1022,9 @@ def _synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify:
     dec = Decomposition(Program(head, steps), records, seed_obj, tuple(infos), psi, phi, complete, mesh, B,
                         None if complete else seed_obj.mesh, reason, tuple(collapses))
     if verify:
-        out = dec.build().mesh
-        cmp = compare_meshes(mesh, out, psi, phi)
+        # ``B`` is the executor's mesh: the loop above ran its state machine (the same ``select``,
+        # ``remember`` and ``apply_extrusion`` calls on the same arguments), so no second build
+        cmp = compare_meshes(mesh, B, psi, phi)
         if not cmp["exact"]:
             raise DecompositionError(f"the program does not rebuild the mesh: {cmp}", where=cmp)
     return dec

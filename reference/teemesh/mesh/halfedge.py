@@ -31,8 +31,29 @@ def opposite_he(h: np.ndarray) -> np.ndarray:
     return h ^ 2
 
 
+#: Up to this many nodes :func:`_components` hooks roots in NumPy instead of calling SciPy
+#: (whose set-up costs more than the search on small graphs).
+_SMALL_GRAPH = 1024
+
+
 def _components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
-    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``."""
+    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``:
+    ``(count, (n,) int32 labels)``, components numbered by their lowest node (as SciPy numbers them)."""
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    if n <= _SMALL_GRAPH:
+        root = np.arange(n, dtype=np.int64)
+        for _ in range(32):                      # each round hooks every larger root to a smaller one
+            ra, rb = root[a], root[b]
+            cut = ra != rb
+            if not cut.any():
+                count, label = np.unique(root, return_inverse=True)
+                return len(count), label.astype(np.int32)
+            np.minimum.at(root, np.maximum(ra[cut], rb[cut]), np.minimum(ra[cut], rb[cut]))
+            while True:                          # pointer jumping: every node to its root
+                up = root[root]
+                if np.array_equal(up, root):
+                    break
+                root = up
     g = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n)).tocsr()
     return connected_components(g, directed=False)
 
@@ -135,7 +156,7 @@ class QuadMesh:
             raise InvalidMeshError("isolated_vertex", f"vertex {bad} belongs to no face", where={"vertex": bad},
                                    hint="remove unreferenced vertices")
         self.V, self.F, self.closed = V, F, closed
-        self._he_edge = self._edges = self._edge_csr = None
+        self._he_edge = self._edges = None
         self._build_twins(n, m)
         self._face_components = None
         self._pass_loops = None
@@ -148,6 +169,28 @@ class QuadMesh:
                 self._check_vertex_fans(n)
         else:
             self._check_vertex_fans(n)
+
+    @classmethod
+    def from_twins(cls, V: np.ndarray, F: np.ndarray, twin: np.ndarray, components=None) -> "QuadMesh":
+        """A closed mesh from arrays already known to be valid (no validation), for operations that
+        update the connectivity locally (:func:`teemesh.mesh.extrude`).
+
+        Parameters
+        ----------
+        V : (n, 3) float64
+        F : (m, 4) int64
+        twin : (4m,) int64
+            As :attr:`twin`; the caller guarantees it is the twin of ``F``.
+        components : (int, (m,) labels), optional
+            :meth:`face_components`, when known.
+        """
+        mesh = object.__new__(cls)
+        mesh.V = np.ascontiguousarray(V, dtype=np.float64)
+        mesh.F = np.ascontiguousarray(F, dtype=np.int64)
+        mesh.closed, mesh.twin = True, np.asarray(twin, dtype=np.int64)
+        mesh._he_edge = mesh._edges = None
+        mesh._face_components, mesh._pass_loops = components, None
+        return mesh
 
     # -- construction -------------------------------------------------------
     def _build_twins(self, n: int, m: int) -> None:
@@ -173,7 +216,6 @@ class QuadMesh:
         twin = np.empty(4 * m, dtype=np.int64)
         twin[A.data] = B.data
         self.twin = twin
-        self._edge_csr = (A.indptr, A.indices, A.data, B.data)   # for he_edge / edges, on demand
         return True
 
     def _build_twins_sorted(self, n: int, m: int) -> None:
@@ -253,17 +295,16 @@ class QuadMesh:
         return len(self.edges)
 
     def _edge_ids(self) -> None:
-        """Number the edges by ``(lo, hi)`` from the CSR arrays of the closed fast path."""
-        indptr, indices, a_data, b_data = self._edge_csr
-        row = np.repeat(np.arange(len(indptr) - 1, dtype=np.int64), np.diff(indptr))
-        upper = row < indices                     # one halfedge per edge, in (lo, hi) order
-        he_edge = np.empty(len(a_data), dtype=np.int64)
-        ids = np.arange(int(upper.sum()), dtype=np.int64)
-        he_edge[a_data[upper]] = ids
-        he_edge[b_data[upper]] = ids
-        self._he_edge = he_edge
-        self._edges = np.stack([row[upper], indices[upper].astype(np.int64)], axis=1)
-        self._edge_csr = None
+        """Number the edges by ``(lo, hi)`` from the twins (a closed mesh of the fast path, or of
+        :meth:`from_twins`: one halfedge per edge runs from its lower end)."""
+        tail, head = self.F.ravel(), self.F[:, [1, 2, 3, 0]].ravel()
+        up = np.flatnonzero(tail < head)
+        up = up[np.lexsort((head[up], tail[up]))]
+        ids = np.arange(len(up), dtype=np.int64)
+        he_edge = np.empty(len(tail), dtype=np.int64)
+        he_edge[up] = ids
+        he_edge[self.twin[up]] = ids
+        self._he_edge, self._edges = he_edge, np.stack([tail[up], head[up]], axis=1)
 
     @property
     def he_edge(self) -> np.ndarray:
