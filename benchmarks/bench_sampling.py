@@ -4,12 +4,14 @@ defaults of :data:`teemesh.learn.sample.DEFAULTS` come from.
 For each setting, ``--n`` constrained samples (the same seed) are drawn and built; measured: the share
 that builds into FEQ meshes and the share that is ``geometric_ok``, the median face count against the
 training meshes' median, 1-NNA and COV against the test split, the share of samples that copy a
-training program, and the constraint's share of the sampling time.
+training program, the share that is valid and new, and the constraint's share of the sampling time.
 
 Usage: ``python benchmarks/bench_sampling.py [--model MODEL] [--data DATA] [--programs CB.programs]
 [--n N] [--quick]``. Without flags: the shipped hands model and the recipe's data, rebuilt in a temp
 folder (or reused from ``--work``). The last line is ``RESULT best=T/K/P`` followed by
-``<T>/<K>/<P>=built,geo_ok,face_ratio,nna,cov,copies,constraint_share`` for each setting.
+``<T>/<K>/<P>=built,geo_ok,face_ratio,nna,cov,copies,valid_new,constraint_share`` for each setting
+(``valid_new``: the share of samples that are ``geometric_ok`` and copy no training program; the best
+setting has the most, then the 1-NNA nearest 0.5, then the highest COV).
 """
 
 from __future__ import annotations
@@ -31,8 +33,8 @@ from teemesh.learn.sample import sample_programs  # noqa: E402
 from teemesh.learn.tokenizer import body_text  # noqa: E402
 from teemesh.mesh.io import read_mesh  # noqa: E402
 
-SETTINGS = [(0.5, 0, 1.0), (0.7, 0, 1.0), (0.7, 0, 0.95), (0.7, 20, 1.0), (0.9, 0, 0.95), (1.0, 0, 1.0),
-            (1.0, 50, 1.0)]
+SETTINGS = [(0.5, 0, 1.0), (0.7, 0, 0.95), (0.9, 0, 0.95), (1.0, 0, 1.0), (1.0, 50, 1.0), (1.2, 0, 1.0),
+            (1.0, 0, 0.9)]
 QUICK = [(0.7, 0, 0.95), (1.0, 50, 1.0)]
 
 
@@ -69,12 +71,13 @@ def main(argv=None) -> None:
         row = {"built": len(built) / n, "geo_ok": sum(bool(r.geometric_ok) for r in res) / n, "face_ratio": ratio,
                "nna": ev["nna"] if ev else float("nan"), "cov": ev["cov"] if ev else float("nan"),
                "copies": sum(body_text(r.text) in known for r in res) / n,
+               "valid_new": sum(bool(r.geometric_ok) and body_text(r.text) not in known for r in res) / n,
                "constraint_share": timing["constraint_seconds"] / timing["seconds"]}
         name = f"{t}/{k}/{p}"
         print(f"T {t} top-k {k} top-p {p}: " + ", ".join(f"{a} {b:.3f}" for a, b in row.items()), flush=True)
         fields.append(name + "=" + ",".join(f"{v:.3f}" for v in row.values()))
-        # the score: valid shapes first, then 1-NNA closest to 0.5, then coverage, then few copies
-        scores[name] = (row["geo_ok"], -abs(row["nna"] - 0.5) if ev else -1, row["cov"], -row["copies"])
+        # the score: samples that are valid and not copies first, then 1-NNA closest to 0.5, then coverage
+        scores[name] = (row["valid_new"], -abs(row["nna"] - 0.5) if ev else -1, row["cov"])
     print("RESULT best=" + max(scores, key=scores.get) + " " + " ".join(fields))
 
 

@@ -331,6 +331,15 @@ def test_programs_start_on_the_family_seed(data, tmp_path):
     cost = {a: sum(((seeds[a] - seeds[b]) ** 2).sum() for b in train) for a in train}
     assert entry["source"] == min(cost, key=cost.get) and family_seed(data, meshes)[0] == entry["source"]
     assert np.array_equal(seed.V, seeds[entry["source"]])
+    # every program is marked by whether it builds on the family seed into a valid mesh
+    from teemesh.geometry import geometric_check
+
+    cb = load_codebook(out)
+    for e in index["programs"]:
+        assert len(e["geometric_ok"]) == len(e["files"])
+        for f, ok in zip(e["files"], e["geometric_ok"]):
+            got = build(check((tmp_path / "cb.programs" / f).read_text()).program, cb.records, Seed(seed, (0,), 0))
+            assert ok == geometric_check(got.mesh.V, got.mesh.F)["ok"]
     # the seed's own mesh rebuilds exactly on it, as written
     cb = load_codebook(out)
     text = (tmp_path / "cb.programs" / f"{entry['source']}.tee").read_text()

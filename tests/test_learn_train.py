@@ -144,6 +144,30 @@ def test_prepare_word_tokenizer(programs, tmp_path):
     assert meta["vocab_size"] == len(tok) > 4000
 
 
+def test_prepare_valid_only_keeps_the_programs_marked_geometric_ok(programs, tmp_path):
+    import shutil
+
+    folder = tmp_path / "CB.programs"
+    shutil.copytree(programs, folder)
+    with pytest.raises(LearnError, match="geometric_ok"):
+        prepare(folder, tmp_path / "none", valid_only=True)
+    index = json.loads((folder / "index.json").read_text())
+    for e in index["programs"]:
+        e["geometric_ok"] = [j != 1 for j in range(len(e["files"]))]       # every mesh's first reordering fails
+    (folder / "index.json").write_text(json.dumps(index))
+    every = prepare(folder, tmp_path / "all")
+    valid = prepare(folder, tmp_path / "valid", valid_only=True)
+    assert valid["valid_only"] and not every["valid_only"]
+    for s in ("train", "val"):
+        n = sum(len(e["files"]) > 1 for e in index["programs"] if e["split"] == s)
+        assert valid["splits"][s]["dropped"] == n and every["splits"][s]["dropped"] == 0
+        assert valid["splits"][s]["samples"] == every["splits"][s]["samples"] - n
+    kept = [p["body"] for p in read_programs(folder)[1] if p["geometric_ok"] and p["split"] == "train"]
+    data = load_split(tmp_path / "valid", "train")
+    tok = AutoTokenizer.from_pretrained(str(tmp_path / "valid" / "tokenizer"))
+    assert data.tolist() == [t for b in kept for t in encode_sample(tok, b)]
+
+
 def test_prepare_bad_inputs(programs, tmp_path):
     with pytest.raises(LearnError, match="no index.json"):
         prepare(tmp_path / "nothing", tmp_path / "A")

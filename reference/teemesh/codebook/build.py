@@ -12,7 +12,9 @@ holds the provenance: ``format`` (``teemesh.codebook/1``), ``manifest_sha256``,
 checksum TEE headers reference), ``records`` (training records clustered),
 ``base_patch``, ``row_weights`` (:data:`teemesh.codebook.cluster.ROW_WEIGHTS`)
 and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``),
-``index.json`` and ``seed.obj``, the *family seed*: every program starts on
+``index.json`` (each program entry also lists ``geometric_ok``: whether each file builds with
+the codebook on the family seed into a mesh that passes
+:func:`teemesh.geometry.geometric_check`) and ``seed.obj``, the *family seed*: every program starts on
 it (``%seed mesh sha256:... faces 0 ref 0``). It is the medoid of the
 training meshes' seed pillows (the pillow whose corners are nearest, in sum
 of squares, to the other pillows' corners), since records are displacements
@@ -31,10 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry.records import records_checksum, save_records
+from ..geometry.validity import geometric_check
 from ..inputs import read_regular
 from ..mesh.halfedge import QuadMesh
 from ..mesh.io import MeshIOError, atomic_write, read_mesh
-from ..tee.execute import mesh_checksum
+from ..progress import progress
+from ..tee.execute import BuildError, Seed, build, mesh_checksum
 from ..tee.writer import write
 from .cluster import GENERIC_PATCH_N, ROW_WEIGHTS, cluster_features, clustering_rows, record_features
 from .rewrite import parse_program, rewrite_program
@@ -174,6 +178,8 @@ def family_seed(data_dir, meshes) -> tuple[str, bytes, str]:
         Its seed OBJ file, as the decomposition wrote it.
     checksum : str
         ``sha256:<hex>`` (:func:`teemesh.tee.execute.mesh_checksum`) of the mesh that file reads as.
+    mesh : QuadMesh
+        That mesh.
 
     Raises
     ------
@@ -199,8 +205,8 @@ def family_seed(data_dir, meshes) -> tuple[str, bytes, str]:
     X = np.stack([V.ravel() for V, _ in seeds])
     sq = (X * X).sum(axis=1)
     best = int(np.argmin((sq[:, None] + sq[None, :] - 2.0 * X @ X.T).sum(axis=1)))
-    V, F = seeds[best]
-    return train[best].name, read_regular(folder / train[best].seed_path, "mesh"), mesh_checksum(QuadMesh(V, F))
+    mesh = QuadMesh(*seeds[best])
+    return train[best].name, read_regular(folder / train[best].seed_path, "mesh"), mesh_checksum(mesh), mesh
 
 
 def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False) -> CodebookResult:
@@ -236,27 +242,38 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
     manifest = read_manifest(data_dir)
     meshes = load_decomposed(data_dir, manifest)
     cb = cluster_dataset(meshes, mesh_features(meshes), k, seed=seed)
-    seed_name, seed_data, seed_sha = family_seed(data_dir, meshes)
+    seed_name, seed_data, seed_sha, seed_mesh = family_seed(data_dir, meshes)
     meta = {"format": CODEBOOK_FORMAT, "manifest_sha256": manifest.get("sha256"), "k": int(k), "size": cb.size,
             "seed": int(seed), "method": cb.method, "checksum": cb.checksum, "records": cb.fitted,
             "base_patch": f"top {GENERIC_PATCH_N}x{GENERIC_PATCH_N} side of grid_box({GENERIC_PATCH_N})",
             "row_weights": dict(ROW_WEIGHTS),
             "sources": [[name, int(i)] for name, i in cb.sources]}
     entries, texts = [], {}
-    for m in meshes:
-        files = []
+    start = Seed(seed_mesh, (0,), 0)
+    for m in progress(meshes, desc="rewrite", unit="mesh"):
+        files, valid = [], []
         for fname, text in m.programs:
             prog = rewrite_program(parse_program(text, path=fname), cb.mappings[m.name], cb.checksum, cb.size,
                                    seed_sha)
             texts[fname] = write(prog)
             files.append(fname)
-        entries.append({"name": m.name, "split": m.split, "files": files})
+            valid.append(_builds_valid(prog, cb.records, start))
+        entries.append({"name": m.name, "split": m.split, "files": files, "geometric_ok": valid})
     index = {"codebook": cb.checksum, "k": cb.size, "k_requested": int(k), "seed": int(seed),
              "manifest_sha256": manifest.get("sha256"), "programs": entries,
              "seed_mesh": {"file": SEED_FILE, "sha256": seed_sha, "source": seed_name}}
     _write_folder(progdir, {**texts, SEED_FILE: seed_data}, index)
     save_records(out, cb.records, meta=meta)
     return CodebookResult(out, progdir, cb, meta, index)
+
+
+def _builds_valid(program, records, start) -> bool:
+    """Whether ``program`` builds on ``start`` into a mesh that passes :func:`teemesh.geometry.geometric_check`."""
+    try:
+        mesh = build(program, records, start).mesh
+    except BuildError:
+        return False
+    return bool(geometric_check(mesh.V, mesh.F)["ok"])
 
 
 def _write_folder(progdir: Path, texts: dict, index: dict) -> None:

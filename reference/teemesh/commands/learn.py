@@ -33,6 +33,8 @@ def register(subparsers) -> None:
     p.add_argument("--codebook", metavar="CB.npz",
                    help="the programs' codebook, copied into PREP so the model carries it "
                         "(default: CB.npz or CB.json beside CB.programs, when there is one)")
+    p.add_argument("--valid-only", action="store_true",
+                   help="only the programs that build into geometrically valid meshes (index.json geometric_ok)")
     p.add_argument("--force", action="store_true", help="overwrite an existing PREP")
     p.add_argument("--json", action="store_true", help="print meta.json")
     p.set_defaults(func=_cmd_prepare)
@@ -61,7 +63,7 @@ def _cmd_prepare(args) -> int:
 
     try:
         meta = prepare(args.programs, args.out, tokenizer=args.tokenizer, base_model=args.base_model,
-                       codebook=args.codebook, force=args.force)
+                       codebook=args.codebook, valid_only=args.valid_only, force=args.force)
     except TeemeshError as e:
         return fail(e)
     if args.json:

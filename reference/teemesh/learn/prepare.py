@@ -58,8 +58,9 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
     index : dict
         ``index.json`` as read.
     programs : list of dict
-        One per file, in index order: ``{"name", "split", "file", "header", "body"}``;
-        ``header`` is the program's directive lines joined by ``\\n``.
+        One per file, in index order: ``{"name", "split", "file", "header", "body",
+        "geometric_ok"}``; ``header`` is the program's directive lines joined by ``\\n``;
+        ``geometric_ok`` as ``index.json`` lists it (None when it does not).
 
     Raises
     ------
@@ -88,7 +89,9 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
                 and all(isinstance(f, str) for f in entry["files"])):
             raise LearnError(f"{index_path}: bad program entry {entry!r}",
                              hint="each needs \"name\", \"split\" (train|val|test) and \"files\" (a list)")
-        for name in entry["files"]:
+        ok = entry.get("geometric_ok")
+        ok = ok if isinstance(ok, list) and len(ok) == len(entry["files"]) else [None] * len(entry["files"])
+        for name, valid in zip(entry["files"], ok):
             try:
                 path = contained(root, name, listed_in=index_path)
                 text = read_regular(path, "program").decode("utf-8")
@@ -103,7 +106,8 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
                 raise LearnError(f"{path}: %codebook disagrees with index.json ({index['codebook']} {index['k']})",
                                  hint="the programs folder mixes codebooks; rebuild it")
             out.append({"name": entry["name"], "split": entry["split"], "file": name,
-                        "header": "\n".join(header), "body": body_text(text)})
+                        "header": "\n".join(header), "body": body_text(text),
+                        "geometric_ok": None if valid is None else bool(valid)})
     return index, out
 
 
@@ -186,7 +190,7 @@ def programs_seed(programs_dir, index: dict, header: str):
 
 
 def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, codebook=None,
-            force: bool = False) -> dict:
+            valid_only: bool = False, force: bool = False) -> dict:
     """Tokenise a programs folder into ``out/{train.bin, val.bin, meta.json, tokenizer/}``.
 
     Parameters
@@ -204,6 +208,11 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
     codebook : path-like, optional
         The programs' codebook, copied into ``out`` (default: ``CB.npz`` or
         ``CB.json`` beside ``CB.programs/``, when there is one).
+    valid_only : bool
+        Tokenise only the programs that ``index.json`` lists as ``geometric_ok``
+        (they build, with the codebook on the family seed, into meshes without
+        self-intersections or folds); the others are counted in
+        ``splits[s]["dropped"]``.
     force : bool
 
     Returns
@@ -213,11 +222,11 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
         ``base_model`` (absolute path or null), ``vocab_size``, ``dtype``,
         ``bos_token_id``, ``eos_token_id``, ``pad_token_id``, ``codebook``,
         ``k``, ``codebook_file`` (the copy's file name, or null),
-        ``seed_file`` (``seed.obj``, or null for a built-in seed), ``header``
+        ``seed_file`` (``seed.obj``, or null for a built-in seed), ``valid_only``, ``header``
         (the directive lines shared by the programs, to rebuild a generated
         program), ``max_sample_tokens`` (BOS and EOS included), ``source``,
         ``index_sha256`` and ``splits`` = ``{split: {"meshes", "samples",
-        "words", "tokens", "sha256"}}`` (``words``: TEE words plus one EOS per
+        "words", "dropped", "tokens", "sha256"}}`` (``words``: TEE words plus one EOS per
         sample; ``tokens``/``sha256`` of the ``.bin``; the ``test`` split only
         counts meshes, samples and words).
 
@@ -234,6 +243,11 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
         raise LearnError(f"{out} exists", hint="pass --force to overwrite it, or choose another --out")
     index, programs = read_programs(programs_dir)
+    if valid_only and any(p["geometric_ok"] is None for p in programs):
+        raise LearnError(f"{programs_dir}/index.json lists no geometric_ok", hint="run `teemesh codebook build` again")
+    dropped = {s: sum(valid_only and p["split"] == s and not p["geometric_ok"] for p in programs)
+               for s in (*SPLITS, "test")}
+    programs = [p for p in programs if not valid_only or p["geometric_ok"]]
     if not any(p["split"] == "train" for p in programs):
         raise LearnError(f"{programs_dir}: no program in the train split",
                          hint="the dataset's split_fractions must give train some meshes")
@@ -269,7 +283,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
     out.mkdir(parents=True, exist_ok=True)
     splits = {}
     for s in (*SPLITS, "test"):
-        entry = {k: (len(v) if k == "meshes" else v) for k, v in stats[s].items()}
+        entry = {**{k: (len(v) if k == "meshes" else v) for k, v in stats[s].items()}, "dropped": dropped[s]}
         if s in streams:
             arr = np.concatenate(streams[s]) if streams[s] else np.zeros(0, dtype=dtype)
             data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
@@ -295,7 +309,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
         "pad_token_id": None if tok.pad_token_id is None else int(tok.pad_token_id),
         "codebook": index["codebook"], "k": index["k"], "header": header,
         "codebook_file": None if book is None else f"codebook{book[1]}",
-        "seed_file": None if seed_data is None else "seed.obj",
+        "seed_file": None if seed_data is None else "seed.obj", "valid_only": bool(valid_only),
         "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
         "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
     }
