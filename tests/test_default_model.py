@@ -34,7 +34,7 @@ def test_the_shipped_model_is_small_and_carries_its_codebook_and_seed(shipped):
 def test_the_constraint_allows_every_training_program_of_the_shipped_model(shipped):
     _, tokenizer, meta = shipped
     bodies = (MODEL / "programs.txt").read_text().splitlines()
-    assert len(bodies) == 162                         # 48 training and 6 validation hands, 3 orders each
+    assert len(bodies) == 78          # the programs of the 23 training and 3 validation hands that are valid, 3 orders
     pieces = TokenPieces.from_tokenizer(tokenizer, [meta["eos_token_id"]])
     for body in bodies:
         ids = encode_sample(tokenizer, body)

@@ -73,7 +73,8 @@ class DemoConfig:
     study_meshes: int | None = 12
     study_samples: int = 4000
     tokenizer: str = "word"
-    train_steps: int = 200
+    valid_only: bool = True
+    train_steps: int = 250
     hidden_size: int = 128
     layers: int = 4
     heads: int = 4
@@ -91,7 +92,7 @@ class DemoConfig:
     @classmethod
     def quick_preset(cls, **overrides) -> "DemoConfig":
         base = cls(quick=True, meshes=16, orders=1, k=8, study_ks=(2, 8, "all"), study_meshes=6, study_samples=1500,
-                   train_steps=40, hidden_size=64, layers=2, heads=2, intermediate_size=128,
+                   valid_only=False, train_steps=40, hidden_size=64, layers=2, heads=2, intermediate_size=128,
                    samples=8, unconstrained_samples=4, retries=0, eval_points=256)
         return replace(base, **overrides)
 
@@ -213,11 +214,12 @@ def _stage_codebook(run: _Run) -> None:
 
 def _stage_prepare(run: _Run) -> None:
     prepare = _need("learn.prepare", "prepare")
-    meta = prepare.prepare(run.out / "codebook.programs", run.out / "prep", tokenizer=run.cfg.tokenizer)
+    meta = prepare.prepare(run.out / "codebook.programs", run.out / "prep", tokenizer=run.cfg.tokenizer,
+                           valid_only=run.cfg.valid_only)
     splits = meta.get("splits", {})
     run.report["prepare"] = {**{k: meta.get(k) for k in ("tokenizer", "vocab_size", "k", "max_sample_tokens")},
                              **{f"{s}_{q}": splits.get(s, {}).get(q) for s in ("train", "val")
-                                for q in ("samples", "tokens")}}
+                                for q in ("samples", "tokens", "dropped")}}
 
 
 def _stage_train(run: _Run) -> None:
