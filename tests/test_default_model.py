@@ -67,3 +67,15 @@ def test_the_generator_guide_python_block_runs():
                           env={**os.environ, "TEEMESH_PROGRESS": "0", "HF_HUB_OFFLINE": "1"})
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("[(")
+
+
+def test_complete_with_the_shipped_model_grows_on_the_given_patch(shipped):
+    """Its programs start on the family seed; a completion starts them on the user's patch instead."""
+    from teemesh.learn.complete import complete
+    from teemesh.mesh.shapes import grid_box
+
+    model, tokenizer, meta = shipped
+    mesh = grid_box(3)
+    res = complete(model, tokenizer, meta, model_codebook(MODEL, meta), mesh, [4], attempts=2, seed=0)
+    assert res.mesh is not None and res.mesh.n_faces > mesh.n_faces, [a.error for a in res.attempts]
+    assert "%seed mesh" in res.text and "faces 4" in res.text

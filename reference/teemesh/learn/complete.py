@@ -153,7 +153,8 @@ def complete(model, tokenizer, meta: dict, codebook, mesh, faces, ref: int | Non
                               constraint_options=constraint_options)
     except ValueError as e:
         raise LearnError(f"prefix {prefix!r}: {e}", hint="give the start of a valid TEE body, e.g. E0") from None
-    head = program_header(meta)
+    # the model's programs may start on its family seed (%seed mesh); here they start on the given patch
+    head = "\n".join("%seed pillow" if ln.startswith("%seed") else ln for ln in program_header(meta).splitlines())
     start = Seed(mesh, faces, ref)
     tried = []
     for body, t in zip(gen.bodies, gen.tokens):
