@@ -10,11 +10,24 @@ from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from .halfedge import QuadMesh, _components
 from .loops import FaceLoop
 
-__all__ = ["ExtrusionResult", "CollapseResult", "patch_boundary", "extrude", "collapse"]
+__all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "extrude", "collapse"]
+
+
+class ExtrusionRails:
+    """The rails of an extrusion's new face loop ``self.loop``: the outer one and its copy on the cap."""
+
+    @property
+    def outer_rail(self) -> np.ndarray:
+        return self.loop.rail_a
+
+    @property
+    def cap_rail(self) -> np.ndarray:
+        """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
+        return self.loop.rail_b
 
 
 @dataclass(frozen=True)
-class ExtrusionResult:
+class ExtrusionResult(ExtrusionRails):
     """What :func:`extrude` returns.
 
     Attributes
@@ -32,14 +45,6 @@ class ExtrusionResult:
     loop: FaceLoop
     cap_faces: np.ndarray
 
-    @property
-    def outer_rail(self) -> np.ndarray:
-        return self.loop.rail_a
-
-    @property
-    def cap_rail(self) -> np.ndarray:
-        """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
-        return self.loop.rail_b
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from ..geometry.generic import zoom_points
 from ..geometry.harmonic import combinatorial_map, parametrize_patch
 from ..geometry.records import ExtrusionRecord, apply_extrusion
 from ..geometry.selection import largest_filled_component, select_faces
-from ..mesh.extrude import patch_boundary
+from ..mesh.extrude import ExtrusionRails, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import FaceLoop
 from ..mesh.shapes import cube, pillow
@@ -174,7 +174,7 @@ def remember_rows(faces: np.ndarray, rows: np.ndarray, ref: int, *, positions=No
 
 
 @dataclass(frozen=True)
-class BuiltStep:
+class BuiltStep(ExtrusionRails):
     """What one extrusion of a build made, without the mesh (see :class:`teemesh.mesh.extrude.ExtrusionResult`).
 
     Attributes
@@ -186,15 +186,6 @@ class BuiltStep:
 
     loop: FaceLoop
     cap_faces: np.ndarray
-
-    @property
-    def outer_rail(self) -> np.ndarray:
-        return self.loop.rail_a
-
-    @property
-    def cap_rail(self) -> np.ndarray:
-        """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
-        return self.loop.rail_b
 
 
 @dataclass(frozen=True)
