@@ -98,6 +98,43 @@ def test_readme_ten_lines_of_python_run(tmp_path):
     assert proc.stdout.startswith("%TEE 1.1") and png_size(tmp_path / "creature.png") == (480, 480)
 
 
+DOCS = [README, *sorted((EXAMPLES.parent / "docs").glob("*.md"))]
+
+
+def python_blocks(path: Path) -> list[str]:
+    """The ```python blocks of a Markdown file, in order."""
+    text, blocks, at = path.read_text(), [], 0
+    while (start := text.find("```python\n", at)) >= 0:
+        end = text.index("```", start + len("```python\n"))
+        blocks.append(text[start + len("```python\n"):end])
+        at = end + 3
+    return blocks
+
+
+BLOCKS = [(p, i) for p in DOCS for i in range(len(python_blocks(p)))]
+
+
+@pytest.mark.parametrize("path,index", BLOCKS, ids=[f"{p.name}-{i}" for p, i in BLOCKS])
+def test_every_python_block_of_the_docs_runs(path, index, tmp_path):
+    """Each block runs on its own in a fresh folder beside ``examples/`` (the README's first block is
+    also checked for what it prints by the test above)."""
+    (tmp_path / "examples").symlink_to(EXAMPLES)
+    proc = subprocess.run([sys.executable, "-c", python_blocks(path)[index]], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path, env={**os.environ, "TEEMESH_PROGRESS": "0", "HF_HUB_OFFLINE": "1"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_the_docs_have_python_blocks():
+    assert len(BLOCKS) >= 6 and all(python_blocks(p) for p in (README, EXAMPLES.parent / "docs" / "python.md"))
+
+
+def test_readme_is_short_and_links_the_docs():
+    text = README.read_text()
+    assert text.count("\n") < 150
+    for page in (EXAMPLES.parent / "docs").glob("*.md"):
+        assert f"docs/{page.name}" in text, f"README does not link docs/{page.name}"
+
+
 def test_readme_cli_at_a_glance_lists_every_command():
     from teemesh.cli import build_parser
 

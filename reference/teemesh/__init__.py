@@ -1,7 +1,46 @@
-"""teemesh: reference implementation of Text Encoded Extrusions (TEE)."""
+"""teemesh: reference implementation of Text Encoded Extrusions (TEE).
+
+The names below load on first use, so ``import teemesh`` stays cheap::
+
+    import teemesh
+    dec = teemesh.decompose(teemesh.check_feq(*teemesh.read_mesh("examples/creature.obj")).mesh)
+    print(teemesh.write(dec.program))
+
+Subpackages, lowest layer first: :mod:`teemesh.mesh` (the quad-mesh engine),
+:mod:`teemesh.geometry` (harmonic maps, selection, extrusion records),
+:mod:`teemesh.tee` (the language), :mod:`teemesh.decompose`,
+:mod:`teemesh.datasets`, :mod:`teemesh.codebook` and :mod:`teemesh.learn`.
+"""
+
+from importlib import import_module
 
 from .errors import CollapseError, InvalidMeshError, MeshIOError, NotDiskError, ScaleError, TeemeshError
 
 __version__ = "0.1.0"
-__all__ = ["TeemeshError", "MeshIOError", "InvalidMeshError", "NotDiskError", "CollapseError", "ScaleError",
+
+#: Public name -> the module that defines it (imported on first use).
+_LAZY = {
+    "read_mesh": "teemesh.mesh.io", "write_mesh": "teemesh.mesh.io",
+    "QuadMesh": "teemesh.mesh", "check_feq": "teemesh.mesh", "extrude": "teemesh.mesh",
+    "collapse": "teemesh.mesh", "face_loops": "teemesh.mesh",
+    "harmonic_map": "teemesh.geometry.harmonic", "parametrize_patch": "teemesh.geometry.harmonic",
+    "select_faces": "teemesh.geometry.selection",
+    "decompose": "teemesh.decompose",
+    "parse": "teemesh.tee", "check": "teemesh.tee", "write": "teemesh.tee", "build": "teemesh.tee",
+    "load_codebook": "teemesh.tee",
+}
+
+__all__ = [*_LAZY, "TeemeshError", "MeshIOError", "InvalidMeshError", "NotDiskError", "CollapseError", "ScaleError",
            "__version__"]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'teemesh' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
