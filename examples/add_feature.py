@@ -13,12 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from teemesh.geometry.records import records_checksum, records_from_json
-from teemesh.mesh import check_feq
-from teemesh.mesh.io import read_mesh, write_mesh
+import teemesh
 from teemesh.render import BASE_COLOR, HIGHLIGHT_COLOR, grid, render_mesh, write_png
-from teemesh.tee import check
-from teemesh.tee.execute import Seed, build
+from teemesh.tee.execute import Seed
 
 HERE = Path(__file__).resolve().parent
 
@@ -27,24 +24,24 @@ parser.add_argument("--out", default="examples-out", help="output folder (defaul
 out = Path(parser.parse_args().out)
 out.mkdir(parents=True, exist_ok=True)
 
-codebook = records_from_json((HERE / "boxes.codebook.json").read_text())
-tower = (f"%TEE 1.1\n%codebook {records_checksum(codebook)} {len(codebook)}\n%seed pillow\n"
-        "E0 E1\n")
-program = check(tower, codebook_size=len(codebook)).program
+loaded = teemesh.load_codebook(HERE / "boxes.codebook.json")
+codebook = loaded.records
+tower = f"%TEE 1.1\n%codebook sha256:{loaded.sha256} {len(codebook)}\n%seed pillow\nE0 E1\n"
+program = teemesh.check(tower, codebook_size=len(codebook)).program
 (out / "tower.tee").write_text(tower)
 
 pictures = []
 for name in ("cube", "creature"):
-    mesh = check_feq(*read_mesh(HERE / f"{name}.obj")).mesh
+    mesh = teemesh.check_feq(*teemesh.read_mesh(HERE / f"{name}.obj")).mesh
     Q = mesh.V[mesh.F]
     normals = np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1])
     length = np.linalg.norm(normals, axis=1)
     face = int(np.argmax(normals[:, 2] / np.maximum(length, 1e-300)))       # the most upward face
     ref = int(mesh.F[face, 0])                    # a corner of the start patch orients the feature
-    grown = build(program, codebook, Seed(mesh, (face,), ref)).mesh
+    grown = teemesh.build(program, codebook, Seed(mesh, (face,), ref)).mesh
     print(f"{name}.obj: {mesh.n_faces} -> {grown.n_faces} faces (tower on face {face}, reference vertex {ref}), "
-          f"FEQ: {check_feq(grown.V, grown.F).feq}")
-    write_mesh(out / f"{name}_tower.obj", grown.V, grown.F, overwrite=True)
+          f"FEQ: {teemesh.check_feq(grown.V, grown.F).feq}")
+    teemesh.write_mesh(out / f"{name}_tower.obj", grown.V, grown.F, overwrite=True)
     colors = np.tile(BASE_COLOR, (grown.n_faces, 1))
     colors[mesh.n_faces:] = HIGHLIGHT_COLOR       # extrusion only appends faces
     pictures += [render_mesh(mesh.V, mesh.F, size=(240, 240)),

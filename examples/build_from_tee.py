@@ -9,12 +9,8 @@ the second box) on the three-record codebook examples/boxes.codebook.json.
 import argparse
 from pathlib import Path
 
-from teemesh.geometry.records import records_from_json
-from teemesh.mesh import check_feq
-from teemesh.mesh.io import write_mesh
+import teemesh
 from teemesh.render import render_mesh, write_png
-from teemesh.tee import check
-from teemesh.tee.execute import build
 
 HERE = Path(__file__).resolve().parent
 
@@ -23,12 +19,12 @@ parser.add_argument("--out", default="examples-out", help="output folder (defaul
 out = Path(parser.parse_args().out)
 out.mkdir(parents=True, exist_ok=True)
 
-codebook = records_from_json((HERE / "boxes.codebook.json").read_text())
-result = check((HERE / "arm.tee").read_text(), codebook_size=len(codebook))
+codebook = teemesh.load_codebook(HERE / "boxes.codebook.json").records
+result = teemesh.check((HERE / "arm.tee").read_text(), codebook_size=len(codebook))
 if not result.valid:
     raise SystemExit("\n".join(d.render("arm.tee") for d in result.diagnostics))
-mesh = build(result.program, codebook).mesh
-print(f"arm.tee: {mesh.n_vertices} vertices, {mesh.n_faces} faces, FEQ: {check_feq(mesh.V, mesh.F).feq}")
-write_mesh(out / "arm.obj", mesh.V, mesh.F, overwrite=True)
+mesh = teemesh.build(result.program, codebook).mesh
+print(f"arm.tee: {mesh.n_vertices} vertices, {mesh.n_faces} faces, FEQ: {teemesh.check_feq(mesh.V, mesh.F).feq}")
+teemesh.write_mesh(out / "arm.obj", mesh.V, mesh.F, overwrite=True)
 write_png(out / "arm.png", render_mesh(mesh.V, mesh.F, size=(320, 320)))
 print(f"wrote {out / 'arm.obj'} and {out / 'arm.png'}")

@@ -9,12 +9,9 @@ codebook (one record per extrusion) and the seed mesh into DIR.
 import argparse
 from pathlib import Path
 
-from teemesh.decompose import compare_meshes, decompose
+import teemesh
+from teemesh.decompose import compare_meshes
 from teemesh.geometry.records import save_records
-from teemesh.mesh import check_feq
-from teemesh.mesh.io import read_mesh, write_mesh
-from teemesh.tee.execute import build
-from teemesh.tee.writer import write
 
 HERE = Path(__file__).resolve().parent
 
@@ -25,17 +22,17 @@ args = parser.parse_args()
 out = Path(args.out)
 out.mkdir(parents=True, exist_ok=True)
 
-report = check_feq(*read_mesh(args.mesh))
+report = teemesh.check_feq(*teemesh.read_mesh(args.mesh))
 if not report.feq:
     raise SystemExit(f"{args.mesh}: not an FEQ mesh: {report.violation.message}")
-dec = decompose(report.mesh)                     # verified: it rebuilds the mesh exactly
-text = write(dec.program)
+dec = teemesh.decompose(report.mesh)                     # verified: it rebuilds the mesh exactly
+text = teemesh.write(dec.program)
 print(text, end="")
-rebuilt = build(dec.program, dec.codebook, dec.seed).mesh
+rebuilt = teemesh.build(dec.program, dec.codebook, dec.seed).mesh
 cmp = compare_meshes(report.mesh, rebuilt, dec.vertex_map)
 print(f"# {report.mesh.n_faces} faces, {len(dec.codebook)} extrusions; rebuilt: same connectivity "
       f"{cmp['same_connectivity']}, max error {cmp['max_error']:.2g}")
 name = Path(args.mesh).stem
 (out / f"{name}.tee").write_text(text)
 save_records(out / f"{name}.npz", dec.codebook, meta={"source": str(args.mesh)})
-write_mesh(out / f"{name}.seed.obj", dec.seed.mesh.V, dec.seed.mesh.F, overwrite=True)
+teemesh.write_mesh(out / f"{name}.seed.obj", dec.seed.mesh.V, dec.seed.mesh.F, overwrite=True)
