@@ -16,11 +16,12 @@ import pytest
 
 from teemesh.cli import main
 from teemesh.entry import guarded
-from teemesh.errors import MeshIOError, ScaleError
+from teemesh.errors import MeshIOError, OutputFileError, ScaleError
 from teemesh.geometry.records import RecordError, load_records, records_from_json, save_records
 from teemesh.inputs import InputFileError, contained, read_npz, read_regular
 from teemesh.mesh import cube, grow
-from teemesh.mesh.io import MAX_FACE_CORNERS, atomic_write, read_mesh, write_mesh, write_ply
+from teemesh._files import atomic_write
+from teemesh.mesh.io import MAX_FACE_CORNERS, read_mesh, write_mesh, write_ply
 from teemesh.mesh.scale import check_scale
 from teemesh.render import render_mesh
 from teemesh.tee import Limits, check
@@ -270,7 +271,7 @@ def test_render_pixel_limit(tmp_path, capsys):
 # -- output safety ---------------------------------------------------------------------------
 
 def test_non_regular_targets_are_never_replaced(tmp_path, capsys):
-    with pytest.raises(MeshIOError, match="not a regular file"):
+    with pytest.raises(OutputFileError, match="not a regular file"):
         atomic_write("/dev/null", b"x", overwrite=True)
     fifo = tmp_path / "out.png"
     os.mkfifo(fifo)

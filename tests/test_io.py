@@ -12,7 +12,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from teemesh.errors import MeshIOError
-from teemesh.mesh import io as mio
+from teemesh.mesh.io import obj as io_obj
+from teemesh.mesh.io import off as io_off
+from teemesh.mesh.io import parse as io_parse
+from teemesh.mesh.io import ply as io_ply
 from teemesh.mesh.io import (
     SUPPORTED_FORMATS, read_mesh, read_obj, read_off, read_ply, write_mesh, write_obj,
     write_off, write_ply)
@@ -74,9 +77,10 @@ def write_bytes(path, data) -> str:
 def strict_only():
     """Disable every fast path, so that readers use the line-by-line parsers."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(mio, "_fast_floats", lambda *a, **k: None)
-        mp.setattr(mio, "_fast_ints", lambda *a, **k: None)
-        mp.setattr(mio, "_grid", lambda *a, **k: None)
+        for module in (io_parse, io_obj, io_off, io_ply):
+            for name in ("fast_floats", "fast_ints", "token_grid"):
+                if hasattr(module, name):
+                    mp.setattr(module, name, lambda *a, **k: None)
         yield
 
 
@@ -426,7 +430,7 @@ def test_permission_denied(tmp_path, monkeypatch):
     def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(mio, "open", denied, raising=False)
+    monkeypatch.setattr(io_parse, "open", denied, raising=False)
     with pytest.raises(MeshIOError, match="permission denied") as info:
         read_ply(path)
     assert info.value.path == str(path) and info.value.line is None
@@ -671,9 +675,9 @@ def test_common_files_take_the_fast_path(tmp_path, monkeypatch):
                 + "".join("f " + " ".join(f"{i + 1}/1/1" for i in row) + "\r\n"
                           for row in CUBE_F))
     write_bytes(tmp_path / "e.obj", exported)
-    monkeypatch.setattr(mio, "_obj_slow", forbidden)
-    monkeypatch.setattr(mio, "_off_slow", forbidden)
-    monkeypatch.setattr(mio, "_ply_row", forbidden)
+    monkeypatch.setattr(io_obj, "_obj_slow", forbidden)
+    monkeypatch.setattr(io_off, "_off_slow", forbidden)
+    monkeypatch.setattr(io_ply, "_ply_row", forbidden)
     for ext in FORMATS:
         V2, F2 = read_mesh(tmp_path / f"w{ext}")
         assert same_bits(V2, CUBE_V) and F2.tolist() == F.tolist()

@@ -168,11 +168,11 @@ def test_png_of_random_pixels_round_trips():
 
 
 def test_write_png_can_refuse_an_existing_file(tmp_path):
-    from teemesh.errors import MeshIOError
+    from teemesh.errors import OutputFileError
 
     path = tmp_path / "x.png"
     path.write_bytes(b"mine")
-    with pytest.raises(MeshIOError):
+    with pytest.raises(OutputFileError):
         write_png(path, np.zeros((2, 2, 3), dtype=np.uint8), overwrite=False)
     assert path.read_bytes() == b"mine"
 

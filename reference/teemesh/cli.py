@@ -57,23 +57,23 @@ def _cmd_info(args) -> int:
 
 def _refuse_existing(paths, force: bool) -> None:
     """Nothing a user has is overwritten without ``--force``, and nothing but a
-    regular file is replaced even with it (:func:`teemesh.mesh.io.check_target`)."""
-    from .errors import MeshIOError
-    from .mesh.io import check_target
+    regular file is replaced even with it (:func:`teemesh._files.check_target`)."""
+    from ._files import check_target
+    from .errors import OutputFileError
 
     for path in paths:
         if path is None:
             continue
         try:
             check_target(path, force)
-        except MeshIOError:
+        except OutputFileError:
             if force:
                 raise
             raise TeemeshError(f"{path} exists", hint="pass --force to overwrite it") from None
 
 
 def _write_text_atomic(path, text: str, overwrite: bool) -> None:
-    from .mesh.io import atomic_write
+    from ._files import atomic_write
 
     atomic_write(path, text.encode("utf-8"), overwrite=overwrite)
 
@@ -116,10 +116,11 @@ def _read_feq_or_exit(path: str):
 def _cmd_decompose(args) -> int:
     from pathlib import Path
 
+    from ._files import check_target
     from .decompose import DecompositionError, decompose
     from .errors import ScaleError
     from .geometry.records import records_to_json, save_records
-    from .mesh.io import check_target, write_mesh
+    from .mesh.io import write_mesh
     from .mesh.scale import check_scale
     from .tee.writer import write
 

@@ -535,13 +535,13 @@ def report_markdown(report: dict) -> str:
 
 
 def _write_text(path: Path, text: str) -> None:
-    from .mesh.io import atomic_write
+    from ._files import atomic_write
 
     atomic_write(path, text.encode("utf-8"), overwrite=True)
 
 
 def _write_report(run: _Run) -> None:
-    from .mesh.io import atomic_write
+    from ._files import atomic_write
 
     atomic_write(run.out / "report.json", (json.dumps(run.report, indent=2, sort_keys=True, default=_json_default)
                                            + "\n").encode(), overwrite=True)

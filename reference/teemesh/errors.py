@@ -54,6 +54,25 @@ class MeshIOError(TeemeshError):
         self.line = line
 
 
+class OutputFileError(TeemeshError):
+    """An output file (picture, JSON, archive, program, mesh bytes) cannot be written,
+    or its target may not be replaced.
+
+    Attributes
+    ----------
+    path : str or None
+    detail : str
+        The message without the path.
+    """
+
+    code = "TM-OUTPUT"
+
+    def __init__(self, message: str, *, path: str | None = None, hint: str | None = None):
+        super().__init__(f"{path}: {message}" if path else message, hint=hint)
+        self.path = path
+        self.detail = message
+
+
 class InvalidMeshError(TeemeshError):
     """Connectivity violates a structural requirement.
 

@@ -411,12 +411,12 @@ def png_bytes(image) -> bytes:
 
 
 def write_png(path, image, *, overwrite: bool = True) -> None:
-    """Write ``image`` as a PNG, atomically (:func:`teemesh.mesh.io.atomic_write`).
+    """Write ``image`` as a PNG, atomically (:func:`teemesh._files.atomic_write`).
 
     Callers that must not replace a user's file check first (the commands
     refuse without ``--force``) or pass ``overwrite=False``.
     """
-    from .mesh.io import atomic_write
+    from ._files import atomic_write
 
     atomic_write(path, png_bytes(image), overwrite)
 

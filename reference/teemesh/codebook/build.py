@@ -32,11 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
+from ..errors import MeshIOError
 from ..geometry.records import records_checksum, save_records
 from ..geometry.validity import geometric_check
 from ..inputs import read_regular
 from ..mesh.halfedge import QuadMesh
-from ..mesh.io import MeshIOError, atomic_write, read_mesh
+from ..mesh.io import read_mesh
 from ..progress import progress
 from ..tee.execute import BuildError, Seed, build, mesh_checksum
 from ..tee.writer import write

@@ -135,7 +135,8 @@ def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, colla
 def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
     """Write one mesh's files, the status last; returns the status."""
     from ..geometry.records import save_records
-    from ..mesh.io import atomic_write, write_mesh
+    from .._files import atomic_write
+    from ..mesh.io import write_mesh
 
     folder = decomposed_dir(data_dir)
     (folder / f"{name}.json").unlink(missing_ok=True)          # not done until the new status is written

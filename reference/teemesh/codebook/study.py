@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
 from ..errors import TeemeshError
 from ..geometry.distance import bbox_diagonal, chamfer, hausdorff, sample_surface
 from ..mesh.halfedge import QuadMesh
-from ..mesh.io import atomic_write, read_mesh
+from ..mesh.io import read_mesh
 from ..progress import progress
 from ..tee.execute import Seed, build
 from .build import cluster_dataset, mesh_features

@@ -28,13 +28,13 @@ def usage(command: str, message: str) -> int:
 
 def writable_target(path, force: bool) -> str | None:
     """Why ``path`` may not be written (an existing file without ``--force``, or
-    anything but a regular file), or None (:func:`teemesh.mesh.io.check_target`)."""
-    from ..errors import MeshIOError
-    from ..mesh.io import check_target
+    anything but a regular file), or None (:func:`teemesh._files.check_target`)."""
+    from .._files import check_target
+    from ..errors import OutputFileError
 
     try:
         check_target(path, force)
-    except MeshIOError as e:
+    except OutputFileError as e:
         return e.message + (" (pass --force to overwrite it)" if os.path.isfile(path) else "")
     return None
 

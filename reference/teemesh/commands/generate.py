@@ -160,7 +160,7 @@ def _options(args) -> dict:
 
 
 def _write_text(path: Path, text: str, force: bool) -> None:
-    from ..mesh.io import atomic_write
+    from .._files import atomic_write
 
     atomic_write(path, text.encode("utf-8"), force)
 

@@ -6,9 +6,10 @@ import hashlib
 import re
 from pathlib import Path
 
+from .._files import atomic_write
 from ..errors import TeemeshError
 from ..mesh.feq import check_feq
-from ..mesh.io import atomic_write, read_mesh
+from ..mesh.io import read_mesh
 from ..mesh.subdivide import catmull_clark
 from ..progress import progress
 from .manifest import DatasetError, assign_splits, make_manifest, obj_bytes, prepare_out, write_manifest

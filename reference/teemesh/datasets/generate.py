@@ -6,9 +6,9 @@ import hashlib
 
 import numpy as np
 
+from .._files import atomic_write
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
-from ..mesh.io import atomic_write
 from ..mesh.subdivide import catmull_clark
 from ..progress import progress
 from .families import FAMILIES, make_mesh

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
 from ..errors import TeemeshError
 from ..inputs import InputFileError, read_json
-from ..mesh.io import atomic_write
 
 __all__ = ["FORMAT", "MANIFEST", "SPLITS", "SPLIT_FRACTIONS", "DatasetError", "assign_splits", "mesh_seed",
            "canonical_json", "meshes_sha256", "obj_bytes", "make_manifest", "write_manifest", "load_manifest",

@@ -33,10 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._files import atomic_write
 from ..errors import InvalidMeshError, NotDiskError, TeemeshError
 from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
-from ..mesh.io import atomic_write
 from ..mesh.loops import FaceLoop, loop_sides
 from ..mesh.scale import SCALE_RANGE
 from .harmonic import parametrize_patch

@@ -165,7 +165,8 @@ def programs_seed(programs_dir, index: dict, header: str):
         No ``seed_mesh`` entry, an unreadable file, or a mesh whose checksum is not the header's.
     """
     from ..mesh.halfedge import QuadMesh
-    from ..mesh.io import MeshIOError, read_mesh
+    from ..errors import MeshIOError
+    from ..mesh.io import read_mesh
     from ..tee.execute import Seed, mesh_checksum
 
     line = next((ln.split() for ln in header.splitlines() if ln.startswith("%seed")), [])
@@ -237,7 +238,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
         the tokenizer does not know, differing headers, a codebook that is not
         the programs', or an existing ``out``.
     """
-    from ..mesh.io import atomic_write
+    from .._files import atomic_write
 
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:

@@ -232,7 +232,7 @@ def _build_model(cfg: TrainConfig, meta: dict):
 def _atomic_torch_save(obj, path: Path) -> None:
     import torch
 
-    from ..mesh.io import new_file_mode
+    from .._files import new_file_mode
 
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".", suffix=".tmp")
     try:
@@ -303,7 +303,7 @@ def _plot_losses(history: dict, path: Path) -> bool:
         import matplotlib.pyplot as plt
     except ImportError:
         return False
-    from ..mesh.io import atomic_write
+    from .._files import atomic_write
     import io
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
@@ -325,7 +325,7 @@ def _save_final(model, tokenizer, out: Path, info: dict, history: dict, carried:
     """save_pretrained into a temp folder, then move each file into ``out`` (atomic per file), with the
     ``carried`` files of the prepared folder (its codebook and seed mesh copies)."""
     from ..inputs import read_regular
-    from ..mesh.io import atomic_write
+    from .._files import atomic_write
     from .model import save_pretrained_atomic
 
     save_pretrained_atomic(model, tokenizer, out)

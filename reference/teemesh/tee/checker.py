@@ -449,11 +449,11 @@ def _run(args) -> int:
     if args.out is not None and not args.force and os.path.lexists(args.out):
         return _input_failure(args, InputError(f"{args.out}: file exists; pass --force to replace it"))
     if args.out is not None:
-        from ..errors import MeshIOError
-        from ..mesh.io import check_target
+        from .._files import check_target
+        from ..errors import OutputFileError
         try:
             check_target(args.out, args.force)     # no device, FIFO or folder is replaced, even with --force
-        except MeshIOError as exc:
+        except OutputFileError as exc:
             return _input_failure(args, InputError(exc.message))
     status = 0
     reports = []
