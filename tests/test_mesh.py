@@ -471,10 +471,10 @@ def test_small_graph_components_are_scipys(n, e, seed):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from teemesh.mesh.halfedge import _components
+    from teemesh.mesh.halfedge import graph_components
 
     rng = np.random.default_rng(seed)
     a, b = rng.integers(0, n, e), rng.integers(0, n, e)
     want = connected_components(coo_matrix((np.ones(e), (a, b)), shape=(n, n)), directed=False)
-    got = _components(n, a, b)
+    got = graph_components(n, a, b)
     assert got[0] == want[0] and np.array_equal(got[1], want[1])

@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import TeemeshError
 from ..mesh.extrude import ExtrusionResult, extrude
 from ..mesh.halfedge import QuadMesh
+from ..mesh.shapes import grid_box_sides
 
 __all__ = ["Block", "grid_block", "rotation", "turn", "extrude_bone", "Chain", "grow_chain"]
 
@@ -60,34 +61,8 @@ def grid_block(counts, size, origin=(0.0, 0.0, 0.0)) -> Block:
     counts = tuple(int(c) for c in counts)
     if min(counts) < 1:
         raise TeemeshError(f"grid block counts must be >= 1, got {counts}")
-    ids, V, F, sides = {}, [], [], {}
-
-    def vid(p):
-        if p not in ids:
-            ids[p] = len(V)
-            V.append(p)
-        return ids[p]
-
-    for axis in range(3):
-        u, w = [a for a in range(3) if a != axis]
-        for end in (0, 1):
-            side = np.empty((counts[u], counts[w]), dtype=np.int64)
-            right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
-            for i in range(counts[u]):
-                for j in range(counts[w]):
-                    quad = []
-                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
-                        p = [0, 0, 0]
-                        p[axis], p[u], p[w] = end * counts[axis], i + di, j + dj
-                        quad.append(vid(tuple(p)))
-                    if (end == 1) != right_handed:
-                        quad = quad[::-1]
-                    side[i, j] = len(F)
-                    F.append(quad)
-            sides[(axis, end)] = side
-    V = np.asarray(V, dtype=np.float64) / np.asarray(counts, dtype=np.float64)
-    V = V * np.asarray(size, dtype=np.float64) + np.asarray(origin, dtype=np.float64)
-    return Block(QuadMesh(V, np.asarray(F, dtype=np.int64)), sides)
+    mesh, sides = grid_box_sides(counts, size)
+    return Block(QuadMesh(mesh.V + np.asarray(origin, dtype=np.float64), mesh.F), sides)
 
 
 def rotation(axis, angle: float) -> np.ndarray:

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from .halfedge import QuadMesh, _components
+from .halfedge import QuadMesh, graph_components
 from .loops import FaceLoop
 
-__all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "extrude", "collapse"]
+__all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse"]
 
 
 class ExtrusionRails:
@@ -116,7 +116,7 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
     fast = _one_disk(mesh, faces, bnd, len(interior)) if mesh.face_components()[0] == 1 else None
     if fast is not None:
         return faces, fast
-    ncomp, label = _components(len(faces), np.searchsorted(faces, interior // 4), at[inner])
+    ncomp, label = graph_components(len(faces), np.searchsorted(faces, interior // 4), at[inner])
     if ncomp > 1:
         raise NotDiskError("disconnected", f"the base patch has {ncomp} edge-connected components",
                            where={"faces": [int(faces[np.flatnonzero(label == c)[0]]) for c in range(ncomp)]})
@@ -172,8 +172,9 @@ def _one_disk(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: in
     return bnd[order]
 
 
-def _cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Unit area-weighted normal of quads ``F (p, 4)``, from the diagonals."""
+def cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Unit area-weighted normal ``(3,) float64`` of the quads ``F (p, 4) int`` on
+    ``V (n, 3) float64``, from the diagonals; zeros when it vanishes."""
     d1 = V[F[:, 2]] - V[F[:, 0]]
     d2 = V[F[:, 3]] - V[F[:, 1]]
     n = np.cross(d1, d2).sum(axis=0)
@@ -220,7 +221,7 @@ def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:
     V = np.vstack([mesh.V, mesh.V[v]])
     if offset:
         cap = np.unique(F[faces])
-        V[cap] += offset * _cap_normal(mesh.V, mesh.F[faces])
+        V[cap] += offset * cap_normal(mesh.V, mesh.F[faces])
     loop_faces = m + np.arange(L, dtype=np.int64)
     # twins updated locally: loop face k's halfedge 0 (v[k] -> v[k+1]) meets the outside across the
     # old boundary edge, 2 meets the cap's boundary halfedge, 1 and 3 meet the neighbouring loop faces

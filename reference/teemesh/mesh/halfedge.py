@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InvalidMeshError
 
-__all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he"]
+__all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he", "graph_components"]
 
 
 def next_he(h: np.ndarray) -> np.ndarray:
@@ -31,14 +31,15 @@ def opposite_he(h: np.ndarray) -> np.ndarray:
     return h ^ 2
 
 
-#: Up to this many nodes :func:`_components` hooks roots in NumPy instead of calling SciPy
+#: Up to this many nodes :func:`graph_components` hooks roots in NumPy instead of calling SciPy
 #: (whose set-up costs more than the search on small graphs).
 _SMALL_GRAPH = 1024
 
 
-def _components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
-    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]``:
-    ``(count, (n,) int32 labels)``, components numbered by their lowest node (as SciPy numbers them)."""
+def graph_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of the graph on ``n`` nodes with edges ``a[i]-b[i]`` (``a``, ``b``:
+    ``(e,) int``): ``(count, (n,) int32 labels)``, components numbered by their lowest node (as
+    SciPy numbers them)."""
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
     if n <= _SMALL_GRAPH:
         root = np.arange(n, dtype=np.int64)
@@ -269,7 +270,7 @@ class QuadMesh:
             ncomp, label = _cycle_components(next_he(self.twin))
         else:
             h = np.flatnonzero(self.twin >= 0)
-            ncomp, label = _components(4 * len(self.F), h, next_he(self.twin[h]))
+            ncomp, label = graph_components(4 * len(self.F), h, next_he(self.twin[h]))
         tail = self.F.ravel()
         pairs = np.unique(np.stack([tail, label], axis=1), axis=0) if ncomp != n else None
         if pairs is not None:
@@ -342,7 +343,7 @@ class QuadMesh:
         if self._face_components is None:
             if self.closed:
                 fl = self.pass_loops().reshape(-1, 2)
-                ncomp, comp = _components(int(fl.max()) + 1, fl[:, 0], fl[:, 1])
+                ncomp, comp = graph_components(int(fl.max()) + 1, fl[:, 0], fl[:, 1])
                 self._face_components = (ncomp, comp[fl[:, 0]])
             else:
                 adj = self.face_adjacency()

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InvalidMeshError
-from .halfedge import QuadMesh, _components, next_he, opposite_he, prev_he
+from .halfedge import QuadMesh, graph_components, next_he, opposite_he, prev_he
 
 __all__ = ["FaceLoop", "FaceLoops", "face_loops", "loop_sides"]
 
@@ -166,7 +166,7 @@ def loop_sides(mesh: QuadMesh, loop: FaceLoop) -> tuple[np.ndarray, np.ndarray]:
     in_loop[loop.faces] = True
     h = np.flatnonzero(mesh.twin >= 0)
     keep = ~in_loop[h // 4] & ~in_loop[mesh.twin[h] // 4]
-    _, label = _components(m, h[keep] // 4, mesh.twin[h[keep]] // 4)
+    _, label = graph_components(m, h[keep] // 4, mesh.twin[h[keep]] // 4)
     # Face k is left by h_k (a[k+1] -> b[k+1]); its rail edges are prev(h_k)
     # (a[k] -> a[k+1]) and next(h_k) (b[k+1] -> b[k]).
     across_a = mesh.twin[prev_he(loop.halfedges)] // 4

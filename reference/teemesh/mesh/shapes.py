@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NotDiskError
-from .extrude import ExtrusionResult, _cap_normal, extrude, patch_boundary
+from .extrude import ExtrusionResult, cap_normal, extrude, patch_boundary
 from .halfedge import QuadMesh
 
-__all__ = ["cube", "pillow", "grid_box", "grid_patch_faces", "random_disk_patch", "GrowthRecord", "grow"]
+__all__ = ["cube", "pillow", "grid_box", "grid_box_sides", "grid_patch_faces", "random_disk_patch", "GrowthRecord",
+           "grow"]
 
 
 def cube(size: float = 1.0) -> QuadMesh:
@@ -34,9 +35,25 @@ def pillow(size: float = 1.0) -> QuadMesh:
     return QuadMesh(V, np.array([[0, 1, 2, 3], [3, 2, 1, 0]], dtype=np.int64))
 
 
-def grid_box(n: int, size=(1.0, 1.0, 1.0)) -> QuadMesh:
-    """The box ``[0, sx] x [0, sy] x [0, sz]``, each side an ``n x n`` grid of quads, outward."""
-    ids, V, F = {}, [], []
+def grid_box_sides(counts, size=(1.0, 1.0, 1.0)) -> tuple[QuadMesh, dict]:
+    """The box ``[0, size]`` with ``counts[a]`` cells along axis ``a``, outward quads,
+    and the face ids of its sides.
+
+    Parameters
+    ----------
+    counts : (3,) int >= 1
+    size : (3,) float > 0
+
+    Returns
+    -------
+    mesh : QuadMesh
+    sides : dict
+        ``sides[(axis, end)]`` with ``axis`` in ``0, 1, 2`` and ``end`` in ``0`` (the
+        ``min`` side) or ``1`` (the ``max`` side): an ``(counts[u], counts[w]) int64``
+        array of face ids, ``u < w`` the other two axes, indexed by grid cell.
+    """
+    counts = tuple(int(c) for c in counts)
+    ids, V, F, sides = {}, [], [], {}
 
     def vid(p):
         if p not in ids:
@@ -45,21 +62,29 @@ def grid_box(n: int, size=(1.0, 1.0, 1.0)) -> QuadMesh:
         return ids[p]
 
     for axis in range(3):
-        for side in (0, n):
-            u, w = [a for a in range(3) if a != axis]
-            for i in range(n):
-                for j in range(n):
+        u, w = [a for a in range(3) if a != axis]
+        for end in (0, 1):
+            side = np.empty((counts[u], counts[w]), dtype=np.int64)
+            right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
+            for i in range(counts[u]):
+                for j in range(counts[w]):
                     quad = []
                     for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
                         p = [0, 0, 0]
-                        p[axis], p[u], p[w] = side, i + di, j + dj
+                        p[axis], p[u], p[w] = end * counts[axis], i + di, j + dj
                         quad.append(vid(tuple(p)))
-                    right_handed = (axis, u, w) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))
-                    if (side == n) != right_handed:
+                    if (end == 1) != right_handed:
                         quad = quad[::-1]
+                    side[i, j] = len(F)
                     F.append(quad)
-    V = np.asarray(V, dtype=np.float64) / n * np.asarray(size, dtype=np.float64)
-    return QuadMesh(V, np.asarray(F, dtype=np.int64))
+            sides[(axis, end)] = side
+    V = np.asarray(V, dtype=np.float64) / np.asarray(counts, dtype=np.float64) * np.asarray(size, dtype=np.float64)
+    return QuadMesh(V, np.asarray(F, dtype=np.int64)), sides
+
+
+def grid_box(n: int, size=(1.0, 1.0, 1.0)) -> QuadMesh:
+    """The box ``[0, sx] x [0, sy] x [0, sz]``, each side an ``n x n`` grid of quads, outward."""
+    return grid_box_sides((n, n, n), size)[0]
 
 
 def grid_patch_faces(k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +170,7 @@ def grow(n_extrusions: int, seed: int, *, max_patch: int = 6, offset: float = 0.
 def _translatable(mesh: QuadMesh, faces: np.ndarray) -> bool:
     """Whether moving the cap along the patch normal makes no flat loop face: the
     normal must not vanish nor run along a boundary edge (|cos| < 0.7)."""
-    n = _cap_normal(mesh.V, mesh.F[faces])
+    n = cap_normal(mesh.V, mesh.F[faces])
     if not n.any():
         return False
     _, bnd = patch_boundary(mesh, faces)
