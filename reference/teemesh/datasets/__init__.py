@@ -1,11 +1,11 @@
-"""Generated FEQ datasets (issue 6): parametric families built by extrusion
-along skeletons (:mod:`.families`, on :mod:`.skeleton`), folders of user meshes
-(:mod:`.folder`), manifests and splits (:mod:`.manifest`)."""
+"""FEQ datasets: parametric families built by extrusion along skeletons
+(:mod:`.families`, on :mod:`.skeleton`) and written by :mod:`.synthetic`, folders of
+user meshes (:mod:`.folder`), manifests and splits (:mod:`.manifest`)."""
 
 from .families import FAMILIES, Family, make_mesh
 from .folder import intake_folder
-from .generate import generate_dataset
 from .manifest import DatasetError, assign_splits, load_manifest
+from .synthetic import generate_dataset
 
 __all__ = ["FAMILIES", "Family", "make_mesh", "generate_dataset", "intake_folder", "load_manifest",
            "assign_splits", "DatasetError"]

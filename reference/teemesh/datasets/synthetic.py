@@ -1,4 +1,4 @@
-"""Writing a generated dataset: OBJ files plus ``manifest.json``."""
+"""Writing a synthetic dataset of one family: OBJ files plus ``manifest.json``."""
 
 from __future__ import annotations
 
