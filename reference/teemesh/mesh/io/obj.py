@@ -213,7 +213,6 @@ def _obj_slow(text: str, path: str):
     return V, pad_faces(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64), path)
 
 
-
 def write_obj(path, V, F, *, overwrite: bool = False) -> None:
     """Write a Wavefront OBJ file: ``# teemesh``, ``v`` lines, 1-based ``f`` lines.
 
@@ -232,7 +231,6 @@ def write_obj(path, V, F, *, overwrite: bool = False) -> None:
     MeshIOError
     """
     def render(V, F, valid, degrees):
-        return "# teemesh\n" + vertex_text(V, "v ") + face_text(F, valid, degrees, "f ",
-                                                                   False, 1)
+        return "# teemesh\n" + vertex_text(V, "v ") + face_text(F, valid, degrees, "f ", False, 1)
     write_text_mesh(path, V, F, overwrite, render)
 

@@ -176,7 +176,6 @@ def _off_slow(lines, body_start, nv, nf, counts_line, path):
     return V, pad_faces(np.array(faces, dtype=np.int64), np.array(degrees, dtype=np.int64), path)
 
 
-
 def write_off(path, V, F, *, overwrite: bool = False) -> None:
     """Write an OFF file: ``OFF``, ``nv nf 0``, ``x y z`` lines, ``k i0 ...`` lines.
 

@@ -368,7 +368,7 @@ def _ply_faces(lines, rows_at, e, nv, header_lines, path):
                     flat = fast_ints([t for r in rows for t in r[1:]])
                 else:
                     flat = fast_ints([t for r, k in zip(rows, degrees.tolist())
-                                       for t in r[before + 1:before + 1 + k]])
+                                      for t in r[before + 1:before + 1 + k]])
                 if flat is not None and int(flat.min()) >= 0 and int(flat.max()) < nv:
                     return pad_faces(flat, degrees, path)
     faces: list[int] = []
@@ -389,7 +389,6 @@ def _ply_faces(lines, rows_at, e, nv, header_lines, path):
             faces.append(idx)
         degrees_list.append(hi - lo)
     return pad_faces(np.array(faces, dtype=np.int64), np.array(degrees_list, dtype=np.int64), path)
-
 
 
 def write_ply(path, V, F, *, overwrite: bool = False) -> None:
