@@ -1,4 +1,4 @@
-"""Writing a generated dataset: OBJ files plus ``manifest.json``."""
+"""Writing a synthetic dataset of one family: OBJ files plus ``manifest.json``."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import hashlib
 
 import numpy as np
 
+from .._files import atomic_write
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh
-from ..mesh.io import atomic_write
 from ..mesh.subdivide import catmull_clark
 from ..progress import progress
 from .families import FAMILIES, make_mesh
