@@ -24,8 +24,8 @@ from teemesh.mesh.io import MAX_FACE_CORNERS, atomic_write, read_mesh, write_mes
 from teemesh.mesh.scale import check_scale
 from teemesh.render import render_mesh
 from teemesh.tee import Limits, check
-from teemesh.tee.checker import load_codebook
-from teemesh.tee.checker import main as tee_check
+from teemesh.tee.check import load_codebook
+from teemesh.tee.check_cli import main as tee_check
 from teemesh.tee.conformance import default_suite, load_suite
 from teemesh.tee.execute import BuildError, Seed, build
 

@@ -526,7 +526,7 @@ def test_removal_keeps_simple_agrees_with_the_full_test(seed, t, swap):
 
     from teemesh.geometry.generic import ids_to_points
     from teemesh.geometry.selection import first_crossings, removal_keeps_simple
-    from teemesh.tee.generate import random_loop
+    from teemesh.tee.random_programs import random_loop
     rng = random.Random(seed)
     ids = list(random_loop(rng, 14))
     assume(len(ids) >= 4)

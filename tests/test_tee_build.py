@@ -14,8 +14,9 @@ from teemesh.geometry.records import records_checksum, records_from_json, save_r
 from teemesh.mesh import check_feq
 from teemesh.mesh.io import read_mesh, write_mesh
 from teemesh.tee import conformance_impl
-from teemesh.tee.checker import load_codebook, main
-from teemesh.tee.conformance import (Case, SuiteError, compare_meshes, load_suite, main as runner,
+from teemesh.tee.check import load_codebook
+from teemesh.tee.check_cli import main
+from teemesh.tee.conformance import (Case, SuiteError, compare_mesh_files, load_suite, main as runner,
                                      reference_build, run_case)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,7 +87,7 @@ def test_out_writes_the_expected_mesh_and_refuses_to_overwrite(capsys, tmp_path)
     obj = tmp_path / "out.obj"
     code, out, _ = run(capsys, c.path, "--build", "--codebook", CB, "--out", obj)
     assert code == 0 and out.splitlines()[-1].endswith(f"FEQ, written to {obj}")
-    assert compare_meshes(obj, c.expected) is None
+    assert compare_mesh_files(obj, c.expected) is None
     first = obj.read_bytes()
     code, _, err = run(capsys, c.path, "--build", "--codebook", CB, "--out", obj)
     assert code == 2 and "file exists" in err and "--force" in err
@@ -254,11 +255,11 @@ def test_several_files_and_stdin(capsys, monkeypatch):
 def test_build_subprocess(tmp_path):
     c = case("valid/geometry/mesh-grid3-union")
     obj = tmp_path / "out.obj"
-    proc = subprocess.run([sys.executable, "-m", "teemesh.tee.check", str(c.path), "--build", "--codebook", str(CB),
+    proc = subprocess.run([sys.executable, "-m", "teemesh.tee.check_cli", str(c.path), "--build", "--codebook", str(CB),
                            "--seed", str(GRID3), "--out", str(obj)], capture_output=True, env=env(), timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == b"" and b"FEQ, written to" in proc.stdout
-    assert compare_meshes(obj, c.expected) is None
+    assert compare_mesh_files(obj, c.expected) is None
 
 
 # -- the protocol's build mode ---------------------------------------------------------------------
@@ -269,7 +270,7 @@ def test_protocol_build_in_process(capsys, tmp_path):
     assert conformance_impl.main(["build", str(c.path), "--codebook", str(CB), "--out", str(obj)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["valid"] is True and out["codes"] == [] and out["built"]["feq"] is True
-    assert compare_meshes(obj, c.expected) is None
+    assert compare_mesh_files(obj, c.expected) is None
     c = case("invalid/geometry/seed-start-not-a-disk")
     obj2 = tmp_path / "bad.obj"
     code = conformance_impl.main(["build", str(c.path), "--codebook", str(CB), "--seed", str(GRID3),
@@ -357,7 +358,7 @@ def test_run_case_without_a_build_mode(tmp_path):
     assert not ok and reason == "the implementation has no build mode"
 
 
-def test_compare_meshes_tolerance(tmp_path):
+def test_compare_mesh_files_tolerance(tmp_path):
     c = case("valid/geometry/mesh-box")
     V, F = read_mesh(c.expected)
     diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
@@ -366,11 +367,11 @@ def test_compare_meshes_tolerance(tmp_path):
         W[7] += factor * 1e-9 * diag * np.array([0.6, 0.0, 0.8])
         path = tmp_path / f"m{factor}.obj"
         write_mesh(path, W, F)
-        assert (compare_meshes(path, c.expected) is None) == ok
+        assert (compare_mesh_files(path, c.expected) is None) == ok
     write_mesh(tmp_path / "short.obj", V, F[:-1])
-    assert "faces: expected" in compare_meshes(tmp_path / "short.obj", c.expected)
+    assert "faces: expected" in compare_mesh_files(tmp_path / "short.obj", c.expected)
     (tmp_path / "broken.obj").write_text("v 1 2\n")
-    assert "unreadable output mesh" in compare_meshes(tmp_path / "broken.obj", c.expected)
+    assert "unreadable output mesh" in compare_mesh_files(tmp_path / "broken.obj", c.expected)
 
 
 def test_load_suite_checks_build_entries(tmp_path):
@@ -398,7 +399,7 @@ def test_expected_meshes_are_feq_and_reproduced(c, tmp_path):
         status, out, err = reference_build(c.path, c.codebook, c.seed, c.options, obj)
         assert status == 0 and out["built"]["feq"], (out, err)
     assert a.read_bytes() == b.read_bytes()                      # deterministic
-    assert compare_meshes(a, c.expected) is None
+    assert compare_mesh_files(a, c.expected) is None
 
 
 def test_build_cases_cover_the_language():

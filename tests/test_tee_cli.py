@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from teemesh.tee.checker import main
+from teemesh.tee.check_cli import main
 
 REFERENCE = Path(__file__).resolve().parents[1] / "reference"
 H = "%TEE 1.1\n%seed cube\n"
@@ -114,7 +114,7 @@ def test_stdin(capsys, monkeypatch):
 def test_python_m_entry_point(files):
     f = files("m.tee", H + "gp P0 sv 1 4 4 E1\n")
     env = {**os.environ, "PYTHONPATH": str(REFERENCE)}
-    proc = subprocess.run([sys.executable, "-m", "teemesh.tee.check", f, "--json"],
+    proc = subprocess.run([sys.executable, "-m", "teemesh.tee.check_cli", f, "--json"],
                           capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 1, proc.stderr
     assert json.loads(proc.stdout)["files"][0]["diagnostics"][0]["code"] == "TEE-E064"

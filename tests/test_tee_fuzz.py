@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teemesh.tee import CODES, SYNTAX_CODES, check, parse, write
-from teemesh.tee.generate import random_program
+from teemesh.tee.random_programs import random_program
 
 VOCAB = ["E0", "E12", "E999999999", "E1234567890", "E012", "P0", "P1", "P2", "P3", "Re", "gp", "sv",
          "0", "7", "4224", "4225", "01", "-3", "x", "e1", "RE", "%TEE", "%seed", "cube", "%codebook",

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from teemesh.tee import CODES, SYNTAX_CODES, parse, write
 from teemesh.tee.conformance import load_suite
-from teemesh.tee.generate import random_program
+from teemesh.tee.random_programs import random_program
 from test_tee_conformance import SECOND_FAULT
 from test_tee_fuzz import VOCAB, mutate
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from teemesh.geometry.generic import N_IDS, ids_to_points
 from teemesh.tee import check, plan, validate, write
-from teemesh.tee.generate import random_loop, random_program
+from teemesh.tee.random_programs import random_loop, random_program
 from teemesh.geometry.selection import EPS, first_crossings
 from teemesh.tee.validate import N_IDS as TEE_N_IDS
 

@@ -5,7 +5,7 @@ import random
 import time
 
 from teemesh.tee import check, write
-from teemesh.tee.generate import random_program
+from teemesh.tee.random_programs import random_program
 
 
 def test_check_1e5_tokens(capsys):

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teemesh.tee import Header, Program, Seed, check, parse, write
-from teemesh.tee.generate import random_program
+from teemesh.tee.random_programs import random_program
 
 SHA = "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08"
 

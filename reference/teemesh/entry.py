@@ -1,5 +1,5 @@
-"""What every command-line entry point shares: one top-level handler, ``--debug``,
-and argparse types that validate numbers.
+"""What every command-line entry point shares: one argparse parser class, one
+top-level handler, ``--debug``, and argparse types that validate numbers.
 
 :func:`guarded` runs a command so that no input produces a Python traceback: a
 :class:`~teemesh.errors.TeemeshError` prints its coded message, a resource error
@@ -23,8 +23,8 @@ import warnings
 
 from .errors import TeemeshError
 
-__all__ = ["MAX_ORDERS", "MAX_LEVELS", "INT_MAX", "guarded", "add_debug_flag", "integer", "count", "positive",
-           "int_range", "at_most", "finite", "positive_finite"]
+__all__ = ["MAX_ORDERS", "MAX_LEVELS", "INT_MAX", "ArgumentParser", "guarded", "silence_stdout", "add_debug_flag",
+           "integer", "count", "positive", "int_range", "at_most", "finite", "positive_finite"]
 
 #: Largest integer a numeric flag accepts (fits int64 arithmetic with room to spare).
 INT_MAX = 2**62
@@ -39,7 +39,17 @@ def _first_line(e: BaseException) -> str:
     return text.splitlines()[0][:300] if text else type(e).__name__
 
 
-def _silence_stdout() -> None:
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that exits with status 2 and a one-line message (after the usage) on bad usage."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def silence_stdout() -> None:
+    """Point file descriptor 1 at the null device, so that writing to a closed pipe
+    (``... | head``) raises no more errors; does nothing where that is impossible."""
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -75,7 +85,7 @@ def guarded(prog: str, run, *, debug: bool = False) -> int:
             print(f"{prog}: interrupted", file=sys.stderr)
             return 130
         except BrokenPipeError:
-            _silence_stdout()            # the reader went away (`... | head`): stop quietly
+            silence_stdout()            # the reader went away (`... | head`): stop quietly
             return 2
         except (MemoryError, RecursionError, OverflowError) as e:
             if debug:

@@ -43,7 +43,7 @@ def _entry(name: str):
     if name == "teemesh":
         from teemesh.cli import main
     elif name == "tee-check":
-        from teemesh.tee.checker import main
+        from teemesh.tee.check_cli import main
     elif name == "tee-conformance":
         from teemesh.tee.conformance import main
     else:
@@ -131,7 +131,7 @@ def _warm_up() -> None:
     time limit measures the work on its input, not the first import of torch."""
     import importlib
 
-    for name in ("teemesh.cli", "teemesh.tee.checker", "teemesh.tee.conformance", "scipy.sparse.linalg",
+    for name in ("teemesh.cli", "teemesh.tee.check_cli", "teemesh.tee.conformance", "scipy.sparse.linalg",
                  "torch", "transformers", "transformers.models.llama.modeling_llama", "safetensors.torch"):
         try:
             importlib.import_module(name)

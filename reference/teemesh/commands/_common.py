@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["fail", "no_action", "usage", "writable_target", "writable_folder"]
+__all__ = ["fail", "no_action", "usage", "writable_target", "writable_folder", "refuse_existing", "read_feq",
+           "count_tokens"]
 
 
 def fail(e) -> int:
@@ -20,9 +21,10 @@ def no_action(parser) -> int:
     return 2
 
 
-def usage(command: str, message: str) -> int:
-    """``teemesh COMMAND: error: MESSAGE`` to stderr; exit status 2."""
-    print(f"teemesh {command}: error: {message}", file=sys.stderr)
+def usage(command: str, message: str, hint: str | None = None) -> int:
+    """``teemesh COMMAND: error: MESSAGE`` (and ``  hint: HINT``) to stderr: bad usage, as
+    argparse reports it; exit status 2."""
+    print(f"teemesh {command}: error: {message}" + (f"\n  hint: {hint}" if hint else ""), file=sys.stderr)
     return 2
 
 
@@ -51,3 +53,53 @@ def writable_folder(path) -> str | None:
     if not p.is_dir() or not os.access(p, os.W_OK | os.X_OK):
         return f"{path}: {p} is not a writable folder"
     return None
+
+
+def refuse_existing(paths, force: bool) -> None:
+    """Raise unless every path (None: skipped) may be written: nothing a user has is
+    overwritten without ``force``, and nothing but a regular file is replaced even with
+    it (:func:`teemesh.mesh.io.check_target`).
+
+    Raises
+    ------
+    teemesh.errors.TeemeshError
+        ``path exists`` (hint: ``--force``); with ``force``, the
+        :class:`~teemesh.errors.MeshIOError` of a target that is not a regular file.
+    """
+    from ..errors import MeshIOError, TeemeshError
+    from ..mesh.io import check_target
+
+    for path in paths:
+        if path is None:
+            continue
+        try:
+            check_target(path, force)
+        except MeshIOError:
+            if force:
+                raise
+            raise TeemeshError(f"{path} exists", hint="pass --force to overwrite it") from None
+
+
+def read_feq(path: str):
+    """``(QuadMesh, None)`` for an FEQ mesh file, or ``(None, exit status)`` with the
+    message printed to stderr: 2 unreadable, 1 a mesh that is not FEQ."""
+    from ..errors import TeemeshError
+    from ..mesh.feq import check_feq
+    from ..mesh.io import read_mesh
+
+    try:
+        V, F = read_mesh(path)
+    except TeemeshError as e:
+        print(str(e), file=sys.stderr)
+        return None, 2
+    report = check_feq(V, F)
+    if not report.feq:
+        v = report.violation
+        print(f"{path}: not an FEQ mesh: {v.kind}: {v.message}", file=sys.stderr)
+        return None, 1
+    return report.mesh, None
+
+
+def count_tokens(text: str) -> int:
+    """Body tokens of a TEE text (directive and comment lines excluded)."""
+    return sum(len(line.split("#", 1)[0].split()) for line in text.splitlines() if not line.startswith("%"))

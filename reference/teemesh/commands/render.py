@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..entry import finite, integer, positive
-from ._common import usage, writable_target
+from ._common import fail, usage, writable_target
 
 __all__ = ["register", "program_frames", "iter_frames"]
 
@@ -176,7 +176,7 @@ def iter_frames(program, codebook, seed=None, keep=None):
 def _strip(args, view, size):
     from ..render import construction_strip
     from ..tee import check
-    from ..tee.checker import InputError, load_codebook, load_seed_mesh, read_source
+    from ..tee.check import InputError, load_codebook, load_seed_mesh, read_source
     from ..tee.execute import BuildError, Seed
 
     if not args.codebook:
@@ -186,8 +186,7 @@ def _strip(args, view, size):
         cb = load_codebook(args.codebook)
         seed_mesh = load_seed_mesh(args.seed) if args.seed else None
     except InputError as e:
-        print(f"error[{e.code or 'TM-INPUT'}]: {e.message}", file=sys.stderr)
-        return 2, None
+        return fail(e), None
     res = check(source, path=args.input, codebook_size=len(cb.records), codebook_sha256=cb.sha256)
     if not res.valid:
         for d in res.diagnostics:

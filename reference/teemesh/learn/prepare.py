@@ -130,7 +130,7 @@ def _sha256(data: bytes) -> str:
 
 def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] | None:
     """``(file bytes, suffix)`` of the programs' codebook, or None when none is given or beside the folder."""
-    from ..tee.checker import InputError, load_codebook
+    from ..tee.check import InputError, load_codebook
 
     root = Path(programs_dir)
     if codebook is None:

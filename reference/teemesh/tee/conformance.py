@@ -20,7 +20,7 @@ The suite (``conformance/tee-1.1``) is ``manifest.json`` plus
 "TEE-E0xx"}``, the code the case is named after). Build cases (category
 ``geometry``, manifest ``"mode": "build"`` with ``"codebook"`` and optionally
 ``"seed"``) expect ``valid/geometry/<case>.obj``, the mesh the reference
-builds, compared with :func:`compare_meshes`; ``conformance/make_build_cases.py``
+builds, compared with :func:`compare_mesh_files`; ``conformance/make_build_cases.py``
 makes them.
 """
 
@@ -38,15 +38,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..entry import add_debug_flag, positive_finite
+from ..entry import ArgumentParser, add_debug_flag, guarded, positive_finite
+from ..errors import TeemeshError
 from ..inputs import InputFileError
-from .checker import InputError, _Parser, load_codebook, load_seed_mesh, read_source
+from .check import InputError, load_codebook, load_seed_mesh, read_source
 from .conformance_impl import protocol_build, protocol_result
 from .diagnostics import CODES
 from .limits import Limits
 
 __all__ = ["Case", "SuiteError", "default_suite", "load_suite", "reference_impl", "reference_build",
-           "command_impl", "compare_meshes", "parse_stdout", "Violation", "run_case", "run_suite", "regenerate",
+           "command_impl", "compare_mesh_files", "parse_stdout", "Violation", "run_case", "run_suite", "regenerate",
            "spec_statements", "untested_statements", "main", "BUILD_CATEGORY", "VERTEX_TOLERANCE"]
 
 MANIFEST = "manifest.json"
@@ -57,8 +58,10 @@ _OPTIONS = {"codebook_size", *Limits.__dataclass_fields__}
 _BUILD_OPTIONS = set(Limits.__dataclass_fields__)
 
 
-class SuiteError(Exception):
+class SuiteError(TeemeshError):
     """The suite directory or its manifest is unusable."""
+
+    code = "TM-SUITE"
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,6 @@ def reference_build(path: Path, codebook: Path, seed: Path | None, options: dict
 
     Writes the mesh to ``out`` when the status is 0.
     """
-    from ..errors import TeemeshError
     from ..mesh.io import write_mesh
 
     limits = _limits(options)
@@ -276,7 +278,7 @@ def command_impl(cmd: str, timeout: float = 30.0) -> CommandImpl:
     return CommandImpl(cmd, timeout)
 
 
-def compare_meshes(got: Path, expected: Path, tolerance: float = VERTEX_TOLERANCE) -> str | None:
+def compare_mesh_files(got: Path, expected: Path, tolerance: float = VERTEX_TOLERANCE) -> str | None:
     """Why the OBJ ``got`` is not the expected mesh, or None if it is.
 
     The face arrays must be equal (same faces, same order, same corners);
@@ -285,7 +287,6 @@ def compare_meshes(got: Path, expected: Path, tolerance: float = VERTEX_TOLERANC
     """
     import numpy as np
 
-    from ..errors import TeemeshError
     from ..mesh.io import read_mesh
 
     try:
@@ -343,7 +344,7 @@ def _run_build_case(case: Case, impl) -> tuple[bool, str]:
                 return False, "protocol violation: exit status 0 but the JSON object says valid=false"
             if not obj.is_file():
                 return False, "protocol violation: exit status 0 but no OBJ was written"
-            why = compare_meshes(obj, case.expected)
+            why = compare_mesh_files(obj, case.expected)
             return (why is None), (why or "")
         code = expected.get("error")
         if status == 0 and isinstance(out, dict) and out.get("valid") is False:
@@ -531,7 +532,7 @@ def _check_build_case(case: Case) -> list[str]:
         if case.valid:
             if status != 0:
                 return [f"{case.name}: the reference cannot build it: {out['codes']}"]
-            why = compare_meshes(obj, case.expected)
+            why = compare_mesh_files(obj, case.expected)
             return [] if why is None else [f"{case.name}: the reference builds another mesh: {why} {fix}"]
     return _check_invalid_code(case, out["codes"])
 
@@ -553,7 +554,8 @@ def untested_statements(spec_text: str, cases: list[Case]) -> tuple[list[str], l
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="tee-conformance", description="Run the TEE conformance suite against an implementation.")
+    """The ``tee-conformance`` argument parser."""
+    parser = ArgumentParser(prog="tee-conformance", description="Run the TEE conformance suite against an implementation.")
     parser.add_argument("--impl", required=True, metavar="CMD",
                         help="'reference' (this package, in-process) or a command run as CMD check FILE "
                              "and CMD build FILE ... (a relative path in CMD is resolved against the "
@@ -572,8 +574,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run ``tee-conformance``; 0 all passed, 1 some failed, 2 usage or suite error
     (every error one coded line, :func:`teemesh.entry.guarded`)."""
-    from ..entry import guarded
-
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:

@@ -14,7 +14,7 @@
 
 and exits 0 if the file is valid, 1 if it is invalid, 2 on bad usage or an
 unreadable file. ``build`` checks the file with the codebook's size and
-checksum, builds it (:func:`teemesh.tee.checker.build_checked`: the
+checksum, builds it (:func:`teemesh.tee.check.build_checked`: the
 executor, then the FEQ check) and writes the mesh to ``OBJ``; it prints the
 same object (with ``"built": {"vertices", "faces", "feq"}`` or ``null``,
 and the build diagnostic among ``codes``) and exits 0 when the OBJ was
@@ -28,9 +28,9 @@ import argparse
 import json
 import sys
 
-from ..entry import positive
-from .checker import (InputError, LoadedCodebook, _Parser, add_limit_options, build_checked, check,
-                      limits_from_args, load_codebook, load_seed_mesh, read_source)
+from ..entry import ArgumentParser, guarded, positive
+from .check import InputError, LoadedCodebook, build_checked, check, load_codebook, load_seed_mesh, read_source
+from .check_cli import add_limit_options, limits_from_args
 from .limits import DEFAULT_LIMITS, Limits
 
 __all__ = ["protocol_result", "protocol_build", "main"]
@@ -70,8 +70,9 @@ def protocol_build(data: bytes, codebook: LoadedCodebook, seed_mesh=None, *,
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="conformance_impl", description="TEE conformance protocol, reference implementation.")
-    sub = parser.add_subparsers(dest="mode", metavar="MODE", parser_class=_Parser)
+    """The protocol command's argument parser (modes ``check`` and ``build``)."""
+    parser = ArgumentParser(prog="conformance_impl", description="TEE conformance protocol, reference implementation.")
+    sub = parser.add_subparsers(dest="mode", metavar="MODE", parser_class=ArgumentParser)
     sub.required = True
     p = sub.add_parser("check", help="check one file; print the protocol's JSON object")
     p.add_argument("file", metavar="FILE")
@@ -94,8 +95,6 @@ def _fail(message: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the protocol command; returns 0 valid, 1 invalid, 2 usage or I/O error
     (every error one coded line, :func:`teemesh.entry.guarded`)."""
-    from ..entry import guarded
-
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:
@@ -121,7 +120,7 @@ def _main(args) -> int:
         codebook = load_codebook(args.codebook)
         seed_mesh = load_seed_mesh(args.seed) if args.seed is not None else None
     except InputError as exc:
-        return _fail(f"{'error[' + exc.code + ']: ' if exc.code else ''}{exc.message}")
+        return _fail(str(exc))
     out, mesh = protocol_build(data, codebook, seed_mesh, limits=limits)
     if mesh is not None:
         from ..errors import TeemeshError

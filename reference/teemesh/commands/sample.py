@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ..entry import count, positive, positive_finite
 from ..errors import TeemeshError
-from ._common import writable_folder
+from ._common import fail, usage, writable_folder
 
 __all__ = ["register"]
 
@@ -113,17 +113,6 @@ def register(subparsers) -> None:
     e.set_defaults(func=_cmd_evaluate)
 
 
-def _error(e: TeemeshError) -> int:
-    """The coded message (``error[CODE]: ...``) and its hint to stderr; exit status 2."""
-    print(str(e), file=sys.stderr)
-    return 2
-
-
-def _usage(message: str, hint: str | None = None) -> int:
-    print(f"teemesh: error: {message}" + (f"\n  hint: {hint}" if hint else ""), file=sys.stderr)
-    return 2
-
-
 def _load(args):
     """``(model, tokenizer, meta, codebook or None, seed mesh or None)`` of ``--model`` and ``--codebook``.
 
@@ -143,13 +132,14 @@ def _load(args):
 
 
 def _read_codebook(path, hint: str):
-    """:func:`teemesh.tee.checker.load_codebook`, its errors as :class:`TeemeshError` with ``hint``."""
-    from ..tee.checker import InputError, load_codebook
+    """:func:`teemesh.tee.check.load_codebook`; its :class:`~teemesh.tee.check.InputError`
+    (``TEE-E093``) gets ``hint``."""
+    from ..tee.check import InputError, load_codebook
 
     try:
         return load_codebook(path)
     except InputError as e:
-        raise TeemeshError(e.message, hint=hint) from None
+        raise InputError(e.message, e.code, hint=hint) from None
 
 
 def _options(args) -> dict:
@@ -183,12 +173,10 @@ def _cmd_sample(args) -> int:
 
     out = Path(args.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not args.force:
-        return _usage(f"{out} exists and is not empty", hint="pass --force to overwrite its files")
-    if args.batch_size < 1:
-        return _usage("--batch-size must be at least 1")
+        return fail(TeemeshError(f"{out} exists and is not empty", hint="pass --force to overwrite its files"))
     problem = writable_folder(out)                    # before the model takes its time to load
     if problem:
-        return _usage(problem)
+        return fail(TeemeshError(problem))
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, start = _load(args)
@@ -199,7 +187,7 @@ def _cmd_sample(args) -> int:
                                   constraint_options=options if not args.unconstrained else None, start=start,
                                   retries=args.retries, timing=timing)
     except TeemeshError as e:
-        return _error(e)
+        return fail(e)
     out.mkdir(parents=True, exist_ok=True)
     records, built, labels = [], [], []
     for i, r in enumerate(results):
@@ -257,14 +245,12 @@ def _cmd_complete(args) -> int:
     program_path = out.with_suffix(".tee")
     for path in (out, program_path):
         if path.exists() and not args.force:
-            return _usage(f"{path} exists", hint="pass --force to overwrite it")
-    if args.attempts < 1:
-        return _usage("--attempts must be at least 1")
+            return fail(TeemeshError(f"{path} exists", hint="pass --force to overwrite it"))
     try:
         faces = _parse_faces(args.faces)
         V, F = read_mesh(args.mesh)
     except TeemeshError as e:
-        return _error(e)
+        return fail(e)
     report = check_feq(V, F)
     if not report.feq:
         print(f"{args.mesh}: not an FEQ mesh: {report.violation.kind}: {report.violation.message}", file=sys.stderr)
@@ -280,7 +266,7 @@ def _cmd_complete(args) -> int:
                        attempts=args.attempts,
                        prefix=args.prefix, max_new_tokens=args.max_new_tokens, constraint_options=options)
     except TeemeshError as e:
-        return _error(e)
+        return fail(e)
     info = {"mesh": args.mesh, "faces": list(res.faces), "ref_vertex": res.ref, "attempts": len(res.attempts),
             "built": res.mesh is not None, "output": str(out) if res.mesh is not None else None,
             "program": str(program_path) if res.mesh is not None else None,
@@ -348,20 +334,21 @@ def _cmd_evaluate(args) -> int:
     root, data = Path(args.samples), Path(args.data)
     gallery = Path(args.gallery) if args.gallery else root / "nearest.png"
     if gallery.exists() and not args.force:
-        return _usage(f"{gallery} exists", hint="pass --force to overwrite it, or --gallery PNG")
+        return fail(TeemeshError(f"{gallery} exists", hint="pass --force to overwrite it, or --gallery PNG"))
     if args.points < 16:
-        return _usage("--points must be at least 16")
+        return usage("evaluate", "--points must be at least 16")
     if args.programs and not args.codebook:
-        return _usage("--programs needs --codebook", hint="give the codebook the programs are written for")
+        return usage("evaluate", "--programs needs --codebook", hint="give the codebook the programs are written for")
     from ..inputs import InputFileError, read_json
 
     try:
         summary = read_json(root / "samples.json")
     except InputFileError as e:
-        return _usage(f"{root}: no readable samples.json ({e.detail})",
-                      hint="give a folder written by `teemesh sample`")
+        return fail(TeemeshError(f"{root}: no readable samples.json ({e.detail})",
+                                 hint="give a folder written by `teemesh sample`"))
     if not isinstance(summary, dict) or summary.get("format") != _SAMPLES_FORMAT:
-        return _usage(f"{root}/samples.json: not a {_SAMPLES_FORMAT} file", hint="run `teemesh sample` again")
+        return fail(TeemeshError(f"{root}/samples.json: not a {_SAMPLES_FORMAT} file",
+                                 hint="run `teemesh sample` again"))
     try:
         entries = _dataset(data)
         files = [s["mesh"] for s in summary.get("samples", []) if s.get("mesh")]
@@ -377,11 +364,12 @@ def _cmd_evaluate(args) -> int:
             rebuilt, failures = rebuild_programs(args.programs or programs_dir(args.codebook), codebook,
                                                  args.split)
     except TeemeshError as e:
-        return _error(e)
+        return fail(e)
     if not samples:
-        return _usage(f"{root}: no built sample to evaluate", hint="sample with --codebook so samples are built")
+        return fail(TeemeshError(f"{root}: no built sample to evaluate",
+                                 hint="sample with --codebook so samples are built"))
     if not reference:
-        return _usage(f"{data}: the {args.split} split is empty", hint="choose another --split")
+        return fail(TeemeshError(f"{data}: the {args.split} split is empty", hint="choose another --split"))
     res = evaluate_sets(samples, reference, train, n_points=args.points, seed=args.seed)
     n = summary.get("n") or 0
     res["validity"] = {key: (summary[key] / n if n and summary.get(key) is not None else None)
