@@ -139,8 +139,8 @@ def read_source(path: str, limits: Limits = DEFAULT_LIMITS) -> bytes:
 class InputError(TeemeshError):
     """A codebook, seed mesh or output file that cannot be used (tools exit with status 2).
 
-    ``code`` is ``TEE-E093`` for a codebook, the code of the error it wraps when
-    there is one (``TM-SCALE``), else ``TM-INPUT``.
+    ``code`` is ``TEE-E093`` for a codebook, the code of the error it wraps for a
+    seed mesh (``TM-IO``, ``TM-MESH``, ``TM-SCALE``), else ``TM-INPUT``.
     """
 
     code = "TM-INPUT"
@@ -232,11 +232,11 @@ def load_seed_mesh(path):
     try:
         V, F = read_mesh(path)
     except TeemeshError as exc:
-        raise InputError(f"cannot read the seed mesh: {exc.message}") from None
+        raise InputError(f"cannot read the seed mesh: {exc.message}", exc.code) from None
     try:
         mesh = QuadMesh(V, F)
     except TeemeshError as exc:
-        raise InputError(f"{path}: the seed mesh is not a closed quad mesh: {exc.message}") from None
+        raise InputError(f"{path}: the seed mesh is not a closed quad mesh: {exc.message}", exc.code) from None
     try:
         check_scale(mesh.V, what=f"{path}: the seed mesh")
     except TeemeshError as exc:
