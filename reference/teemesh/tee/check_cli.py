@@ -60,7 +60,7 @@ def limits_from_args(args) -> Limits:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``tee-check`` argument parser."""
-    parser = ArgumentParser(prog="tee-check", description="Check TEE 1.0 files: syntax and static semantics; with --build, build them.")
+    parser = ArgumentParser(prog="tee-check", description="Check TEE files (1.1 and 1.0): syntax and static semantics; with --build, build them.")
     parser.add_argument("files", nargs="+", metavar="FILE", help="TEE file ('-': standard input)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--codebook-size", type=positive, metavar="K",
