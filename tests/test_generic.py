@@ -5,8 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teemesh.geometry.generic import (N_IDS, RINGS, generic_points, generic_triangles, ids_to_points,
-                                      quantize_loop)
+from teemesh.geometry.generic import N_IDS, RINGS, generic_points, ids_to_points, quantize_loop
 
 
 def test_closed_form_ids():
@@ -19,16 +18,6 @@ def test_closed_form_ids():
         assert np.allclose(np.linalg.norm(P[ids], axis=1), k / RINGS, atol=1e-15)
         assert np.allclose(np.mod(np.arctan2(P[ids, 1], P[ids, 0]), 2 * np.pi), 2 * np.pi * j / (8 * k), atol=1e-12)
     assert not P.flags.writeable
-
-
-def test_triangles_tile_the_inscribed_polygon_counter_clockwise():
-    P, T = generic_points(), generic_triangles()
-    a, b, c = P[T[:, 0]], P[T[:, 1]], P[T[:, 2]]
-    area = 0.5 * ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
-    assert (area > 0).all()
-    outer = 8 * RINGS
-    assert np.isclose(area.sum(), 0.5 * outer * np.sin(2 * np.pi / outer))
-    assert len(np.unique(T)) == N_IDS
 
 
 def test_ids_to_points_rejects_unknown_ids():

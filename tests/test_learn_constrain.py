@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from teemesh.geometry.generic import N_IDS, ids_to_points
-from teemesh.geometry.selection import first_crossings
+from teemesh.geometry.polygon import first_crossings
 from teemesh.learn.constrain import ConstraintState, TeeConstraint, TokenPieces, appendable_ids, token_pieces
 from teemesh.tee import check
 

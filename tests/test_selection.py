@@ -1,4 +1,4 @@
-"""Face selection by a closed (u, v) loop: rule 1 (normative), flux and cut methods."""
+"""Face selection by a closed (u, v) loop: the point-in-loop test, loop validation and the normative rule."""
 
 import itertools
 
@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from teemesh.errors import NotDiskError, SelectionError
 from teemesh.geometry.generic import ids_to_points, quantize_loop
-from teemesh.geometry.selection import (check_loop, dtw_distance, face_centres_uv, points_in_loop,
-                                        select_faces, select_faces_cut, select_faces_flux,
-                                        selection_boundary_uv)
+from teemesh.geometry.harmonic import parametrize_patch
+from teemesh.geometry.polygon import check_loop, points_in_loop
+from teemesh.geometry.selection import face_centres_uv, select_faces, selection_boundary_uv
 from teemesh.mesh import QuadMesh, patch_boundary
 from teemesh.mesh.shapes import grid_patch_faces, random_disk_patch
 
@@ -74,10 +74,6 @@ def area(P):
     P = np.asarray(P, dtype=np.float64)
     Q = np.roll(P, -1, axis=0)
     return 0.5 * float(np.sum(P[:, 0] * Q[:, 1] - Q[:, 0] * P[:, 1]))
-
-
-def face_areas(uv, F):
-    return np.array([area(uv[row[row >= 0]]) for row in F])
 
 
 def naive_inside(p, loop):
@@ -336,185 +332,18 @@ def test_quantised_loop_recovers_when_centres_clear_the_snap(name, k, seed):
         assert np.array_equal(select_faces(uv, F, q), faces)
 
 
-# -- dynamic time warping --------------------------------------------------------------------
-
-def naive_dtw(a, b):
-    D = np.full((len(a), len(b)), np.inf)
-    for i in range(len(a)):
-        for j in range(len(b)):
-            c = float(np.linalg.norm(a[i] - b[j]))
-            if i == 0 and j == 0:
-                D[i, j] = c
-            else:
-                D[i, j] = c + min(D[i - 1, j] if i else np.inf, D[i, j - 1] if j else np.inf,
-                                  D[i - 1, j - 1] if i and j else np.inf)
-    return D[-1, -1]
-
-
-def test_dtw_hand_value():
-    assert dtw_distance([[0, 0], [1, 0], [2, 0]], [[0, 0], [2, 0]]) == 1.0
-    a = np.random.default_rng(0).normal(size=(9, 2))
-    assert dtw_distance(a, a) == 0.0
-
-
-@settings(max_examples=30, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.integers(1, 8))
-def test_dtw_matches_naive(seed, n, m):
-    rng = np.random.default_rng(seed)
-    a, b = rng.normal(size=(n, 2)), rng.normal(size=(m, 2))
-    assert dtw_distance(a, b) == pytest.approx(naive_dtw(a, b), rel=1e-12, abs=1e-12)
-
-
-# -- the flux method --------------------------------------------------------------------------
-
-def test_flux_hand_cases():
-    uv, F = square_patch(3)
-    assert select_faces_flux(uv, F, selection_boundary_uv(uv, F, [4])).tolist() == [4]
-    assert select_faces_flux(uv, F, selection_boundary_uv(uv, F, [0, 1, 2, 4])).tolist() == [0, 1, 2, 4]
-    # a loop drawn around the centre face but not on its edges: the closest cycle is still face 4
-    assert select_faces_flux(uv, F, grid_loop([[1.1, 1.1], [1.9, 1.1], [1.9, 1.9], [1.1, 1.9]])).tolist() == [4]
-
-
-@settings(max_examples=25, deadline=None)
-@given(st.sampled_from(["square", "disk", "perturbed"]), st.sampled_from([4, 6]), st.integers(0, 2**32 - 1))
-def test_flux_recovers_exact_boundaries(name, k, seed):
-    """On the exact boundary loop its edges weigh ~0, so Kruskal links them first and the last one
-    closes exactly that cycle (DTW ~0); every other candidate differs somewhere."""
-    uv, F = PATCHES[name](k)
-    faces = random_disk_patch(patch_mesh(uv, F), np.random.default_rng(seed), max_faces=k * k // 2, tries=6 * k * k)
-    loop = selection_boundary_uv(uv, F, faces)
-    assert np.array_equal(select_faces_flux(uv, F, loop), faces)
-
-
-def test_flux_rejects_bad_loop():
-    uv, F = square_patch(3)
-    raises_reason("bad_loop", select_faces_flux, uv, F, grid_loop([[.2, .2], [2.8, 2.8], [2.8, 2.2], [.2, .8]]))
-
-
-# -- the cut method ----------------------------------------------------------------------------
-
-def star_loop(rng, centre, radius, L):
-    """A simple polygon, star-shaped around ``centre`` (angular gaps below pi)."""
-    a = 2 * np.pi * (np.arange(L) + rng.uniform(0, 0.45, L)) / L + rng.uniform(0, 2 * np.pi)
-    r = radius * rng.uniform(0.35, 1.0, L)
-    return np.asarray(centre) + np.c_[r * np.cos(a), r * np.sin(a)]
-
-
-def clip_to_box(P, lo, hi):
-    """Sutherland-Hodgman clip of polygon P to the box [lo, hi]^2."""
-    out = [tuple(p) for p in P]
-    for axis, bound, keep_below in [(0, hi, True), (0, lo, False), (1, hi, True), (1, lo, False)]:
-        src, out = out, []
-        for i in range(len(src)):
-            p, q = np.array(src[i - 1]), np.array(src[i])
-            pin = p[axis] <= bound if keep_below else p[axis] >= bound
-            qin = q[axis] <= bound if keep_below else q[axis] >= bound
-            if qin != pin:
-                t = (bound - p[axis]) / (q[axis] - p[axis])
-                out.append(tuple(p + t * (q - p)))
-            if qin:
-                out.append(tuple(q))
-    return np.array(out)
-
-
-def boundary_edges(F, faces):
-    """Directed boundary edges (tail, head) of a set of -1-padded polygon faces."""
-    half = set()
-    for row in F[faces]:
-        r = [int(v) for v in row if v >= 0]
-        half.update((r[i], r[(i + 1) % len(r)]) for i in range(len(r)))
-    return [(a, b) for a, b in half if (b, a) not in half]
-
-
-def assert_cut_ok(uv, F, loop, cp, *, want_area=None):
-    A2 = face_areas(cp.uv, cp.F)
-    assert (A2 > 0).all()                                                   # all faces counter-clockwise
-    assert abs(A2.sum() - face_areas(uv, F).sum()) <= 1e-9                  # the patch is covered once
-    want = abs(area(loop)) if want_area is None else want_area
-    assert abs(A2[cp.faces].sum() - want) <= 1e-9
-    assert np.array_equal(cp.uv[:len(uv)], uv)
-    assert ((cp.F[:, 3] >= 0) | (cp.F[:, :3] >= 0).all(axis=1)).all()     # quads and triangles only
-    quads = cp.F[:, 3] >= 0
-    assert np.array_equal(cp.F[quads], F[cp.parent[quads]])                 # kept quads are untouched
-    if want_area is None:                                                   # loop inside the patch:
-        bnd = boundary_edges(cp.F, cp.faces)                                # the selection's boundary is the loop
-        a, b = cp.uv[[e[0] for e in bnd]], cp.uv[[e[1] for e in bnd]]
-        for pts in (a, b, (a + b) / 2):
-            assert loop_clearance(np.asarray(loop, dtype=float), pts) <= 1e-9
-        perimeter = np.sqrt(((np.roll(loop, -1, 0) - loop) ** 2).sum(1)).sum()
-        assert abs(np.sqrt(((b - a) ** 2).sum(1)).sum() - perimeter) <= 1e-9
-
-
-@settings(max_examples=25, deadline=None)
-@given(st.sampled_from(["square", "disk", "perturbed"]), st.sampled_from([3, 5, 8]), st.integers(0, 2**32 - 1),
-       st.integers(3, 24))
-def test_cut_selects_exactly_the_loop_interior(name, k, seed, L):
-    pytest.importorskip("triangle")
-    uv, F = PATCHES[name](k)
-    rng = np.random.default_rng(seed)
-    loop = star_loop(rng, rng.uniform(-0.2, 0.2, 2), 0.45, L)
-    values = np.c_[2 * uv[:, 0] - uv[:, 1] + 1, uv[:, 0] * 0.5, -uv[:, 1]]           # an affine map
-    cp = select_faces_cut(uv, F, loop, values=values)
-    assert_cut_ok(uv, F, loop, cp)
-    # barycentric interpolation reproduces an affine function at the new vertices
-    want = np.c_[2 * cp.uv[:, 0] - cp.uv[:, 1] + 1, cp.uv[:, 0] * 0.5, -cp.uv[:, 1]]
-    assert np.abs(cp.values - want).max() <= 1e-12
-
-
-def test_cut_along_face_boundaries_keeps_the_quads():
-    pytest.importorskip("triangle")
-    uv, F = square_patch(6)
-    rng = np.random.default_rng(3)
-    mesh = patch_mesh(uv, F)
-    for _ in range(10):
-        faces = random_disk_patch(mesh, rng, max_faces=12, tries=200)
-        loop = selection_boundary_uv(uv, F, faces)
-        cp = select_faces_cut(uv, F, loop)
-        assert np.array_equal(cp.F, F) and np.array_equal(cp.faces, faces) and len(cp.uv) == len(uv)
-        q = ids_to_points(quantize_loop(loop))      # snapped: now it cuts faces, touches vertices
-        try:
-            check_loop(q)
-        except SelectionError:
-            continue
-        if (np.abs(q) < SQ).all():
-            assert_cut_ok(uv, F, q, select_faces_cut(uv, F, q))
-
-
-def test_cut_small_loop_inside_one_face_and_clipping():
-    pytest.importorskip("triangle")
-    uv, F = square_patch(3)
-    tiny = square_to_uv([[1.4, 1.5], [1.5, 1.4], [1.6, 1.5], [1.5, 1.6]], 3)
-    cp = select_faces_cut(uv, F, tiny)
-    assert set(cp.parent[cp.faces].tolist()) == {4} and (cp.F[:, 3] < 0).sum() == len(cp.F) - 8
-    assert_cut_ok(uv, F, tiny, cp)
-    # a loop that leaves the (convex) patch: the selection is the loop clipped to the patch
-    big = np.array([[-.2, -.9], [.9, -.3], [.5, .95], [-.95, .4]])
-    cp = select_faces_cut(uv, F, big)
-    assert_cut_ok(uv, F, big, cp, want_area=abs(area(clip_to_box(big, -SQ, SQ))))
-
-
-def test_cut_errors():
-    pytest.importorskip("triangle")
-    uv, F = square_patch(3)
-    raises_reason("bad_loop", select_faces_cut, uv, F, grid_loop([[.2, .2], [2.8, 2.8], [2.8, 2.2], [.2, .8]]))
-    outside = np.array([[2, 2], [3, 2], [3, 3]], dtype=float)
-    raises_reason("empty", select_faces_cut, uv, F, outside)
-
-
 @settings(max_examples=10, deadline=None)
 @given(st.sampled_from([5, 8]), st.integers(0, 2**32 - 1))
 def test_round_trip_on_a_harmonic_map(k, seed):
     """A bumpy 3D grid mapped by the paper's parametrisation (its own centre (u, v))."""
-    harmonic = pytest.importorskip("teemesh.geometry.harmonic")
     V, F = grid_patch_faces(k)
     V = V.copy()
     V[:, 2] = 0.3 * np.sin(3 * V[:, 0]) * np.cos(2 * V[:, 1])
-    pm = harmonic.parametrize_patch(V, F)
+    pm = parametrize_patch(V, F)
     uv, uc = np.asarray(pm.uv), np.asarray(pm.uv_centres)
     faces = random_disk_patch(patch_mesh(uv, F), np.random.default_rng(seed), max_faces=k * k // 2, tries=6 * k * k)
     loop = selection_boundary_uv(uv, F, faces, uv_centres=uc)
     assert np.array_equal(select_faces(uv, F, loop, uv_centres=uc), faces)
-    assert np.array_equal(select_faces_flux(uv, F, loop), faces)
 
 
 @settings(max_examples=80)
@@ -525,7 +354,7 @@ def test_removal_keeps_simple_agrees_with_the_full_test(seed, t, swap):
     from hypothesis import assume
 
     from teemesh.geometry.generic import ids_to_points
-    from teemesh.geometry.selection import first_crossings, removal_keeps_simple
+    from teemesh.geometry.polygon import first_crossings, removal_keeps_simple
     from teemesh.tee.generate import random_loop
     rng = random.Random(seed)
     ids = list(random_loop(rng, 14))

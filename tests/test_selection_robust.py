@@ -7,8 +7,9 @@ from hypothesis import strategies as st
 
 from teemesh.errors import NotDiskError, SelectionError
 from teemesh.geometry.patches import submesh
+from teemesh.geometry.polygon import points_in_loop
 from teemesh.geometry.selection import (face_centres_uv, face_sizes_uv, largest_filled_component, loop_clearance,
-                                        nearest_centre, points_in_loop, select_faces)
+                                        nearest_centre, select_faces)
 from teemesh.mesh import QuadMesh, patch_boundary
 from teemesh.mesh.shapes import grid_patch_faces, grow
 from teemesh.tee import check
@@ -207,11 +208,11 @@ def test_decomposed_hands_survive_records_scaled_by_one_percent():
 @settings(max_examples=40, deadline=None)
 @given(st.integers(1, 60), st.integers(3, 12), st.integers(0, 10_000), st.sampled_from([0.25, 1.0]))
 def test_loop_clearance_measures_only_near_pairs_and_gets_the_brute_force_value(m, L, seed, cap):
-    from teemesh.geometry.selection import _point_segment_distance
+    from teemesh.geometry.polygon import point_segment_distance
 
     rng = np.random.default_rng(seed)
     c = rng.uniform(-1, 1, (m, 2))
     s = rng.uniform(0.01, 0.3, m)
     P = rng.uniform(-1, 1, (L, 2))
-    d = _point_segment_distance(c[:, None], P[None], np.roll(P, -1, axis=0)[None]).min(axis=1)
+    d = point_segment_distance(c[:, None], P[None], np.roll(P, -1, axis=0)[None]).min(axis=1)
     assert loop_clearance(c, s, P, cap=cap) == min(cap, float((d / s).min()))

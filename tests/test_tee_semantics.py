@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from teemesh.geometry.generic import N_IDS, ids_to_points
 from teemesh.tee import check, plan, validate, write
 from teemesh.tee.generate import random_loop, random_program
-from teemesh.geometry.selection import EPS, first_crossings
+from teemesh.geometry.polygon import EPS, first_crossings
 from teemesh.tee.validate import N_IDS as TEE_N_IDS
 
 H = "%TEE 1.0\n%seed cube\n"
@@ -109,7 +109,7 @@ def test_collinear_triangle_folds():
 
 
 def test_big_loops_take_the_chunked_path(monkeypatch):
-    import teemesh.geometry.selection as poly
+    import teemesh.geometry.polygon as poly
     ring = list(range(v(32, 0), v(32, 0) + 256))
     crossed = ring[:100] + ring[101:102] + ring[100:101] + ring[102:]
     ref = poly.first_crossings(ids_to_points(ring + crossed), [256, 256])

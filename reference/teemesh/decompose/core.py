@@ -64,7 +64,7 @@ import numpy as np
 from ..errors import CollapseError, InvalidMeshError, NotDiskError, SelectionError, TeemeshError
 from ..geometry.generic import ids_to_points
 from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
-from ..geometry.selection import check_loop
+from ..geometry.polygon import check_loop
 from ..mesh.extrude import CollapseResult, collapse, patch_boundary
 from ..mesh.feq import check_feq
 from ..mesh.halfedge import QuadMesh

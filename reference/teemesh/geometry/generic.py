@@ -26,8 +26,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["RINGS", "N_IDS", "generic_points", "generic_triangles", "ids_to_points", "quantize_loop", "window",
-           "zoom_points"]
+__all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "window", "zoom_points"]
 
 RINGS = 32
 N_IDS = 1 + 4 * RINGS * (RINGS + 1)
@@ -52,31 +51,6 @@ def _tree() -> cKDTree:
 def generic_points() -> np.ndarray:
     """``(N_IDS, 2) float64`` (u, v) of every id (read-only)."""
     return _points()
-
-
-def generic_triangles() -> np.ndarray:
-    """``(t, 3) int64`` counter-clockwise triangles of the generic disk (for pictures).
-
-    Between rings ``k`` and ``k+1`` (``8k`` and ``8k+8`` vertices) the
-    triangulation merges the two angle-sorted rings.
-    """
-    tris = [[0, 1 + j, 1 + (j + 1) % 8] for j in range(8)]
-    for k in range(1, RINGS):
-        inner = 1 + 4 * k * (k - 1) + np.arange(8 * k)
-        outer = 1 + 4 * (k + 1) * k + np.arange(8 * (k + 1))
-        ai = np.arange(8 * k) / (8 * k)
-        ao = np.arange(8 * (k + 1)) / (8 * (k + 1))
-        i = o = 0
-        while i < 8 * k or o < 8 * (k + 1):
-            ni = ai[i + 1] if i + 1 < 8 * k else 1.0
-            no = ao[o + 1] if o + 1 < 8 * (k + 1) else 1.0
-            if o < 8 * (k + 1) and (no <= ni or i >= 8 * k):
-                tris.append([inner[i % (8 * k)], outer[o], outer[(o + 1) % (8 * (k + 1))]])
-                o += 1
-            else:
-                tris.append([inner[i], outer[o % (8 * (k + 1))], inner[(i + 1) % (8 * k)]])
-                i += 1
-    return np.asarray(tris, dtype=np.int64)
 
 
 def ids_to_points(ids) -> np.ndarray:

@@ -221,24 +221,20 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     return rec, col, base_faces, ref_new
 
 
-def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, *,
-           clamp: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Barycentric coordinates of ``points`` in a triangulation.
 
     A point inside several triangles (on an edge; all coordinates
     ``>= -1e-12``) takes the lowest-numbered one; a point inside none (e.g.
     between the inscribed polygon and the circle of a disk domain) takes the
     triangle whose smallest barycentric coordinate is largest, with the
-    coordinates clamped to ``>= 0`` and renormalised when ``clamp``.
+    coordinates clamped to ``>= 0`` and renormalised.
 
     Parameters
     ----------
     uv : (n, 2) float64
     triangles : (t, 3) int64
     points : (q, 2) float64
-    clamp : bool
-        ``False``: return the raw coordinates (negative outside the triangle),
-        e.g. to tell how far outside a point is.
 
     Returns
     -------
@@ -276,9 +272,8 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, *,
         t = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(sc, axis=1))
         tri[q] = t
         out[q] = lam_all[np.arange(len(q)), t]
-    if clamp:
-        out = np.clip(out, 0.0, None)
-        out /= out.sum(axis=1, keepdims=True)
+    out = np.clip(out, 0.0, None)
+    out /= out.sum(axis=1, keepdims=True)
     return tri.astype(np.int64), out
 
 

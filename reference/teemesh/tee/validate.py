@@ -163,7 +163,7 @@ def _simplicity(loops) -> list:
     import numpy as np
 
     from teemesh.geometry.generic import ids_to_points   # numpy/scipy only when needed
-    from teemesh.geometry.selection import first_crossings
+    from teemesh.geometry.polygon import first_crossings
 
     lengths = [len(ids) for ids, _, _ in loops]
     pts = ids_to_points(np.fromiter((v for ids, _, _ in loops for v in ids), dtype=np.int64, count=sum(lengths)))

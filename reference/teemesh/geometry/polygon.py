@@ -1,0 +1,337 @@
+"""Predicates on 2-D polygons in (u, v): orientation, simplicity, point in polygon.
+
+A polygon (a selection *loop*) is an ``(L, 2) float64`` array of its vertices
+in order, the closing edge ``p_{L-1} -> p_0`` implied. Every collinearity test
+is SPEC.md section 5.2's: ``orient(a, b, c) = (b - a) x (c - a)`` in binary64,
+``|orient| <= EPS`` counting as zero (:data:`EPS`). The TEE checker
+(:func:`first_crossings`), loop validation (:func:`check_loop`), decomposition
+(:func:`removal_keeps_simple`) and the constrained sampler all use these.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from ..errors import SelectionError
+
+__all__ = [
+    "EPS", "orient", "opposite", "in_box", "folds", "segments_meet", "signed_area", "point_segment_distance",
+    "check_loop", "first_crossings", "removal_keeps_simple", "points_in_loop",
+]
+
+#: Collinearity tolerance of SPEC.md section 5.2: ``|orient| <= EPS`` counts as zero. For the generic
+#: extrusion's points every triple has ``|orient| < 2e-15`` or ``> 1.4e-11``, so the test classifies
+#: them exactly.
+EPS = 1e-13
+_BATCH = 1 << 20      # edge pairs evaluated per numpy call
+
+
+# -- orientation ---------------------------------------------------------------------
+
+def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``(b - a) x (c - a)``, twice the signed area of triangles ``(a, b, c)``.
+
+    Parameters
+    ----------
+    a, b, c : (..., 2) float64, broadcast
+
+    Returns
+    -------
+    (...,) float64, positive when ``a b c`` turns counter-clockwise.
+    """
+    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+
+
+def _sign(o: np.ndarray) -> np.ndarray:
+    return (o > EPS).astype(np.int8) - (o < -EPS).astype(np.int8)
+
+
+def opposite(o1: np.ndarray, o2: np.ndarray) -> np.ndarray:
+    """Orientations of strictly opposite sign, both beyond :data:`EPS` (``(...,)`` bool, broadcast)."""
+    return _sign(o1) * _sign(o2) < 0
+
+
+def in_box(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``c`` within the bounding box of ``a b`` grown by :data:`EPS` (``(..., 2)`` broadcast; ``(...,)`` bool).
+
+    For ``c`` collinear with ``a b`` this says that ``c`` lies on the segment.
+    """
+    return ((c >= np.minimum(a, b) - EPS) & (c <= np.maximum(a, b) + EPS)).all(axis=-1)
+
+
+def folds(prv: np.ndarray, p: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Adjacent edges ``prv p`` and ``p nxt`` overlap: ``nxt`` on the ray from ``p`` through ``prv``.
+
+    Parameters
+    ----------
+    prv, p, nxt : (..., 2) float64, broadcast
+
+    Returns
+    -------
+    (...,) bool
+    """
+    return (np.abs(orient(prv, p, nxt)) <= EPS) & (((prv - p) * (nxt - p)).sum(axis=-1) > 0)
+
+
+def segments_meet(a, b, c, d) -> np.ndarray:
+    """Closed segments ``a b`` and ``c d`` share a point, touching included (``(..., 2)`` broadcast; ``(...,)`` bool)."""
+    o1, o2 = orient(a, b, c), orient(a, b, d)
+    o3, o4 = orient(c, d, a), orient(c, d, b)
+    hit = opposite(o1, o2) & opposite(o3, o4)
+    hit |= (_sign(o1) == 0) & in_box(a, b, c)
+    hit |= (_sign(o2) == 0) & in_box(a, b, d)
+    hit |= (_sign(o3) == 0) & in_box(c, d, a)
+    hit |= (_sign(o4) == 0) & in_box(c, d, b)
+    return hit
+
+
+def signed_area(P: np.ndarray) -> float:
+    """Signed (shoelace) area of the closed polygon ``P (L, 2)``; positive when counter-clockwise."""
+    Q = np.roll(P, -1, axis=0)
+    return 0.5 * float(np.sum(P[:, 0] * Q[:, 1] - Q[:, 0] * P[:, 1]))
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` to segments ``a b`` (``(..., 2)`` float64, broadcast; ``(...,)`` float64)."""
+    ab = b - a
+    den = np.einsum("...i,...i->...", ab, ab)
+    t = np.einsum("...i,...i->...", p - a, ab) / np.where(den > 0, den, 1.0)
+    t = np.clip(t, 0.0, 1.0)
+    q = a + t[..., None] * ab
+    return np.sqrt(np.einsum("...i,...i->...", p - q, p - q))
+
+
+# -- simple polygons -----------------------------------------------------------------
+
+def check_loop(loop_uv) -> np.ndarray:
+    """Validate a selection loop and return it as ``(L, 2) float64``.
+
+    The loop is a closed polygon given by its vertices in order, the closing
+    edge ``loop[-1] -> loop[0]`` implied; either orientation is accepted. A
+    copy of the first point at the end is dropped. The rest are the
+    conditions SPEC.md section 5.2 puts on a TEE loop, applied to points:
+    at least three points, all distinct, and the polygon **simple**: no two
+    adjacent edges ``e_{t-1}, e_t`` overlap (``p_{t+1}`` on the ray from
+    ``p_t`` through ``p_{t-1}``) and no two non-adjacent edges intersect,
+    touching included. ``orient(a, b, c) = (b.x - a.x)(c.y - a.y) - (b.y -
+    a.y)(c.x - a.x)`` is computed in binary64 and ``|orient| <= 1e-13``
+    counts as zero (:data:`EPS`, exact for generic-extrusion points; the
+    same test as :func:`first_crossings`, which the TEE checker runs on many
+    loops at once).
+
+    Parameters
+    ----------
+    loop_uv : (L, 2) float
+
+    Returns
+    -------
+    loop : (L, 2) float64 (``L - 1`` rows when the start was repeated).
+
+    Raises
+    ------
+    SelectionError
+        ``bad_loop``, with ``where`` naming the offending ``points`` or
+        ``edges`` (edge ``t`` runs from point ``t`` to point ``t + 1``).
+    """
+    P = np.asarray(loop_uv)
+    if P.ndim != 2 or P.shape[1] != 2 or not np.issubdtype(P.dtype, np.number):
+        raise SelectionError("bad_loop", f"the loop must be an (L, 2) array of (u, v), got shape {P.shape}")
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    if not np.isfinite(P).all():
+        bad = int(np.flatnonzero(~np.isfinite(P).all(axis=1))[0])
+        raise SelectionError("bad_loop", f"loop point {bad} is not finite", where={"point": bad})
+    if len(P) > 1 and (P[-1] == P[0]).all():
+        P = P[:-1]
+    if len(P) < 3:
+        raise SelectionError("bad_loop", f"the loop has {len(P)} points, at least 3 are needed",
+                             where={"points": len(P)})
+    _, first, inverse, counts = np.unique(P, axis=0, return_index=True, return_inverse=True, return_counts=True)
+    if (counts > 1).any():
+        again = np.flatnonzero(counts[inverse.ravel()] > 1)
+        j = int(again[again != first[inverse.ravel()[again]]][0])
+        i = int(first[inverse.ravel()[j]])
+        raise SelectionError("bad_loop", f"loop points {i} and {j} are equal", where={"points": [i, j]},
+                             hint="a loop passes through each point once")
+    pair = first_crossings(P, [len(P)])[0]
+    if pair is not None:
+        i, j = pair
+        how = "overlaps" if j == i + 1 or (i == 0 and j == len(P) - 1) else "meets"
+        raise SelectionError("bad_loop", f"loop edge {i} {how} edge {j}: the loop is not simple",
+                             where={"edges": [i, j]}, hint="draw a simple closed curve; one loop per region")
+    return P
+
+
+
+@lru_cache(maxsize=256)
+def _pairs(L: int) -> tuple[np.ndarray, np.ndarray]:
+    """Non-adjacent edge pairs ``(i, j)``, ``i < j``, in lexicographic order."""
+    i, j = np.triu_indices(L, 2)
+    keep = ~((i == 0) & (j == L - 1))
+    return i[keep], j[keep]
+
+
+def _pairs_rows(L: int, r0: int, r1: int):
+    """Non-adjacent pairs with first edge in ``[r0, r1)``, lexicographic."""
+    i = np.repeat(np.arange(r0, r1), L)
+    j = np.tile(np.arange(L), r1 - r0)
+    keep = (j >= i + 2) & ~((i == 0) & (j == L - 1))
+    return i[keep], j[keep]
+
+
+def first_crossings(points: np.ndarray, lengths) -> list[tuple[int, int] | None]:
+    """For each loop, the first pair of offending edges, or None if simple.
+
+    Parameters
+    ----------
+    points : (N, 2) float64
+        The loops' points one loop after the other.
+    lengths : (m,) int
+        Length ``L >= 3`` of each loop (summing to ``N``); the points of a
+        loop are pairwise distinct.
+
+    Returns
+    -------
+    list of (int, int) or None, one per loop
+        Edge indices ``(i, j)``, ``i < j``, within the loop: two adjacent
+        edges that overlap (``j == i + 1``, or ``(0, L - 1)``; the first
+        such vertex) take precedence over two non-adjacent edges that
+        intersect (the lexicographically first pair).
+    """
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    lengths = np.asarray(lengths, dtype=np.int64).reshape(-1)
+    m = len(lengths)
+    out: list = [None] * m
+    if m == 0:
+        return out
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    owner = np.repeat(np.arange(m), lengths)
+    idx = np.arange(len(P))
+    local = idx - starts[owner]
+    L_of = lengths[owner]
+    nxt = starts[owner] + (local + 1) % L_of
+    prv = starts[owner] + (local - 1) % L_of
+    # adjacent edges e_{t-1}, e_t overlap: p[t+1] on the ray from p[t] through p[t-1]
+    fold = np.flatnonzero(folds(P[prv], P, P[nxt]))
+    folded = np.zeros(m, dtype=bool)
+    if fold.size:
+        loops, first = np.unique(owner[fold], return_index=True)
+        for n, v in zip(loops.tolist(), fold[first].tolist()):
+            t, L = int(local[v]), int(lengths[n])
+            out[n] = (t - 1, t) if t > 0 else (0, L - 1)
+            folded[n] = True
+    # non-adjacent pairs, grouped by loop length
+    todo = np.flatnonzero(~folded & (lengths > 3))
+    for L in np.unique(lengths[todo]).tolist():
+        group = todo[lengths[todo] == L]
+        pi, pj = _pairs(L) if (L - 1) * (L - 2) // 2 <= _BATCH else (None, None)
+        if pi is None:
+            for n in group.tolist():
+                out[n] = _big_loop(P, int(starts[n]), L, nxt)
+            continue
+        per = max(1, _BATCH // max(1, len(pi)))
+        for c in range(0, len(group), per):
+            chunk = group[c: c + per]
+            base = starts[chunk][:, None]
+            I = (base + pi[None, :]).ravel()
+            J = (base + pj[None, :]).ravel()
+            hit = segments_meet(P[I], P[nxt[I]], P[J], P[nxt[J]]).reshape(len(chunk), len(pi))
+            rows = np.flatnonzero(hit.any(axis=1))
+            for r in rows.tolist():
+                k = int(np.argmax(hit[r]))
+                out[int(chunk[r])] = (int(pi[k]), int(pj[k]))
+    return out
+
+
+def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
+    """First crossing pair of one loop too big for a batch, in row blocks."""
+    step = max(1, _BATCH // L)
+    for r0 in range(0, L - 2, step):
+        i, j = _pairs_rows(L, r0, min(L - 2, r0 + step))
+        I, J = s + i, s + j
+        k = np.flatnonzero(segments_meet(P[I], P[nxt[I]], P[J], P[nxt[J]]))
+        if k.size:
+            return int(i[k[0]]), int(j[k[0]])
+    return None
+
+
+
+def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
+    """Whether the simple loop ``P (L, 2)`` stays simple (:func:`check_loop`'s test, :data:`EPS`)
+    without its point ``t``: only the new edge ``P[t-1] -> P[t+1]`` and the angles at its two
+    ends are new, so this costs ``O(L)`` instead of ``O(L^2)``.
+
+    Parameters
+    ----------
+    P : (L, 2) float64
+        A simple loop (as :func:`check_loop` accepts it), ``L >= 4``.
+    t : int
+        The point to drop, ``0 <= t < L``.
+    """
+    Q = np.delete(np.asarray(P, dtype=np.float64), t, axis=0)
+    n = len(Q)
+    if n <= 4:
+        return first_crossings(Q, [n])[0] is None
+    k = (t - 1) % n                                    # the new edge runs from Q[k] to Q[k + 1]
+    idx = np.array([k - 1, k, k + 1, k + 2]) % n
+    prv, mid, nxt = Q[idx[:2]], Q[idx[1:3]], Q[idx[2:]]
+    if folds(prv, mid, nxt).any():
+        return False
+    j = (k + 2 + np.arange(n - 3)) % n                 # the edges not adjacent to the new one
+    return not segments_meet(Q[k][None], Q[(k + 1) % n][None], Q[j], Q[(j + 1) % n]).any()
+
+
+# -- point in polygon ---------------------------------------------------------------
+
+def points_in_loop(points, loop_uv) -> np.ndarray:
+    """The normative point-in-loop test (TEE selection rule).
+
+    Normative text. A point ``c = (x, y)`` is *inside* the closed polygon
+    ``p_0 .. p_{L-1}`` (edge ``i`` runs from ``a = p_i`` to ``b = p_{(i+1) mod
+    L}``) when the number of edges that *cross the ray* from ``c`` towards
+    ``+x`` is odd. Edge ``i`` crosses the ray when exactly one of
+    ``a.y <= y`` and ``b.y <= y`` holds (half-open in ``y``: an endpoint at the
+    ray's height counts as below it, horizontal edges never cross) and, with
+    ``lo``, ``hi`` its endpoints ordered so that ``lo.y <= y < hi.y``,
+
+        ``(hi.x - lo.x) * (y - lo.y) - (x - lo.x) * (hi.y - lo.y) > 0``
+
+    (``c`` strictly left of the upward edge). All arithmetic is IEEE-754
+    binary64, each product and difference rounded as written (no fused
+    multiply-add, no reassociation), so the result is the same on every
+    platform. For a point exactly on the loop this resolves deterministically:
+    on an axis-aligned square ``[0, 1]^2`` the open left and bottom sides and
+    the corner ``(0, 0)`` are inside, the right and top sides outside. The
+    orientation of the loop does not matter.
+
+    Parameters
+    ----------
+    points : (q, 2) float
+    loop_uv : (L, 2) float
+        Implicitly closed; not validated here (see :func:`check_loop`).
+
+    Returns
+    -------
+    inside : (q,) bool
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    A, B = P, np.roll(P, -1, axis=0)
+    up = A[:, 1] <= B[:, 1]
+    lo = np.where(up[:, None], A, B)
+    hi = np.where(up[:, None], B, A)
+    dx, dy = hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]
+    # an edge crosses the ray of exactly the points with lo.y <= y < hi.y: with the points sorted by
+    # y those are one run per edge, so only those (point, edge) pairs are tested
+    by_y = np.argsort(pts[:, 1], kind="stable")
+    ys = pts[by_y, 1]
+    first = np.searchsorted(ys, lo[:, 1], side="left")
+    n = np.searchsorted(ys, hi[:, 1], side="left") - first
+    n = np.maximum(n, 0)
+    edge = np.repeat(np.arange(len(P)), n)
+    point = by_y[np.arange(int(n.sum())) + np.repeat(first - (np.cumsum(n) - n), n)]
+    x, y = pts[point, 0], pts[point, 1]
+    left = dx[edge] * (y - lo[edge, 1]) - (x - lo[edge, 0]) * dy[edge] > 0
+    return (np.bincount(point[left], minlength=len(pts)) & 1).astype(bool)
+
