@@ -42,10 +42,11 @@ import time
 
 import numpy as np
 
-from teemesh.geometry.harmonic import HarmonicSolver, circle_boundary, cholmod_available, parametrize_patch
+from teemesh.geometry.harmonic import circle_boundary, parametrize_patch
 from teemesh.geometry.laplacian import (
     boundary_loop, cotangent_laplacian, quad_cotangent_laplacian, triangulate_quads,
 )
+from teemesh.geometry.solver import HarmonicSolver, cholmod_available
 
 
 def cap_patch(k: int) -> tuple[np.ndarray, np.ndarray]:

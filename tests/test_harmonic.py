@@ -9,13 +9,13 @@ from scipy.sparse import csr_matrix
 from meshes import cube_arrays, torus
 from teemesh.errors import InvalidMeshError
 from teemesh.geometry.harmonic import (
-    AREA_RTOL, HarmonicSolver, PatchMap, area_threshold, circle_boundary, cholmod_available, harmonic_map,
-    injective_harmonic_map, parametrize_patch, signed_areas,
+    AREA_RTOL, PatchMap, area_threshold, circle_boundary, harmonic_map, parametrize_patch, signed_areas,
 )
 from teemesh.geometry.laplacian import (
     boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
+from teemesh.geometry.solver import HarmonicSolver, cholmod_available
 from teemesh.mesh import catmull_clark, grow
 from teemesh.mesh.shapes import random_disk_patch
 
@@ -389,9 +389,9 @@ def test_symmetry_is_detected():
 
 
 def test_without_cholmod(monkeypatch):
-    import teemesh.geometry.harmonic as harmonic
-    monkeypatch.setattr(harmonic, "_cholmod", lambda: None)
-    assert not harmonic.cholmod_available()
+    import teemesh.geometry.solver as solver
+    monkeypatch.setattr(solver, "_cholmod", lambda: None)
+    assert not solver.cholmod_available()
     V, F = grid(3, 3)
     Vt, T = triangulate_quads(V, F)
     b = boundary_loop(T, len(Vt))
@@ -506,8 +506,8 @@ def test_cotan_flip_falls_back_to_mean_value():
     b = boundary_loop(T, len(Vt))
     bc = circle_boundary(Vt, b)
     assert signed_areas(harmonic_map(Vt, T, b, bc), T).min() < -1e-3
-    uv, used = injective_harmonic_map(Vt, T, b, bc)
-    assert used == "mean_value" and (signed_areas(uv, T) > area_threshold(bc, len(T))).all()
+    uv = harmonic_map(Vt, T, b, bc, weights="mean_value")
+    assert (signed_areas(uv, T) > area_threshold(bc, len(T))).all()
     pm = parametrize_patch(V, F)
     assert pm.weights == "mean_value"
     assert_patch_map(pm, len(V), len(F))

@@ -6,7 +6,12 @@ placed on the unit circle by cumulative arc length with a reference vertex at
 ``(1, 0)`` (:func:`circle_boundary`), and the interior solves the discrete
 Laplace equation ``L_II x_I = -L_IB x_B`` for ``u`` and ``v`` together: one
 factorisation, one solve with a two-column right-hand side
-(:class:`HarmonicSolver`, :func:`harmonic_map`, :func:`parametrize_patch`).
+(:class:`~teemesh.geometry.solver.HarmonicSolver`, :func:`harmonic_map`,
+:func:`parametrize_patch`). :func:`parametrize_patch` condenses the face
+centres out (:mod:`teemesh.geometry.solver`): with cotan weights it assembles
+the condensed matrix straight from the quads
+(:func:`~teemesh.geometry.laplacian.quad_cotangent_laplacian`), with the other
+weights it condenses the triangle Laplacian.
 
 Injectivity rule (TEE 1.0)
 --------------------------
@@ -36,316 +41,36 @@ Determinism: for a given solver backend the same input gives the same bits.
 The SuperLU and CHOLMOD maps differ by rounding (~1e-13), which can change
 the rule's outcome only for a triangle whose area is within rounding of
 ``eps``; ``solver="splu"`` is the reference.
-
-Solvers. ``"splu"`` is SuperLU (:func:`scipy.sparse.linalg.splu` with
-``permc_spec="MMD_AT_PLUS_A"`` and ``diag_pivot_thresh=0``: the interior
-systems are symmetric positive definite or, for mean-value weights,
-diagonally dominant M-matrices, so no pivoting is needed; ~2x faster than the
-default COLAMD). ``"cholmod"`` is CHOLMOD from scikit-sparse (symmetric
-weights only; mean-value systems always use SuperLU). ``"auto"`` uses CHOLMOD
-when ``sksparse.cholmod`` imports and the system is symmetric, else SuperLU.
-The default is ``"splu"``, the reference: its results (bit for bit) do not
-depend on which optional packages are installed; CHOLMOD is opt-in.
-The maps of the two solvers agree to rounding (~1e-13).
-
-Static condensation. Face centres are an independent set of interior
-vertices (no two are adjacent), so their rows can be eliminated exactly
-before factoring: ``S = A_KK - A_KE D_E^-1 A_EK`` with ``D_E`` diagonal. This
-halves the system of a centre-split quad patch. :func:`parametrize_patch`
-always does it: with cotan weights it assembles the condensed matrix straight
-from the quads (:func:`~teemesh.geometry.laplacian.quad_cotangent_laplacian`),
-with the other weights it condenses the triangle Laplacian;
-:class:`HarmonicSolver` and :func:`harmonic_map` do it for the ids passed as
-``eliminate``. The result equals the full solve up to rounding (~1e-14), and
-a system is singular exactly when the full one is.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
-from scipy.sparse import csc_matrix, csr_matrix, diags, issparse
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import splu
 
 from ..errors import InvalidMeshError
-from ..mesh.halfedge import QuadMesh
+from ..mesh import QuadMesh
+from .arrays import as_cells, as_ids, as_vertices, check_choice
 from .laplacian import (
-    _as_cells, _as_vertices, boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian,
-    triangulate_quads, uniform_laplacian,
+    boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
+    uniform_laplacian,
 )
+from .solver import SOLVERS, HarmonicSolver
 
 __all__ = [
-    "WEIGHTS", "SOLVERS", "AREA_RTOL", "HarmonicSolver", "PatchMap", "circle_boundary", "signed_areas",
-    "area_threshold", "laplacian", "harmonic_map", "injective_harmonic_map", "parametrize_patch",
-    "combinatorial_map",
-    "cholmod_available",
+    "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",
+    "harmonic_map", "parametrize_patch", "combinatorial_map",
 ]
 
 #: Laplacian weights, in the order of the injectivity fallback.
 WEIGHTS = ("cotan", "mean_value", "uniform")
-#: Linear solvers.
-SOLVERS = ("auto", "splu", "cholmod")
 #: Relative area threshold of the injectivity rule: ``eps = AREA_RTOL * A_B / t``.
 AREA_RTOL = 1e-12
 
 _SYMMETRIC = {"cotan": True, "mean_value": False, "uniform": True}
-
-
-# -- optional CHOLMOD ---------------------------------------------------------
-@lru_cache(maxsize=None)
-def _cholmod():
-    """``(cholesky, CholmodError)`` from scikit-sparse, or ``None``.
-
-    The 0.4.x API (``cholesky(A, ordering_method=...)`` returning a callable
-    factor) is probed once on a 2 x 2 system; an install without it (missing,
-    broken shared library, or another API) counts as unavailable.
-    """
-    try:
-        from sksparse.cholmod import CholmodError, cholesky
-        probe = cholesky(csc_matrix(np.array([[2.0, -1.0], [-1.0, 2.0]])), ordering_method="amd")
-        if not np.allclose(np.asarray(probe(np.array([1.0, 1.0]))).ravel(), [1.0, 1.0]):
-            return None
-    except Exception:
-        return None
-    return cholesky, CholmodError
-
-
-def cholmod_available() -> bool:
-    """Whether the optional CHOLMOD backend (``sksparse.cholmod``) imports."""
-    return _cholmod() is not None
-
-
-# -- small helpers ------------------------------------------------------------
-def _as_ids(ids, n: int, name: str) -> np.ndarray:
-    """``(k,) int64`` distinct ids in ``[0, n)``, else ``ValueError``."""
-    a = np.asarray(ids)
-    if a.ndim != 1 or (a.size and not np.issubdtype(a.dtype, np.integer)):
-        raise ValueError(f"{name} must be a 1-D int array, got shape {a.shape} ({a.dtype})")
-    a = a.astype(np.int64)
-    if a.size and (a.min() < 0 or a.max() >= n):
-        raise ValueError(f"{name} has ids outside 0..{n - 1}")
-    if len(np.unique(a)) != len(a):
-        raise ValueError(f"{name} repeats an id")
-    return a
-
-
-def _check_choice(value, choices, name: str) -> str:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
-    return value
-
-
-def _column_blocks(R: csr_matrix, cls: np.ndarray, local: np.ndarray, sizes) -> list[csr_matrix]:
-    """Split the columns of ``R`` by class: block ``c`` keeps the columns ``j`` with
-    ``cls[j] == c``, renumbered ``local[j]`` (``sizes[c]`` columns)."""
-    col_cls = cls[R.indices]
-    out = []
-    for c, size in enumerate(sizes):       # three blocks, not a loop over elements
-        if size == 0:
-            out.append(csr_matrix((R.shape[0], 0)))
-            continue
-        keep = col_cls == c
-        ptr = np.concatenate([[0], np.cumsum(keep, dtype=np.int64)])[R.indptr]
-        out.append(csr_matrix((R.data[keep], local[R.indices[keep]], ptr), shape=(R.shape[0], size)))
-    return out
-
-
-def _is_symmetric(L: csr_matrix) -> bool:
-    """Exact (bitwise) symmetry of a canonical CSR matrix."""
-    Lt = L.T.tocsr()
-    Lt.sum_duplicates()
-    return (np.array_equal(L.indptr, Lt.indptr) and np.array_equal(L.indices, Lt.indices)
-            and np.array_equal(L.data, Lt.data))
-
-
-# -- solver -------------------------------------------------------------------
-class HarmonicSolver:
-    """Factor the interior block of a Laplacian once; solve for boundary values.
-
-    Solves ``L_II x_I = -L_IB x_B`` (the discrete Dirichlet problem) for any
-    number of right-hand-side columns.
-
-    Parameters
-    ----------
-    L : (n, n) sparse matrix, float64
-        Laplacian, stiffness sign convention (rows sum to zero). Converted to
-        canonical CSR.
-    boundary : (b,) int
-        Distinct vertex ids whose values are given (Dirichlet vertices); the
-        values passed to :meth:`solve` follow this order.
-    eliminate : (e,) int, optional
-        Interior ids forming an independent set of ``L``'s graph (no entry
-        ``L[i, j] != 0`` between two of them, e.g. the face centres of a
-        centre-split quad patch), condensed out before factoring.
-    solver : {"auto", "splu", "cholmod"}
-        See the module docstring. ``"cholmod"`` raises ``ImportError`` when
-        scikit-sparse is not installed; a non-symmetric ``L`` always uses
-        SuperLU.
-    symmetric : bool, optional
-        Whether ``L`` is symmetric; checked exactly when omitted.
-
-    Attributes
-    ----------
-    n : int
-    boundary : (b,) int64
-    interior : (n - b,) int64
-        Sorted ids of the unknowns (including eliminated ones).
-    backend : str
-        ``"splu"``, ``"cholmod"`` or ``"none"`` (no unknown after condensation).
-    symmetric : bool
-
-    Raises
-    ------
-    InvalidMeshError
-        ``disconnected`` when some vertex has no path of non-zero weights to
-        a boundary vertex (a component without boundary, or zero weights
-        from degenerate geometry: :func:`harmonic_map` tells the two apart),
-        ``degenerate_face`` when the system is singular for another reason.
-    ValueError
-        Malformed arguments (programmer errors).
-    ImportError
-        ``solver="cholmod"`` without a working scikit-sparse.
-    """
-
-    def __init__(self, L, boundary, *, eliminate=None, solver: str = "splu", symmetric: bool | None = None):
-        if not issparse(L) or L.ndim != 2 or L.shape[0] != L.shape[1]:
-            raise ValueError("L must be a square scipy.sparse matrix")
-        _check_choice(solver, SOLVERS, "solver")
-        L = csr_matrix(L, dtype=np.float64)
-        L.sum_duplicates()
-        n = L.shape[0]
-        boundary = _as_ids(boundary, n, "boundary")
-        if len(boundary) == 0:
-            raise ValueError("boundary must not be empty (the Dirichlet problem needs fixed values)")
-        if symmetric is None:
-            symmetric = _is_symmetric(L)
-        cls = np.zeros(n, dtype=np.int8)          # 0 kept interior, 1 eliminated, 2 boundary
-        cls[boundary] = 2
-        if eliminate is not None:
-            eliminate = _as_ids(eliminate, n, "eliminate")
-            if (cls[eliminate] == 2).any():
-                raise ValueError("eliminate must contain interior ids only")
-            cls[eliminate] = 1
-        K = np.flatnonzero(cls == 0)
-        E = np.flatnonzero(cls == 1)
-        local = np.zeros(n, dtype=np.int64)
-        local[K] = np.arange(len(K))
-        local[E] = np.arange(len(E))
-        local[boundary] = np.arange(len(boundary))
-        sizes = (len(K), len(E), len(boundary))
-        self.n, self.boundary, self._L = n, boundary, L
-        self.interior = np.flatnonzero(cls != 2)
-        self._K, self._E = K, E
-        self._AKK, self._AKE, self._BK = _column_blocks(L[K], cls, local, sizes)
-        if len(E):
-            AEK, AEE, self._BE = _column_blocks(L[E], cls, local, sizes)
-            rows = np.repeat(np.arange(len(E)), np.diff(AEE.indptr))
-            if ((AEE.indices != rows) & (AEE.data != 0)).any():
-                raise ValueError("eliminate is not an independent set of L's graph")
-            self._dE = AEE.diagonal()
-            if not (np.isfinite(self._dE).all() and (self._dE != 0).all()):
-                self._singular()
-            self._AEK = AEK
-            S = self._AKK - self._AKE @ diags(1.0 / self._dE) @ AEK
-        else:
-            S = self._AKK
-        self.symmetric = bool(symmetric)
-        self.backend = "none"
-        self._factor = None
-        if len(K) == 0:
-            return
-        chol = _cholmod()
-        if solver == "cholmod" and chol is None:
-            raise ImportError("solver='cholmod' needs scikit-sparse (pip install 'scikit-sparse<0.5')")
-        S = csr_matrix(S)
-        S.sum_duplicates()
-        if solver in ("auto", "cholmod") and chol is not None and self.symmetric:
-            cholesky, cholmod_error = chol
-            # CSR arrays read as CSC are S^T; CHOLMOD reads the lower triangle only.
-            # AMD ordering: CHOLMOD's default also tries METIS on large systems,
-            # which costs more than it saves here (2-D meshes, one solve)
-            try:
-                self._factor = cholesky(csc_matrix((S.data, S.indices, S.indptr), shape=S.shape),
-                                        ordering_method="amd")
-            except cholmod_error:
-                self._singular()
-            self.backend = "cholmod"
-        else:
-            try:
-                # S^T as CSC without a conversion; solve with trans="T"
-                self._factor = splu(csc_matrix((S.data, S.indices, S.indptr), shape=S.shape),
-                                    permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
-            except RuntimeError:                # "Factor is exactly singular"
-                self._singular()
-            self.backend = "splu"
-
-    def _singular(self):
-        """Raise the error that explains a singular interior system."""
-        ncomp, label = connected_components(self._L, directed=False)
-        has_b = np.zeros(ncomp, dtype=bool)
-        has_b[label[self.boundary]] = True
-        if not has_b.all():
-            v = int(np.flatnonzero(~has_b[label])[0])
-            raise InvalidMeshError("disconnected", f"vertex {v} has no path of non-zero weights to a boundary "
-                                   "vertex (a disconnected mesh, or zero weights from degenerate geometry)",
-                                   where={"vertex": v}, hint="every component needs a fixed (boundary) vertex")
-        raise InvalidMeshError("degenerate_face", "the harmonic system is singular (degenerate geometry: "
-                               "zero-area triangles or zero-length edges)", where={},
-                               hint="use weights='uniform' or remove degenerate faces")
-
-    def _solve_kept(self, rhs: np.ndarray) -> np.ndarray:
-        if self.backend == "cholmod":
-            return np.asarray(self._factor(rhs))
-        return self._factor.solve(rhs, trans="T")
-
-    def solve(self, boundary_values) -> np.ndarray:
-        """Harmonic extension of boundary values.
-
-        Parameters
-        ----------
-        boundary_values : (b,) or (b, k) float
-            Values at ``boundary`` (same order).
-
-        Returns
-        -------
-        x : (n,) or (n, k) float64
-            ``x[boundary] == boundary_values``; the interior solves
-            ``L_II x_I = -L_IB x_B``.
-
-        Raises
-        ------
-        ValueError
-            Wrong shape or a non-finite value.
-        InvalidMeshError
-            ``degenerate_face`` when the solution is not finite.
-        """
-        xb = np.asarray(boundary_values, dtype=np.float64)
-        vector = xb.ndim == 1
-        xb = xb.reshape(len(xb), -1) if xb.ndim in (1, 2) else xb
-        if xb.ndim != 2 or len(xb) != len(self.boundary):
-            raise ValueError(f"boundary_values must have shape ({len(self.boundary)},) or "
-                             f"({len(self.boundary)}, k), got {np.shape(boundary_values)}")
-        if not np.isfinite(xb).all():
-            raise ValueError("boundary_values must be finite")
-        x = np.empty((self.n, xb.shape[1]))
-        x[self.boundary] = xb
-        rK = -(self._BK @ xb)
-        if len(self._E):
-            rE = -(self._BE @ xb)
-            rK -= self._AKE @ (rE / self._dE[:, None])
-        if len(self._K):
-            xK = self._solve_kept(rK)
-            x[self._K] = xK.reshape(len(self._K), -1)
-        if len(self._E):
-            xKp = x[self._K]
-            x[self._E] = (rE - self._AEK @ xKp) / self._dE[:, None]
-        if not np.isfinite(x).all():
-            raise InvalidMeshError("degenerate_face", "the harmonic map is not finite (degenerate geometry)",
-                                   where={}, hint="use weights='uniform' or remove degenerate faces")
-        return x[:, 0] if vector else x
 
 
 # -- boundary on the circle ----------------------------------------------------
@@ -386,7 +111,7 @@ def circle_boundary(V, boundary, ref=None) -> np.ndarray:
     if V.ndim != 2 or not np.issubdtype(V.dtype, np.number) or np.iscomplexobj(V):
         raise InvalidMeshError("bad_array", f"V must be an (n, d) float array, got shape {V.shape}")
     V = np.asarray(V, dtype=np.float64)
-    boundary = _as_ids(boundary, len(V), "boundary")
+    boundary = as_ids(boundary, len(V), "boundary")
     b = len(boundary)
     if b < 3:
         raise ValueError(f"a boundary cycle needs at least 3 vertices, got {b}")
@@ -430,11 +155,17 @@ def signed_areas(uv, T) -> np.ndarray:
     area : (t,) float64
         ``((u_b - u_a)(v_c - v_a) - (v_b - v_a)(u_c - u_a)) / 2``; positive
         for counter-clockwise triangles.
+
+    Raises
+    ------
+    InvalidMeshError
+        ``bad_array`` or ``bad_index`` for malformed ``uv`` / ``T``, as the Laplacians refuse them.
     """
+    uv = np.asarray(uv)
+    if uv.ndim != 2 or uv.shape[1] != 2 or not np.issubdtype(uv.dtype, np.number) or np.iscomplexobj(uv):
+        raise InvalidMeshError("bad_array", f"uv must be an (n, 2) float array, got shape {uv.shape} ({uv.dtype})")
     uv = np.asarray(uv, dtype=np.float64)
-    if uv.ndim != 2 or uv.shape[1] != 2:
-        raise ValueError(f"uv must have shape (n, 2), got {uv.shape}")
-    T = _as_cells(T, 3, len(uv), "T")
+    T = as_cells(T, 3, len(uv), "T")
     a, b, c = uv[T[:, 0]], uv[T[:, 1]], uv[T[:, 2]]
     ab, ac = b - a, c - a
     return 0.5 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
@@ -464,12 +195,12 @@ def area_threshold(boundary_uv, n_triangles: int) -> float:
 # -- maps ----------------------------------------------------------------------
 def laplacian(V, T, weights: str = "cotan") -> csr_matrix:
     """The ``(n, n)`` Laplacian of the named weights (``"cotan"``, ``"mean_value"``, ``"uniform"``)."""
-    _check_choice(weights, WEIGHTS, "weights")
+    check_choice(weights, WEIGHTS, "weights")
     if weights == "cotan":
         return cotangent_laplacian(V, T)
     if weights == "mean_value":
         return mean_value_laplacian(V, T)
-    return uniform_laplacian(T, len(_as_vertices(V)))
+    return uniform_laplacian(T, len(as_vertices(V)))
 
 
 def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver: str = "splu",
@@ -504,8 +235,8 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
         Unknown ``weights`` / ``solver``, malformed ``boundary`` /
         ``boundary_uv``.
     """
-    _check_choice(weights, WEIGHTS, "weights")
-    _check_choice(solver, SOLVERS, "solver")
+    check_choice(weights, WEIGHTS, "weights")
+    check_choice(solver, SOLVERS, "solver")
     L = laplacian(V, T, weights)
     bu = np.asarray(boundary_uv, dtype=np.float64)
     if bu.ndim != 2 or bu.shape[1] != 2:
@@ -517,7 +248,7 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
         if err.kind != "disconnected":
             raise
         # tell topology (a component without boundary) from geometry (zero weights)
-        T = _as_cells(T, 3, L.shape[0], "T")
+        T = as_cells(T, 3, L.shape[0], "T")
         n = L.shape[0]
         G = csr_matrix((np.ones(3 * len(T), dtype=np.int32), (T.ravel(), T[:, [1, 2, 0]].ravel())), shape=(n, n))
         ncomp, label = connected_components(G, directed=False)
@@ -528,32 +259,6 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
                                    where=err.where, hint="use weights='uniform' or remove degenerate faces") from None
         raise
 
-
-def injective_harmonic_map(V, T, boundary, boundary_uv, *, solver: str = "splu",
-                           eliminate=None) -> tuple[np.ndarray, str]:
-    """Harmonic map with the injectivity fallback rule of the module docstring.
-
-    Parameters
-    ----------
-    V, T, boundary, eliminate, solver
-        As in :func:`harmonic_map`.
-    boundary_uv : (b, 2) float
-        Positions of ``boundary``, which must be a cycle in order (its
-        polygon area sets the threshold).
-
-    Returns
-    -------
-    uv : (n, 2) float64
-    weights : str
-        The weights of the accepted map: ``"cotan"``, ``"mean_value"`` or
-        ``"uniform"``.
-    """
-    _check_choice(solver, SOLVERS, "solver")
-    V = _as_vertices(V)
-    T = _as_cells(T, 3, len(V), "T")
-    return _first_injective(
-        lambda w: harmonic_map(V, T, boundary, boundary_uv, weights=w, solver=solver, eliminate=eliminate),
-        T, area_threshold(boundary_uv, len(T)))
 
 
 def _first_injective(map_with, T: np.ndarray, eps: float) -> tuple[np.ndarray, str]:
@@ -699,8 +404,8 @@ def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "s
     ValueError
         ``ref`` not a boundary vertex id; unknown ``weights`` / ``solver``.
     """
-    _check_choice(weights, ("auto",) + WEIGHTS, "weights")
-    _check_choice(solver, SOLVERS, "solver")
+    check_choice(weights, ("auto",) + WEIGHTS, "weights")
+    check_choice(solver, SOLVERS, "solver")
     mesh, Vt, T, boundary = _patch_cycle(V, F, ref)
     buv = circle_boundary(Vt, boundary)
 
@@ -747,7 +452,7 @@ def combinatorial_map(F, ref=None, *, solver: str = "splu") -> PatchMap:
     ValueError
         ``ref`` not a boundary vertex id; unknown ``solver``.
     """
-    _check_choice(solver, SOLVERS, "solver")
+    check_choice(solver, SOLVERS, "solver")
     F = np.asarray(F)
     if F.ndim != 2 or F.shape[1:] != (4,) or not np.issubdtype(F.dtype, np.integer) or F.size == 0:
         raise InvalidMeshError("bad_array", f"F must be a non-empty (m, 4) integer array, got shape {F.shape}")

@@ -33,6 +33,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from ..errors import InvalidMeshError
+from .arrays import as_cells, as_vertices
 
 __all__ = [
     "DEGENERATE_RTOL", "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "mean_value_laplacian",
@@ -42,37 +43,6 @@ __all__ = [
 
 #: Relative height below which a triangle is degenerate (see the module docstring).
 DEGENERATE_RTOL = 1e-12
-
-
-# -- validation ---------------------------------------------------------------
-def _as_vertices(V) -> np.ndarray:
-    """``V`` as a C-contiguous ``(n, 3)`` float64 array, or ``InvalidMeshError("bad_array")``."""
-    V = np.asarray(V)
-    if V.ndim != 2 or V.shape[1] != 3 or not (np.issubdtype(V.dtype, np.number) and not np.iscomplexobj(V)):
-        raise InvalidMeshError("bad_array", f"V must be an (n, 3) float array, got shape {V.shape} ({V.dtype})")
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    finite = np.isfinite(V).all(axis=1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
-        raise InvalidMeshError("bad_array", f"vertex {bad} has a non-finite coordinate", where={"vertex": bad})
-    return V
-
-
-def _as_cells(C, k: int, n: int, name: str) -> np.ndarray:
-    """``C`` as a C-contiguous ``(c, k)`` int64 array with ids in ``[0, n)``."""
-    C = np.asarray(C)
-    if C.ndim != 2 or C.shape[1] != k or (C.size and not np.issubdtype(C.dtype, np.integer)):
-        raise InvalidMeshError("bad_array", f"{name} must be an ({name[0].lower()}, {k}) int array, "
-                                            f"got shape {C.shape} ({C.dtype})")
-    if len(C) == 0:
-        raise InvalidMeshError("bad_array", f"{name} is empty")
-    C = np.ascontiguousarray(C, dtype=np.int64)
-    bad = (C < 0) | (C >= n)
-    if bad.any():
-        row = int(np.flatnonzero(bad.any(axis=1))[0])
-        raise InvalidMeshError("bad_index", f"{name} row {row} = {C[row].tolist()} refers to a vertex outside 0..{n - 1}",
-                               where={"face": row})
-    return C
 
 
 def _check_n(n) -> int:
@@ -108,9 +78,9 @@ def triangulate_quads(V, F) -> tuple[np.ndarray, np.ndarray]:
         ``bad_array`` (shape, dtype, non-finite coordinate, no faces) or
         ``bad_index``.
     """
-    V = _as_vertices(V)
+    V = as_vertices(V)
     n = len(V)
-    F = _as_cells(F, 4, n, "F")
+    F = as_cells(F, 4, n, "F")
     m = len(F)
     centres = V[F].mean(axis=1)
     T = np.empty((m, 4, 3), dtype=np.int64)
@@ -247,8 +217,8 @@ def cotangent_laplacian(V, T) -> csr_matrix:
     InvalidMeshError
         ``bad_array`` / ``bad_index`` for malformed input.
     """
-    V = _as_vertices(V)
-    T = _as_cells(T, 3, len(V), "T")
+    V = as_vertices(V)
+    T = as_cells(T, 3, len(V), "T")
     return _assemble_symmetric(len(V), T, _cotan_weights(V, T))
 
 
@@ -287,9 +257,9 @@ def quad_cotangent_laplacian(V, F) -> tuple[csr_matrix, np.ndarray]:
     InvalidMeshError
         ``bad_array`` / ``bad_index`` for malformed input.
     """
-    V = _as_vertices(V)
+    V = as_vertices(V)
     n = len(V)
-    Ft = np.ascontiguousarray(_as_cells(F, 4, n, "F").T)            # (4, m)
+    Ft = np.ascontiguousarray(as_cells(F, 4, n, "F").T)            # (4, m)
     nxt = [1, 2, 3, 0]
     X = [np.ascontiguousarray(V[:, c])[Ft] for c in range(3)]       # corner coordinates, each (4, m)
     E = [x[nxt] - x for x in X]                                     # corner j -> corner j+1
@@ -352,8 +322,8 @@ def mean_value_laplacian(V, T) -> csr_matrix:
     InvalidMeshError
         ``bad_array`` / ``bad_index`` for malformed input.
     """
-    V = _as_vertices(V)
-    T = _as_cells(T, 3, len(V), "T")
+    V = as_vertices(V)
+    T = as_cells(T, 3, len(V), "T")
     sq, dbl = _edge_geometry(V, T)
     le = np.sqrt(sq)
     perim = le.sum(axis=0)
@@ -387,7 +357,7 @@ def uniform_laplacian(T, n) -> csr_matrix:
     L : (n, n) scipy.sparse.csr_matrix, float64
     """
     n = _check_n(n)
-    T = _as_cells(T, 3, n, "T")
+    T = as_cells(T, 3, n, "T")
     a = T.ravel()
     b = T[:, [1, 2, 0]].ravel()
     keep = a != b                       # a repeated corner is no edge
@@ -435,7 +405,7 @@ def boundary_loop(T, n) -> np.ndarray:
         triangles; ``bad_array`` / ``bad_index`` for malformed ``T``.
     """
     n = _check_n(n)
-    T = _as_cells(T, 3, n, "T")
+    T = as_cells(T, 3, n, "T")
     tail = T.ravel()
     head = T[:, [1, 2, 0]].ravel()
     D = csr_matrix((np.ones(len(tail), dtype=np.int32), (tail, head)), shape=(n, n))
