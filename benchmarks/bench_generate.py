@@ -41,7 +41,8 @@ import numpy as np
 import torch
 from transformers import LlamaConfig, LlamaForCausalLM, LogitsProcessorList
 
-from teemesh.learn.constrain import TeeConstraint, TokenPieces, _closing_clear, appendable_ids
+from teemesh.learn.constrain import TeeConstraint, TokenPieces
+from teemesh.learn.loops import appendable_ids, closing_clear
 from teemesh.learn.tokenizer import make_tokenizer, word_vocabulary
 from teemesh.learn.train import TrainConfig
 from teemesh.tee import check
@@ -85,7 +86,7 @@ def sample_throughput(model, tok, pieces, batch: int, max_new: int, constrained:
     procs = LogitsProcessorList()
     proc = None
     appendable_ids.cache_clear()        # no help from an earlier run with the same loops
-    _closing_clear.cache_clear()
+    closing_clear.cache_clear()
     if constrained:
         proc = TeeConstraint(pieces, k, max_new_tokens=max_new, prompt_length=1)
         procs.append(proc)

@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 from teemesh.geometry.generic import N_IDS, ids_to_points
 from teemesh.geometry.polygon import first_crossings
-from teemesh.learn.constrain import ConstraintState, TeeConstraint, TokenPieces, appendable_ids, token_pieces
+from teemesh.learn.constrain import ConstraintState, TeeConstraint, TokenPieces, token_pieces
+from teemesh.learn.loops import appendable_ids
 from teemesh.tee import check
 
 HEADER = "%TEE 1.1\n%seed pillow\n"

@@ -220,7 +220,7 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
     weights : {"cotan", "mean_value", "uniform"}
     solver : {"auto", "splu", "cholmod"}
     eliminate : (e,) int, optional
-        Independent interior ids to condense out (see :class:`HarmonicSolver`).
+        Independent interior ids to condense out (see :class:`~teemesh.geometry.solver.HarmonicSolver`).
 
     Returns
     -------
@@ -230,7 +230,7 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
     Raises
     ------
     InvalidMeshError
-        Malformed ``V`` / ``T``; a singular system (see :class:`HarmonicSolver`).
+        Malformed ``V`` / ``T``; a singular system (see :class:`~teemesh.geometry.solver.HarmonicSolver`).
     ValueError
         Unknown ``weights`` / ``solver``, malformed ``boundary`` /
         ``boundary_uv``.

@@ -50,7 +50,7 @@ def _sign(o: np.ndarray) -> np.ndarray:
 
 def opposite(o1: np.ndarray, o2: np.ndarray) -> np.ndarray:
     """Orientations of strictly opposite sign, both beyond :data:`EPS` (``(...,)`` bool, broadcast)."""
-    return _sign(o1) * _sign(o2) < 0
+    return ((o1 > EPS) & (o2 < -EPS)) | ((o1 < -EPS) & (o2 > EPS))
 
 
 def in_box(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:

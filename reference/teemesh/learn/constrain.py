@@ -8,8 +8,8 @@ program (SPEC.md sections 3 and 5) are allowed:
 - ``E<k>`` with ``k < K``; ``P<n> Re`` only with ``n`` = the extrusions made;
   ``gp P<m>`` only of a remembered extrusion (0 included);
 - ``sv`` ids below ``N_IDS``, never repeated, each keeping the closed loop a
-  simple polygon (section 5.2, the same orientation test and tolerance as
-  the checker), so a loop of at least 3 ids may close at any time;
+  simple polygon (section 5.2, :func:`~teemesh.learn.loops.appendable_ids`,
+  the checker's predicates), so a loop of at least 3 ids may close at any time;
 - limits: ids per loop and extrusions (SPEC.md section 6's defaults unless
   tightened), selections per step (none unless set), and the token
   budget (``max_new_tokens``: when little is left, the program is steered to
@@ -38,16 +38,16 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..geometry.generic import N_IDS, generic_points
+from ..geometry.generic import N_IDS
 from ..tee.limits import Limits
+from .loops import appendable_ids
 
 #: SPEC.md section 6's default limits, the constraint's defaults.
 SPEC_LIMITS = Limits()
 
-__all__ = ["TeeConstraint", "TokenPieces", "token_pieces", "appendable_ids", "ConstraintState", "first_forbidden",
-           "reserve_tokens", "SPEC_LIMITS"]
+__all__ = ["TeeConstraint", "TokenPieces", "token_pieces", "ConstraintState", "first_forbidden", "reserve_tokens",
+           "SPEC_LIMITS"]
 
-_EPS = 1e-13          # SPEC.md section 5.2: |orient| <= 1e-13 counts as zero
 _KEYWORDS = ("Re", "gp", "sv")
 _PIECE = re.compile(r"([ \t\n]*)([0-9A-Za-z]*)")
 _NUMERIC = re.compile(r"([EP]?)([0-9]*)")
@@ -283,124 +283,6 @@ class _Numbers:
         return not self.vals.size
 
 
-# -- selection loops -------------------------------------------------------------------------
-
-def _orient(ax, ay, bx, by, cx, cy):
-    """``(b - a) x (c - a)`` from coordinate arrays (broadcast), as the checker evaluates it."""
-    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-
-
-def _crossing(o1, o2):
-    """Strictly opposite orientations (both beyond the tolerance)."""
-    return ((o1 > _EPS) & (o2 < -_EPS)) | ((o1 < -_EPS) & (o2 > _EPS))
-
-
-def _within(ax, ay, bx, by, cx, cy):
-    """``c`` within the bounding box of ``a b`` (for ``c`` collinear with them)."""
-    return ((cx >= np.minimum(ax, bx) - _EPS) & (cx <= np.maximum(ax, bx) + _EPS)
-            & (cy >= np.minimum(ay, by) - _EPS) & (cy <= np.maximum(ay, by) + _EPS))
-
-
-def _hits(q: np.ndarray, V: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(C,) bool``: segment ``q v`` meets (touching included) one of the segments ``a_e b_e``, for each ``v``.
-
-    The checker's test (SPEC.md section 5.2) with the orientations that vary
-    with ``v`` evaluated as one matrix product: they are affine in ``v``, and
-    for generic-extrusion points every orientation is below ``2e-15`` or above
-    ``1.4e-11``, so the tolerance classifies them as the checker does (the
-    tests compare the two on random loops).
-
-    Parameters
-    ----------
-    q : (2,) float64
-    V : (C, 2) float64
-    a, b : (E, 2) float64
-    """
-    d = b - a
-    o1 = d[:, 0] * (q[1] - a[:, 1]) - d[:, 1] * (q[0] - a[:, 0])                    # orient(a, b, q): (E,)
-    # orient(a, b, v) = d x (v - a); orient(q, v, a) = (v - q) x (a - q) = v x (a - q) - q x (a - q)
-    ra, rb = a - q, b - q
-    W = np.stack([np.stack([-d[:, 1], d[:, 0]]), np.stack([ra[:, 1], -ra[:, 0]]), np.stack([rb[:, 1], -rb[:, 0]])])
-    c = np.stack([d[:, 1] * a[:, 0] - d[:, 0] * a[:, 1], q[1] * ra[:, 0] - q[0] * ra[:, 1],
-                  q[1] * rb[:, 0] - q[0] * rb[:, 1]])
-    o2, o3, o4 = (V @ W[k] + c[k] for k in range(3))                                 # (C, E) each
-    hit = _crossing(o1[None], o2) & _crossing(o3, o4)
-    zero1 = np.abs(o1) <= _EPS
-    if zero1.any():                                 # q on the line of an edge: q within it
-        e = np.flatnonzero(zero1)
-        inside = _within(a[e, 0], a[e, 1], b[e, 0], b[e, 1], q[0], q[1])
-        hit[:, e[inside]] = True
-    for o, (p1, p2, r) in ((o2, (a, b, None)), (o3, (q, None, a)), (o4, (q, None, b))):
-        i, e = np.nonzero(np.abs(o) <= _EPS)
-        if i.size:
-            P1 = p1[e] if p1.ndim == 2 else np.broadcast_to(p1, (i.size, 2))
-            P2 = p2[e] if p2 is not None else V[i]
-            R = V[i] if r is None else r[e]
-            hit[i, e] |= _within(P1[:, 0], P1[:, 1], P2[:, 0], P2[:, 1], R[:, 0], R[:, 1])
-    return hit.any(axis=1)
-
-
-def _fold(prv, p, nxt):
-    """``nxt`` on the ray from ``p`` through ``prv`` (adjacent edges overlap); points as ``(x, y)`` pairs."""
-    dot = (prv[0] - p[0]) * (nxt[0] - p[0]) + (prv[1] - p[1]) * (nxt[1] - p[1])
-    return (np.abs(_orient(*prv, *p, *nxt)) <= _EPS) & (dot > 0)
-
-
-@lru_cache(maxsize=8192)
-def _closing_clear(loop: tuple[int, ...]) -> np.ndarray:
-    """``(N_IDS,) bool``: ids ``v`` whose edge ``(v, p_0)`` meets none of the path edges ``e_1 .. e_{L-2}``.
-
-    Built incrementally: each id appended to ``loop`` adds one path edge.
-    """
-    if len(loop) <= 2:
-        return np.ones(N_IDS, dtype=bool)
-    X = generic_points()
-    out = _closing_clear(loop[:-1]) & ~_hits(X[loop[0]], X, X[[loop[-2]]], X[[loop[-1]]])
-    out.setflags(write=False)
-    return out
-
-
-@lru_cache(maxsize=None)
-def _columns() -> tuple[np.ndarray, np.ndarray]:
-    """The generic points as contiguous ``(N_IDS,) float64`` x and y columns (faster elementwise work)."""
-    X = generic_points()
-    return np.ascontiguousarray(X[:, 0]), np.ascontiguousarray(X[:, 1])
-
-
-@lru_cache(maxsize=4096)
-def appendable_ids(loop: tuple[int, ...]) -> np.ndarray:
-    """Ids ``v`` that may follow the ids of ``loop``: ``(s,) int64``, sorted.
-
-    ``v`` is new, and for ``len(loop) >= 2`` the closed polygon ``loop + (v,)``
-    is simple (SPEC.md section 5.2). When the closed polygon of ``loop`` is
-    simple, only the two edges through ``v`` need testing: against the open
-    path's other edges, and for overlaps at ``v`` and its two neighbours.
-
-    Parameters
-    ----------
-    loop : tuple of int
-        Ids so far; its closed polygon simple when it has 3 or more.
-    """
-    X = generic_points()
-    ok = np.ones(N_IDS, dtype=bool)
-    ok[list(loop)] = False
-    L = len(loop)
-    if L >= 2:
-        P = X[list(loop)]
-        xy = lambda Q: (Q[..., 0], Q[..., 1])
-        p0, p1, q, pq, V = xy(P[0]), xy(P[1]), xy(P[-1]), xy(P[-2]), _columns()
-        ok &= ~_fold(pq, q, V)                 # at the old last point
-        ok &= ~_fold(q, V, p0)                 # at v
-        ok &= ~_fold(V, p0, p1)                # at the first point
-        if L >= 3:
-            ok &= _closing_clear(loop)         # (v, p0) vs e_1 .. e_{L-2}
-            cand = np.flatnonzero(ok)
-            ok[cand[_hits(P[-1], X[cand], P[:L - 2], P[1:L - 1])]] = False      # (q, v) vs e_0 .. e_{L-3}
-    out = np.flatnonzero(ok).astype(np.int64)
-    out.setflags(write=False)
-    return out
-
-
 # -- the state machine -----------------------------------------------------------------------
 
 START, AFTER_E, AFTER_PR, AFTER_RE, AFTER_GP, AFTER_PG, LOOP = range(7)
@@ -461,16 +343,15 @@ class TeeConstraint:
     def __init__(self, pieces: TokenPieces, codebook_size: int, *, max_new_tokens: int,
                  max_extrusions: int = SPEC_LIMITS.max_extrusions, max_loop_ids: int = SPEC_LIMITS.max_loop_ids,
                  max_selections: int | None = None, prompt_length: int | None = None):
-        if max_selections is None:
-            max_selections = max_new_tokens
-        if codebook_size < 1 or max_new_tokens < 1 or max_extrusions < 1 or max_loop_ids < 3 or max_selections < 1:
+        if codebook_size < 1 or max_new_tokens < 1 or max_extrusions < 1 or max_loop_ids < 3 or (
+                max_selections is not None and max_selections < 1):
             raise ValueError("codebook_size, max_new_tokens, max_extrusions, max_selections >= 1 and max_loop_ids >= 3")
         self.pieces = pieces
         self.K = int(codebook_size)
         self.max_new = int(max_new_tokens)
         self.max_ext = int(max_extrusions)
         self.max_loop = int(max_loop_ids)
-        self.max_sel = int(max_selections)
+        self.max_sel = None if max_selections is None else int(max_selections)
         self.prompt_length = prompt_length
         self._E = _Numbers(np.arange(self.K))
         self.reserve = reserve_tokens(self.K, self.max_ext)
@@ -528,7 +409,7 @@ class TeeConstraint:
             kinds.append("I")
         if L >= 3:
             kinds.append("E")
-            if not finish and st.selections < self.max_sel:
+            if not finish and (self.max_sel is None or st.selections < self.max_sel):
                 kinds.extend(gp)
         return tuple(kinds), False
 
