@@ -58,6 +58,7 @@ from .laplacian import (
     boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
+from .polygon import signed_area
 from .solver import SOLVERS, HarmonicSolver
 
 __all__ = [
@@ -186,9 +187,7 @@ def area_threshold(boundary_uv, n_triangles: int) -> float:
     eps : float
         ``A_B`` is the shoelace (signed) area of the boundary polygon.
     """
-    p = np.asarray(boundary_uv, dtype=np.float64)
-    q = np.roll(p, -1, axis=0)
-    area = 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+    area = signed_area(np.asarray(boundary_uv, dtype=np.float64))
     return AREA_RTOL * area / max(int(n_triangles), 1)
 
 
