@@ -1,5 +1,5 @@
 """Geometric validity of a closed quad mesh: self-intersections, folded faces,
-degenerate faces and orientation (issue 13: a generated shape must be a solid).
+degenerate faces and orientation (a generated shape must be a solid).
 
 :func:`geometric_check` works on the mesh moved to its vertex centroid and
 divided by its *scale*: twice the root-mean-square distance of the vertices
@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidMeshError
+from .arrays import as_cells, as_vertices
 
 __all__ = ["EPS", "AREA_TOL", "MAX_LISTED", "geometric_check", "quad_triangles", "triangle_pairs",
            "triangles_intersect"]
@@ -45,17 +46,10 @@ def quad_triangles(F: np.ndarray) -> np.ndarray:
 
 def _normalised(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """``V`` checked against ``F``, moved to its centroid and divided by the mesh scale, ``(n, 3) float64``."""
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F)
-    if V.ndim != 2 or V.shape[1] != 3 or len(V) == 0:
-        raise InvalidMeshError("bad_array", f"V must be an (n, 3) float array with n >= 1, got shape {V.shape}")
-    if F.ndim != 2 or F.shape[1] != 4 or len(F) == 0 or not np.issubdtype(F.dtype, np.integer):
-        raise InvalidMeshError("bad_array", f"F must be an (m, 4) int array with m >= 1, got shape {F.shape} "
-                                            f"({F.dtype})")
-    if not np.isfinite(V).all():
-        raise InvalidMeshError("bad_array", "V has a non-finite coordinate")
-    if F.min() < 0 or F.max() >= len(V):
-        raise InvalidMeshError("bad_index", f"F refers to vertices outside 0..{len(V) - 1}")
+    V = as_vertices(V)
+    if len(V) == 0:
+        raise InvalidMeshError("bad_array", "V has no vertices")
+    as_cells(F, 4, len(V), "F")
     X = V - V.mean(axis=0)
     scale = 2.0 * float(np.sqrt((X * X).sum(axis=1).mean()))
     return X / (scale if scale > 0 else 1.0)
