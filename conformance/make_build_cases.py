@@ -43,8 +43,8 @@ import teemesh.tee.execute as execute  # noqa: E402
 from teemesh.geometry.generic import ids_to_points, quantize_loop, window, zoom_points  # noqa: E402
 from teemesh.geometry.records import record_extrusion, records_checksum, records_to_json  # noqa: E402
 from teemesh.errors import NotDiskError  # noqa: E402
-from teemesh.geometry.polygon import first_crossings, points_in_loop  # noqa: E402
-from teemesh.geometry.selection import select_faces, selection_boundary_uv  # noqa: E402
+from teemesh.geometry.polygon import first_crossings  # noqa: E402
+from teemesh.geometry.selection import points_in_loop, select_faces, selection_boundary_uv  # noqa: E402
 from teemesh.mesh.extrude import patch_boundary  # noqa: E402
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E402
 from teemesh.mesh.io import write_mesh  # noqa: E402

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from teemesh.errors import NotDiskError, SelectionError
 from teemesh.geometry.generic import ids_to_points, quantize_loop
 from teemesh.geometry.harmonic import parametrize_patch
-from teemesh.geometry.polygon import check_loop, points_in_loop
-from teemesh.geometry.selection import face_centres_uv, select_faces, selection_boundary_uv
+from teemesh.geometry.polygon import check_loop
+from teemesh.geometry.selection import face_centres_uv, points_in_loop, select_faces, selection_boundary_uv
 from teemesh.mesh import QuadMesh, patch_boundary
 from teemesh.mesh.shapes import grid_patch_faces, random_disk_patch
 

@@ -7,9 +7,8 @@ from hypothesis import strategies as st
 
 from teemesh.errors import NotDiskError, SelectionError
 from teemesh.geometry.patches import submesh
-from teemesh.geometry.polygon import points_in_loop
 from teemesh.geometry.selection import (face_centres_uv, face_sizes_uv, largest_filled_component, loop_clearance,
-                                        nearest_centre, select_faces)
+                                        nearest_centre, points_in_loop, select_faces)
 from teemesh.mesh import QuadMesh, patch_boundary
 from teemesh.mesh.shapes import grid_patch_faces, grow
 from teemesh.tee import check

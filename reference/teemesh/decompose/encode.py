@@ -44,8 +44,8 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
-from ..geometry.polygon import check_loop, points_in_loop, removal_keeps_simple
-from ..geometry.selection import face_sizes_uv, loop_clearance
+from ..geometry.polygon import check_loop, removal_keeps_simple
+from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..tee.execute import Remembered

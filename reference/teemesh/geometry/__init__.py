@@ -19,11 +19,11 @@ from .laplacian import (
     boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
-from .polygon import check_loop, first_crossings, points_in_loop
+from .polygon import check_loop, first_crossings
 from .records import (
     ExtrusionRecord, RecordError, apply_extrusion, load_records, record_extrusion, records_checksum, save_records,
 )
-from .selection import largest_filled_component, select_faces, selection_boundary_uv
+from .selection import largest_filled_component, points_in_loop, select_faces, selection_boundary_uv
 from .solver import HarmonicSolver
 from .validity import geometric_check
 

@@ -1,4 +1,4 @@
-"""Predicates on 2-D polygons in (u, v): orientation, simplicity, point in polygon.
+"""Predicates on 2-D polygons in (u, v): orientation, segment tests, simplicity.
 
 A polygon (a selection *loop*) is an ``(L, 2) float64`` array of its vertices
 in order, the closing edge ``p_{L-1} -> p_0`` implied. Every collinearity test
@@ -18,7 +18,7 @@ from ..errors import SelectionError
 
 __all__ = [
     "EPS", "orient", "opposite", "in_box", "folds", "segments_meet", "signed_area", "point_segment_distance",
-    "check_loop", "first_crossings", "removal_keeps_simple", "points_in_loop",
+    "check_loop", "first_crossings", "removal_keeps_simple",
 ]
 
 #: Collinearity tolerance of SPEC.md section 5.2: ``|orient| <= EPS`` counts as zero. For the generic
@@ -280,58 +280,3 @@ def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
         return False
     j = (k + 2 + np.arange(n - 3)) % n                 # the edges not adjacent to the new one
     return not segments_meet(Q[k][None], Q[(k + 1) % n][None], Q[j], Q[(j + 1) % n]).any()
-
-
-# -- point in polygon ---------------------------------------------------------------
-
-def points_in_loop(points, loop_uv) -> np.ndarray:
-    """The normative point-in-loop test (TEE selection rule).
-
-    Normative text. A point ``c = (x, y)`` is *inside* the closed polygon
-    ``p_0 .. p_{L-1}`` (edge ``i`` runs from ``a = p_i`` to ``b = p_{(i+1) mod
-    L}``) when the number of edges that *cross the ray* from ``c`` towards
-    ``+x`` is odd. Edge ``i`` crosses the ray when exactly one of
-    ``a.y <= y`` and ``b.y <= y`` holds (half-open in ``y``: an endpoint at the
-    ray's height counts as below it, horizontal edges never cross) and, with
-    ``lo``, ``hi`` its endpoints ordered so that ``lo.y <= y < hi.y``,
-
-        ``(hi.x - lo.x) * (y - lo.y) - (x - lo.x) * (hi.y - lo.y) > 0``
-
-    (``c`` strictly left of the upward edge). All arithmetic is IEEE-754
-    binary64, each product and difference rounded as written (no fused
-    multiply-add, no reassociation), so the result is the same on every
-    platform. For a point exactly on the loop this resolves deterministically:
-    on an axis-aligned square ``[0, 1]^2`` the open left and bottom sides and
-    the corner ``(0, 0)`` are inside, the right and top sides outside. The
-    orientation of the loop does not matter.
-
-    Parameters
-    ----------
-    points : (q, 2) float
-    loop_uv : (L, 2) float
-        Implicitly closed; not validated here (see :func:`check_loop`).
-
-    Returns
-    -------
-    inside : (q,) bool
-    """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
-    A, B = P, np.roll(P, -1, axis=0)
-    up = A[:, 1] <= B[:, 1]
-    lo = np.where(up[:, None], A, B)
-    hi = np.where(up[:, None], B, A)
-    dx, dy = hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]
-    # an edge crosses the ray of exactly the points with lo.y <= y < hi.y: with the points sorted by
-    # y those are one run per edge, so only those (point, edge) pairs are tested
-    by_y = np.argsort(pts[:, 1], kind="stable")
-    ys = pts[by_y, 1]
-    first = np.searchsorted(ys, lo[:, 1], side="left")
-    n = np.searchsorted(ys, hi[:, 1], side="left") - first
-    n = np.maximum(n, 0)
-    edge = np.repeat(np.arange(len(P)), n)
-    point = by_y[np.arange(int(n.sum())) + np.repeat(first - (np.cumsum(n) - n), n)]
-    x, y = pts[point, 0], pts[point, 1]
-    left = dx[edge] * (y - lo[edge, 1]) - (x - lo[edge, 0]) * dy[edge] > 0
-    return (np.bincount(point[left], minlength=len(pts)) & 1).astype(bool)
-

@@ -8,7 +8,7 @@ as generic-extrusion ids, see :mod:`teemesh.geometry.generic`).
 
 :func:`select_faces` is the normative rule: the faces whose centre lies
 strictly inside the loop by the even-odd rule of
-:func:`~teemesh.geometry.polygon.points_in_loop`; the executor uses it with the
+:func:`points_in_loop`; the executor uses it with the
 regularisation of SPEC.md section 11.3 (:func:`nearest_centre` when no centre is
 inside, :func:`largest_filled_component` when the faces are not a disk).
 :func:`loop_clearance` measures how far a loop keeps from the centres (in face
@@ -29,10 +29,10 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InvalidMeshError, NotDiskError, SelectionError
 from ..mesh import QuadMesh, patch_boundary
-from .polygon import check_loop, point_segment_distance, points_in_loop, signed_area
+from .polygon import check_loop, point_segment_distance, signed_area
 
 __all__ = [
-    "face_centres_uv", "select_faces", "nearest_centre", "largest_filled_component", "face_sizes_uv",
+    "points_in_loop", "face_centres_uv", "select_faces", "nearest_centre", "largest_filled_component", "face_sizes_uv",
     "loop_clearance", "selection_boundary_uv",
 ]
 
@@ -72,6 +72,60 @@ def face_centres_uv(uv, F) -> np.ndarray:
     """
     uv = np.asarray(uv, dtype=np.float64)
     return uv[np.asarray(F, dtype=np.int64)].mean(axis=1)
+
+
+# -- the point-in-loop test ---------------------------------------------------------------
+
+def points_in_loop(points, loop_uv) -> np.ndarray:
+    """The normative point-in-loop test (TEE selection rule).
+
+    Normative text. A point ``c = (x, y)`` is *inside* the closed polygon
+    ``p_0 .. p_{L-1}`` (edge ``i`` runs from ``a = p_i`` to ``b = p_{(i+1) mod
+    L}``) when the number of edges that *cross the ray* from ``c`` towards
+    ``+x`` is odd. Edge ``i`` crosses the ray when exactly one of
+    ``a.y <= y`` and ``b.y <= y`` holds (half-open in ``y``: an endpoint at the
+    ray's height counts as below it, horizontal edges never cross) and, with
+    ``lo``, ``hi`` its endpoints ordered so that ``lo.y <= y < hi.y``,
+
+        ``(hi.x - lo.x) * (y - lo.y) - (x - lo.x) * (hi.y - lo.y) > 0``
+
+    (``c`` strictly left of the upward edge). All arithmetic is IEEE-754
+    binary64, each product and difference rounded as written (no fused
+    multiply-add, no reassociation), so the result is the same on every
+    platform. For a point exactly on the loop this resolves deterministically:
+    on an axis-aligned square ``[0, 1]^2`` the open left and bottom sides and
+    the corner ``(0, 0)`` are inside, the right and top sides outside. The
+    orientation of the loop does not matter.
+
+    Parameters
+    ----------
+    points : (q, 2) float
+    loop_uv : (L, 2) float
+        Implicitly closed; not validated here (see :func:`check_loop`).
+
+    Returns
+    -------
+    inside : (q,) bool
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    A, B = P, np.roll(P, -1, axis=0)
+    up = A[:, 1] <= B[:, 1]
+    lo = np.where(up[:, None], A, B)
+    hi = np.where(up[:, None], B, A)
+    dx, dy = hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]
+    # an edge crosses the ray of exactly the points with lo.y <= y < hi.y: with the points sorted by
+    # y those are one run per edge, so only those (point, edge) pairs are tested
+    by_y = np.argsort(pts[:, 1], kind="stable")
+    ys = pts[by_y, 1]
+    first = np.searchsorted(ys, lo[:, 1], side="left")
+    n = np.searchsorted(ys, hi[:, 1], side="left") - first
+    n = np.maximum(n, 0)
+    edge = np.repeat(np.arange(len(P)), n)
+    point = by_y[np.arange(int(n.sum())) + np.repeat(first - (np.cumsum(n) - n), n)]
+    x, y = pts[point, 0], pts[point, 1]
+    left = dx[edge] * (y - lo[edge, 1]) - (x - lo[edge, 0]) * dy[edge] > 0
+    return (np.bincount(point[left], minlength=len(pts)) & 1).astype(bool)
 
 
 # -- the rule ---------------------------------------------------------------------------
