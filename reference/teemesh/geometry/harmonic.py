@@ -259,7 +259,6 @@ def harmonic_map(V, T, boundary, boundary_uv, *, weights: str = "cotan", solver:
         raise
 
 
-
 def _first_injective(map_with, T: np.ndarray, eps: float) -> tuple[np.ndarray, str]:
     """The injectivity rule: the first of cotan, mean-value whose map is accepted, else uniform."""
     for weights in WEIGHTS[:-1]:

@@ -163,7 +163,6 @@ def check_loop(loop_uv) -> np.ndarray:
     return P
 
 
-
 @lru_cache(maxsize=256)
 def _pairs(L: int) -> tuple[np.ndarray, np.ndarray]:
     """Non-adjacent edge pairs ``(i, j)``, ``i < j``, in lexicographic order."""
@@ -254,7 +253,6 @@ def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
         if k.size:
             return int(i[k[0]]), int(j[k[0]])
     return None
-
 
 
 def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
