@@ -20,11 +20,10 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it (imported on first use).
 _LAZY = {
-    "read_mesh": "teemesh.mesh.io", "write_mesh": "teemesh.mesh.io",
+    "read_mesh": "teemesh.mesh", "write_mesh": "teemesh.mesh",
     "QuadMesh": "teemesh.mesh", "check_feq": "teemesh.mesh", "extrude": "teemesh.mesh",
     "collapse": "teemesh.mesh", "face_loops": "teemesh.mesh",
-    "harmonic_map": "teemesh.geometry.harmonic", "parametrize_patch": "teemesh.geometry.harmonic",
-    "select_faces": "teemesh.geometry.selection",
+    "harmonic_map": "teemesh.geometry", "parametrize_patch": "teemesh.geometry", "select_faces": "teemesh.geometry",
     "decompose": "teemesh.decompose",
     "parse": "teemesh.tee", "check": "teemesh.tee", "write": "teemesh.tee", "build": "teemesh.tee",
     "load_codebook": "teemesh.tee",

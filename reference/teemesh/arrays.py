@@ -1,10 +1,8 @@
-"""The one validator of vertex and cell arrays handed to the library.
+"""The one validator of the arrays the library takes: vertices, cells, id lists, options.
 
-Every function that takes ``V`` or ``F`` from a caller checks them here, so a
-wrong shape, dtype, a non-finite coordinate or an index out of range is the
-same :class:`~teemesh.errors.InvalidMeshError` (``bad_array`` or
-``bad_index``, with ``where`` naming the vertex or row) everywhere.
-"""
+Every function that takes ``V`` or ``F`` from a caller checks them here, so a wrong shape or
+dtype, a non-finite coordinate or an index out of range is the same
+:class:`~teemesh.errors.InvalidMeshError` (``bad_array`` or ``bad_index``) everywhere."""
 
 from __future__ import annotations
 
@@ -12,20 +10,20 @@ import numpy as np
 
 from .errors import InvalidMeshError
 
-__all__ = ["vertex_array", "cell_array"]
+__all__ = ["as_vertices", "as_cells", "as_ids", "check_choice"]
 
 
-def vertex_array(V, *, min_rows: int = 0) -> np.ndarray:
-    """``V`` as a C-contiguous ``(n, 3)`` float64 array of finite coordinates, ``n >= min_rows``.
+def as_vertices(V) -> np.ndarray:
+    """``V`` as a C-contiguous ``(n, 3) float64`` array of finite positions.
 
-    Raises ``InvalidMeshError("bad_array")`` for another shape, a non-real dtype, too few rows or a
-    non-finite coordinate (``where={"vertex": i}``, the first such vertex).
+    Raises
+    ------
+    InvalidMeshError
+        ``bad_array``: another shape, a non-numeric or complex dtype, a non-finite coordinate.
     """
     V = np.asarray(V)
     if V.ndim != 2 or V.shape[1] != 3 or not (np.issubdtype(V.dtype, np.number) and not np.iscomplexobj(V)):
         raise InvalidMeshError("bad_array", f"V must be an (n, 3) float array, got shape {V.shape} ({V.dtype})")
-    if len(V) < min_rows:
-        raise InvalidMeshError("bad_array", f"V must have at least {min_rows} vertices, got {len(V)}")
     V = np.ascontiguousarray(V, dtype=np.float64)
     finite = np.isfinite(V).all(axis=1)
     if not finite.all():
@@ -34,11 +32,22 @@ def vertex_array(V, *, min_rows: int = 0) -> np.ndarray:
     return V
 
 
-def cell_array(C, k: int, n: int, name: str = "F") -> np.ndarray:
-    """``C`` as a C-contiguous ``(c, k)`` int64 array, ``c >= 1``, of vertex ids in ``[0, n)``.
+def as_cells(C, k: int, n: int, name: str) -> np.ndarray:
+    """``C`` as a C-contiguous ``(c, k) int64`` array of vertex ids in ``[0, n)``, ``c >= 1``.
 
-    Raises ``InvalidMeshError("bad_array")`` for another shape, a non-integer dtype or no rows, and
-    ``InvalidMeshError("bad_index")`` (``where={"face": row}``) for an id outside ``[0, n)``.
+    Parameters
+    ----------
+    C : (c, k) int
+        Cells (``k = 3`` triangles, ``k = 4`` quads).
+    k, n : int
+        Corners per cell and number of vertices.
+    name : str
+        How messages call the array (``"T"``, ``"F"``).
+
+    Raises
+    ------
+    InvalidMeshError
+        ``bad_array`` (shape, dtype, no cells) or ``bad_index`` (an id outside ``[0, n)``).
     """
     C = np.asarray(C)
     if C.ndim != 2 or C.shape[1] != k or (C.size and not np.issubdtype(C.dtype, np.integer)):
@@ -50,6 +59,26 @@ def cell_array(C, k: int, n: int, name: str = "F") -> np.ndarray:
     bad = (C < 0) | (C >= n)
     if bad.any():
         row = int(np.flatnonzero(bad.any(axis=1))[0])
-        raise InvalidMeshError("bad_index", f"{name} row {row} = {C[row].tolist()} refers to a vertex outside "
-                                            f"0..{n - 1}", where={"face": row})
+        raise InvalidMeshError("bad_index", f"{name} row {row} = {C[row].tolist()} refers to a vertex outside 0..{n - 1}",
+                               where={"face": row})
     return C
+
+
+def as_ids(ids, n: int, name: str) -> np.ndarray:
+    """``ids`` as ``(k,) int64`` distinct ids in ``[0, n)``; ``ValueError`` otherwise (an argument error)."""
+    a = np.asarray(ids)
+    if a.ndim != 1 or (a.size and not np.issubdtype(a.dtype, np.integer)):
+        raise ValueError(f"{name} must be a 1-D int array, got shape {a.shape} ({a.dtype})")
+    a = a.astype(np.int64)
+    if a.size and (a.min() < 0 or a.max() >= n):
+        raise ValueError(f"{name} has ids outside 0..{n - 1}")
+    if len(np.unique(a)) != len(a):
+        raise ValueError(f"{name} repeats an id")
+    return a
+
+
+def check_choice(value, choices, name: str) -> str:
+    """``value`` if it is one of ``choices``; ``ValueError`` otherwise."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+    return value

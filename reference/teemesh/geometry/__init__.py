@@ -2,8 +2,7 @@
 face selection, extrusion records, surface distances and the geometric check.
 Functions take and return arrays (numpy and scipy only).
 
-Modules: :mod:`~teemesh.geometry.arrays` (validators),
-:mod:`~teemesh.geometry.laplacian`, :mod:`~teemesh.geometry.solver` (the
+Modules (arrays are validated by :mod:`teemesh.arrays`): :mod:`~teemesh.geometry.laplacian`, :mod:`~teemesh.geometry.solver` (the
 Dirichlet solve), :mod:`~teemesh.geometry.harmonic` (the patch maps),
 :mod:`~teemesh.geometry.generic` (the generic extrusion's ids),
 :mod:`~teemesh.geometry.polygon` (2-D loop predicates),

@@ -53,7 +53,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InvalidMeshError
 from ..mesh import QuadMesh
-from .arrays import as_cells, as_ids, as_vertices, check_choice
+from ..arrays import as_cells, as_ids, as_vertices, check_choice
 from .laplacian import (
     boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,

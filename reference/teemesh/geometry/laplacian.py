@@ -33,7 +33,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from ..errors import InvalidMeshError
-from .arrays import as_cells, as_vertices
+from ..arrays import as_cells, as_vertices
 
 __all__ = [
     "DEGENERATE_RTOL", "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "mean_value_laplacian",

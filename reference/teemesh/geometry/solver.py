@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from ..errors import InvalidMeshError
-from .arrays import as_ids, check_choice
+from ..arrays import as_ids, check_choice
 
 __all__ = ["SOLVERS", "HarmonicSolver", "cholmod_available"]
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidMeshError
-from .arrays import as_cells, as_vertices
+from ..arrays import as_cells, as_vertices
 
 __all__ = ["EPS", "AREA_TOL", "MAX_LISTED", "geometric_check", "quad_triangles", "triangle_pairs",
            "triangles_intersect"]

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ..arrays import as_vertices
 from ..errors import InvalidMeshError
 
 __all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he", "graph_components"]
@@ -119,16 +120,10 @@ class QuadMesh:
     """
 
     def __init__(self, V, F, *, closed: bool = True):
-        V = np.asarray(V)
+        V = as_vertices(V)
         F = np.asarray(F)
-        if V.ndim != 2 or V.shape[1] != 3 or not np.issubdtype(V.dtype, np.number):
-            raise InvalidMeshError("bad_array", f"V must be an (n, 3) float array, got shape {V.shape}")
         if F.ndim != 2 or (F.size and not np.issubdtype(F.dtype, np.integer)):
             raise InvalidMeshError("bad_array", f"F must be an (m, 4) int array, got shape {F.shape} ({F.dtype})")
-        V = np.ascontiguousarray(V, dtype=np.float64)
-        if not np.isfinite(V).all():
-            bad = int(np.flatnonzero(~np.isfinite(V).all(axis=1))[0])
-            raise InvalidMeshError("bad_array", f"vertex {bad} has a non-finite coordinate", where={"vertex": bad})
         F = np.ascontiguousarray(F, dtype=np.int64)
         n, m = len(V), len(F)
         if m == 0:

@@ -27,7 +27,7 @@ The specification is SPEC.md; the grammar grammar/tee.lark.
 ``tee-check`` without ``--build``) does not import NumPy and the geometry.
 """
 
-from .check import CheckResult, check
+from .check import CheckResult, LoadedCodebook, check, load_codebook
 from .diagnostics import CODES, SYNTAX_CODES, CodeInfo, Diagnostic, Pos
 from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Codebook, Header, Program, Seed, Selection, Step
@@ -37,7 +37,8 @@ from .validate import validate
 from .writer import write
 
 __all__ = [
-    "check", "CheckResult", "parse", "ParseResult", "validate", "write", "plan", "PlannedStep", "build",
+    "check", "CheckResult", "load_codebook", "LoadedCodebook", "parse", "ParseResult", "validate", "write", "plan",
+    "PlannedStep", "build",
     "Program", "Header", "Codebook", "Seed", "Step", "Selection",
     "Diagnostic", "Pos", "CODES", "CodeInfo", "SYNTAX_CODES", "Limits", "DEFAULT_LIMITS",
 ]
