@@ -64,6 +64,7 @@ import numpy as np  # noqa: E402
 
 from teemesh.decompose import DecompositionError, compare_meshes, decompose  # noqa: E402
 from teemesh.decompose import core as _core  # noqa: E402
+from teemesh.decompose import synthesize as _synth  # noqa: E402
 from teemesh.decompose.analysis import search  # noqa: E402
 from teemesh.mesh import catmull_clark, grow  # noqa: E402
 from teemesh.mesh.shapes import grid_box  # noqa: E402
@@ -72,10 +73,11 @@ from teemesh.tee.limits import Limits  # noqa: E402
 
 #: Limits for rebuilding the huge cases (the defaults refuse builds of more than 2x10^7 face-steps).
 BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
-#: Functions of :mod:`teemesh.decompose.core` timed as each phase (they do not call one another).
+#: Functions timed as each phase (they do not call one another): those :mod:`teemesh.decompose.core`
+#: (``search``) and :mod:`teemesh.decompose.synthesize` call, and two of the executor's (``_ex.``).
 PHASES = {"analysis": ("search",), "records": ("record_extrusion", "apply_extrusion"),
           "encoding": ("encode_faces", "PatchIndex", "_ex.remember_rows", "_ex.select"),
-          "verification": ("compare_meshes", "_step_correspondence")}
+          "verification": ("compare_meshes", "step_correspondence")}
 
 
 def tee_tokens(text: str) -> int:
@@ -117,7 +119,7 @@ def cases(quick: bool, huge: bool):
 
 
 class _PhaseClock:
-    """Inclusive time of the :data:`PHASES` functions while patched into ``teemesh.decompose.core``."""
+    """Inclusive time of the :data:`PHASES` functions while patched into the modules that call them."""
 
     def __init__(self):
         self.t = dict.fromkeys(PHASES, 0.0)
@@ -126,10 +128,14 @@ class _PhaseClock:
     def __enter__(self):
         for phase, names in PHASES.items():
             for name in names:
-                mod, attr = (_ex, name[4:]) if name.startswith("_ex.") else (_core, name)
-                fn = getattr(mod, attr)
-                self._saved.append((mod, attr, fn))
-                setattr(mod, attr, self._timed(phase, fn))
+                if name.startswith("_ex."):
+                    mods, attr = (_ex,), name[4:]
+                else:
+                    mods, attr = tuple(m for m in (_core, _synth) if hasattr(m, name)), name
+                for mod in mods:
+                    fn = getattr(mod, attr)
+                    self._saved.append((mod, attr, fn))
+                    setattr(mod, attr, self._timed(phase, fn))
         return self
 
     def _timed(self, phase, fn):

@@ -403,7 +403,7 @@ def test_a_sliver_face_is_selected_by_a_square_around_its_centre():
 @settings(max_examples=6)
 @given(st.integers(2, 12), st.integers(0, 10_000), st.integers(0, 1), st.sampled_from(["1.1", "1.0"]))
 def test_the_synthesised_mesh_is_the_executors_build(n, s, level, version):
-    from teemesh.decompose.core import _match_rows
+    from teemesh.decompose.compare import match_rows
 
     # verify checks the synthesis's own mesh instead of building again: it must be the executor's
     # build of the program text, bit for bit
@@ -415,7 +415,7 @@ def test_the_synthesised_mesh_is_the_executors_build(n, s, level, version):
     out = rebuild_from_text(dec)
     assert np.array_equal(dec.rebuilt.F, out.F) and np.array_equal(dec.rebuilt.V.view(np.uint64), out.V.view(np.uint64))
     # the face map is kept up step by step: it is the from-scratch match of all quads
-    assert np.array_equal(dec.face_map, _match_rows(dec.vertex_map[mesh.F], out.F))
+    assert np.array_equal(dec.face_map, match_rows(dec.vertex_map[mesh.F], out.F))
     for v in dec.variants:
         if v.program is not None:
             assert compare_meshes(mesh, v.build().mesh, v.vertex_map, v.face_map)["exact"]

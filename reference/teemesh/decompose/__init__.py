@@ -1,7 +1,10 @@
-"""Decomposition of FEQ meshes into TEE programs (issue 5)."""
+"""Decomposition of FEQ meshes into TEE programs."""
 
 from .analysis import Collapse, Leaf, leaf_loops
-from .core import Decomposition, DecompositionError, Extrusion, ExtrusionDAG, Variant, compare_meshes, decompose
+from .compare import compare_meshes
+from .core import decompose
+from .dag import ExtrusionDAG
+from .result import Decomposition, DecompositionError, Extrusion, Variant
 
 __all__ = ["Collapse", "Decomposition", "DecompositionError", "Extrusion", "ExtrusionDAG", "Leaf", "Variant",
            "compare_meshes", "decompose", "leaf_loops"]

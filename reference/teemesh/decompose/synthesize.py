@@ -1,0 +1,376 @@
+"""Pass 2 of the decomposition (synthesis): the extrusions of a collapse
+sequence, in build order, as TEE steps and records.
+
+:class:`Synthesis` runs the executor's state machine on the rebuilt mesh
+(:func:`teemesh.tee.execute.remember_rows`, :func:`teemesh.tee.execute.select`,
+``apply_extrusion``) while keeping a vertex and face correspondence between
+the analysed mesh at each stage and the rebuilt one (see
+:mod:`teemesh.decompose.core`); :func:`synthesize` turns its steps into a
+:class:`~teemesh.decompose.result.Decomposition`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidMeshError, NotDiskError, SelectionError, TeemeshError
+from ..geometry.generic import ids_to_points
+from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
+from ..geometry.selection import check_loop
+from ..mesh.extrude import CollapseResult, patch_boundary
+from ..mesh.halfedge import QuadMesh
+from ..tee import execute as _ex
+from ..tee.header import VERSION
+from ..tee.nodes import Codebook, Header, Program, Selection, Step
+from ..tee.nodes import Seed as SeedDirective
+from .analysis import Collapse
+from .compare import compare_meshes, step_correspondence
+from .encode import PatchIndex, encode_faces
+from .result import Decomposition, DecompositionError, Extrusion, error_message
+
+__all__ = ["DRIFT", "Synthesis", "synthesize", "seed_problem", "seed_from"]
+
+#: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
+DRIFT = 1e-10
+#: Vertex error (over the bbox diagonal) at which a step's reference vertex is accepted.
+TOL = 1e-6
+
+
+def seed_problem(mesh: QuadMesh, start) -> str | None:
+    """Why ``mesh`` with start patch ``start`` (default face 0) cannot be a TEE seed, or ``None``."""
+    if mesh.euler_characteristic != 2:
+        return f"its Euler characteristic is {mesh.euler_characteristic}, a seed must be genus 0"
+    start = np.asarray([0] if start is None else start, dtype=np.int64)
+    try:
+        patch_boundary(mesh, start)
+        patch_boundary(mesh, np.setdiff1d(np.arange(mesh.n_faces), start))
+    except NotDiskError as e:
+        return f"the start patch or the rest is not a disk ({e.message})"
+    return None
+
+
+def seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
+    """``(seed, vmap, fmap)``: the seed (rebuilt numbering) and the int64 vertex / face maps analysed -> seed."""
+    if pillow:
+        f0 = int(start[0])
+        row = [int(x) for x in mesh.F[f0]]
+        i = row.index(int(ref))
+        row = row[i:] + row[:i]
+        vmap = np.full(4, -1, dtype=np.int64)
+        vmap[row] = np.arange(4)
+        V = mesh.V[row]
+        seed_mesh = QuadMesh(V, np.array([[0, 1, 2, 3], [3, 2, 1, 0]], dtype=np.int64))
+        fmap = np.full(2, -1, dtype=np.int64)
+        fmap[f0] = 0
+        fmap[1 - f0] = 1
+        return _ex.Seed(seed_mesh, (0,), 0), vmap, fmap
+    return (_ex.Seed(mesh, tuple(int(f) for f in start), int(ref)), np.arange(mesh.n_vertices),
+            np.arange(mesh.n_faces))
+
+
+class Synthesis:
+    """The rebuilt mesh and its bookkeeping while the extrusions are synthesised one by one.
+
+    Attributes
+    ----------
+    mesh : QuadMesh
+        The input (its bbox diagonal scales the vertex errors).
+    seed : teemesh.tee.execute.Seed
+    B : QuadMesh
+        The rebuilt mesh so far.
+    psi, phi : int64 arrays
+        Analysed vertex / face (of the mesh at this stage) -> rebuilt id.
+    start : (s,) int64
+        The seed's start patch.
+    owner : (F,) int64
+        The extrusion (0 = the seed rest) whose extended base patch last took each rebuilt face
+        (-1: none yet).
+    kind, history, size
+        The extrusions whose extended base patch holds each face, shared by the faces with the
+        same ones: ``history[kind[f]]`` (a step adds itself to the kinds of its cap, splitting a
+        kind it does not cover, and a new kind for its loop); ``size[k]`` faces have kind ``k``.
+    born, copied : (V,) int64
+        The extrusion that made each rebuilt vertex, and the vertex it is the rail copy of (-1).
+    states : dict
+        For lazy remembering, without the meshes: extrusion -> (sorted extended base patch,
+        reference vertex, positions of its vertices for the harmonic map); its rows then are
+        those of the rebuilt mesh taken back through the rail copies made since (extrusion
+        only renumbers a cap's boundary vertices to their copies). An extrusion that owns no
+        face is never selected on again: dropped.
+    records, steps, extrusions : lists
+        One ``ExtrusionRecord``, tuple of ``Selection`` and ``Extrusion`` per step so far.
+    """
+
+    def __init__(self, mesh: QuadMesh, seed: _ex.Seed, psi: np.ndarray, phi: np.ndarray, version: str):
+        self.mesh, self.seed, self.psi, self.phi = mesh, seed, psi, phi
+        self.B = B = seed.mesh
+        self.start, _ = patch_boundary(B, np.asarray(seed.faces, dtype=np.int64))
+        rest = np.setdiff1d(np.arange(B.n_faces), self.start)
+        self.owner = np.full(B.n_faces, -1, dtype=np.int64)
+        self.owner[rest] = 0
+        self.kind = np.zeros(B.n_faces, dtype=np.int64)
+        self.kind[rest] = 1
+        self.history: list[set] = [set(), {0}]
+        self.size = [len(self.start), len(rest)]
+        self.smap = _ex.SELECTION_MAPS[version]
+        self.born = np.zeros(B.n_vertices, dtype=np.int64)
+        self.copied = np.full(B.n_vertices, -1, dtype=np.int64)
+        self.owned = {0: len(rest)}
+        self.states: dict = {}
+        self.memory: dict[int, _ex.Remembered] = {}
+        self.index: dict[int, PatchIndex] = {}
+        self.keep_state(0, rest, seed.ref)
+        self.diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
+        self.records: list[ExtrusionRecord] = []
+        self.steps: list[tuple] = []
+        self.extrusions: list[Extrusion] = []
+        self.prev_cap = None
+        self.prev_ref = None
+
+    def keep_state(self, p: int, faces: np.ndarray, r: int) -> None:
+        """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference vertex ``r``)."""
+        pos = self.B.V[np.unique(self.B.F[faces])] if self.smap == "harmonic" else None
+        self.states[p] = (faces, r, pos)
+
+    def remembered(self, p: int) -> _ex.Remembered:
+        """What the executor remembers of extrusion ``p`` (computed once)."""
+        if p not in self.memory:
+            faces, r, pos = self.states[p]
+            rows = self.B.F[faces]
+            late = self.born[rows] > p
+            while late.any():
+                rows = np.where(late, self.copied[rows], rows)
+                late = self.born[rows] > p
+            try:
+                self.memory[p] = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=self.smap)
+            except TeemeshError as e:
+                raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
+                                         f"cannot be mapped): {error_message(e)}",
+                                         where={"extrusion": p, "faces": np.asarray(faces).tolist()}) from None
+        return self.memory[p]
+
+    def encode(self, j: int, base: np.ndarray) -> tuple:
+        """Selections ``(nodes, (p, faces))`` recovering ``base``, one per parent group."""
+        nodes, faces_l = [], []
+        for p in sorted({int(self.owner[f]) for f in base}, reverse=True):
+            G = np.sort(base[self.owner[base] == p])
+            if p not in self.index:
+                self.index[p] = PatchIndex(self.remembered(p))
+            try:
+                parts = encode_faces(self.index[p], G)
+            except (SelectionError, NotDiskError, InvalidMeshError) as e:
+                raise DecompositionError(
+                    f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "
+                    f"{p}: {error_message(e)}", where={"extrusion": j, "parent": p, "faces": G.tolist()}) from None
+            for loops, got in parts:
+                nodes.append(Selection(p, loops[0], loops[1:]))
+                faces_l.append((p, got))
+        return tuple(nodes), tuple(faces_l)
+
+    def rule(self, j: int, base: np.ndarray, nodes) -> int:
+        """The executor's reference vertex for these selections (which must give ``base``)."""
+        try:
+            got, r = _ex.select(self.B, {n.pref: self.remembered(n.pref) for n in nodes}, nodes, None)
+        except _ex.BuildError as e:
+            raise DecompositionError(f"extrusion {j}: the executor rejects the selections: {e.message}",
+                                     where={"extrusion": j}) from None
+        if not np.array_equal(np.sort(got), base):
+            raise DecompositionError(f"extrusion {j}: the selections give faces {np.sort(got).tolist()}, "
+                                     f"not the base patch {base.tolist()}", where={"extrusion": j})
+        return r
+
+    def candidates(self, j: int, base: np.ndarray):
+        """(selection nodes, (p, faces), reference vertex, continuation) in order of preference:
+        the forced start / continuation, else the selections with the first loop
+        rotated to each of its starts (each giving the executor's reference vertex)."""
+        if j == 1:
+            if not np.array_equal(base, self.start):
+                raise DecompositionError("extrusion 1 does not start from the seed's start patch")
+            yield (), (), self.seed.ref, False
+            return
+        if self.prev_cap is not None and np.array_equal(base, self.prev_cap):
+            yield (), (), self.prev_ref, True
+        nodes, faces_l = self.encode(j, base)
+        seen = set()
+        loops0 = nodes[0].loops
+        last = loops0[-1]
+        for r in range(len(last)):
+            turned = loops0[:-1] + (last[r:] + last[:r],)
+            rot = (Selection(nodes[0].pref, turned[0], turned[1:]),) + nodes[1:]
+            try:
+                check_loop(ids_to_points(turned[-1]))
+            except SelectionError:
+                continue
+            ref_r = self.rule(j, base, rot)
+            if ref_r in seen:
+                continue
+            seen.add(ref_r)
+            yield rot, faces_l, ref_r, False
+
+    def attempt(self, j: int, col: Collapse, base: np.ndarray, inv_psi: np.ndarray, ref_b: int,
+                on_rebuilt: bool = False) -> tuple:
+        """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it.
+
+        Returns ``(record, extrusion result, psi, phi, vertex error)``. With ``on_rebuilt`` the
+        record is made with the base patch boundary (the kept rail) at its rebuilt positions, so
+        that rounding errors of earlier steps do not compound along a chain of extrusions (the
+        cap is placed relative to the base it is applied to)."""
+        B, D_after = self.B, col.before           # the analysed mesh after extrusion j (col.after is before it)
+        ref_before = int(inv_psi[ref_b])                     # in the analysed mesh before j
+        kept = col.kept_rail
+        hit = np.flatnonzero(col.vertex_map[kept] == ref_before)
+        if len(hit) != 1:
+            raise DecompositionError(f"extrusion {j}: reference vertex {ref_b} is not on the loop's rail",
+                                     where={"extrusion": j})
+        D_rec, collapsed = D_after, CollapseResult(col.after, col.vertex_map, col.face_map)
+        if on_rebuilt:
+            V = D_after.V.copy()
+            V[kept] = B.V[self.psi[col.vertex_map[kept]]]
+            D_rec = D_after.copy_with(V)
+            Va = col.after.V.copy()
+            Va[col.vertex_map[kept]] = V[kept]
+            collapsed = CollapseResult(col.after.copy_with(Va), col.vertex_map, col.face_map)
+        try:
+            rec, _, rbase, rref = record_extrusion(D_rec, col.loop, cap_side=col.cap_side,
+                                                   ref_vertex=int(kept[hit[0]]), known=(col.cap_faces, collapsed))
+        except TeemeshError as e:
+            raise DecompositionError(
+                f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
+                f"faces) cannot be recorded: {error_message(e)}",
+                where={"extrusion": j, "faces": col.loop.faces.tolist()}) from None
+        if not (np.array_equal(np.sort(rbase), col.base_faces) and rref == ref_before):
+            raise DecompositionError(f"extrusion {j}: re-recording gave another base patch or reference vertex",
+                                     where={"extrusion": j})
+        try:
+            res = apply_extrusion(B, base, rec, ref_b)
+        except TeemeshError as e:
+            raise DecompositionError(f"extrusion {j}: the record cannot be applied: {error_message(e)}",
+                                     where={"extrusion": j}) from None
+        psi_n, phi_n = step_correspondence(j == 1, col, res, B, self.psi, self.phi)   # D_after -> res.mesh
+        if psi_n is None:
+            raise DecompositionError(f"extrusion {j}: vertex correspondence broke", where={"extrusion": j})
+        if phi_n is None:
+            raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
+                                     where={"extrusion": j})
+        err = float(np.linalg.norm(res.mesh.V[psi_n] - D_after.V, axis=1).max()) / self.diag
+        return rec, res, psi_n, phi_n, err
+
+    def step(self, j: int, col: Collapse) -> None:
+        """Synthesise extrusion ``j`` (the reverse of collapse ``col``) and apply it to :attr:`B`."""
+        base = np.sort(self.phi[col.base_faces])
+        if (base < 0).any():
+            raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
+        # the first extrusion's base is the seed's start patch: its parent is the seed
+        parents = (0,) if j == 1 else tuple(sorted(set().union(
+            *(self.history[k] for k in np.unique(self.kind[base]).tolist()))))
+        inv_psi = np.full(self.B.n_vertices, -1, dtype=np.int64)
+        inv_psi[self.psi] = np.arange(len(self.psi))
+        best_err, tried = np.inf, 0
+        for sel_nodes, sel_faces, ref_b, continuation in self.candidates(j, base):
+            tried += 1
+            rec, res, psi_n, phi_n, step_err = self.attempt(j, col, base, inv_psi, ref_b)
+            if step_err > DRIFT:
+                fixed = self.attempt(j, col, base, inv_psi, ref_b, on_rebuilt=True)
+                if fixed[-1] < step_err:
+                    rec, res, psi_n, phi_n, step_err = fixed
+            if step_err <= TOL:
+                break
+            best_err = min(best_err, step_err)
+        else:
+            msg = (f"extrusion {j} (base faces {base.tolist()}) does not reproduce its cap with any of "
+                   f"{tried} reference vertices: best vertex error {best_err:.3g} of the bbox diagonal "
+                   f"(degenerate base patch geometry?)")
+            raise DecompositionError(msg, where={"extrusion": j, "error": best_err})
+        self.records.append(rec)
+        self.take(j, res)
+        self.steps.append(sel_nodes)
+        self.extrusions.append(Extrusion(j, base, int(ref_b), np.asarray(res.loop.faces), parents, sel_faces,
+                                         continuation, col.area))
+        self.prev_cap = np.sort(res.cap_faces)
+        self.prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
+        self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
+        self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b)
+
+    def take(self, j: int, res) -> None:
+        """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
+        face owners and kinds, and its new vertices to ``j`` in :attr:`born`."""
+        ext = np.concatenate([res.cap_faces, res.loop.faces])
+        self.owner = np.r_[self.owner, np.full(len(res.loop.faces), -1, dtype=np.int64)]
+        was = self.owner[ext]
+        for p, c in zip(*(a.tolist() for a in np.unique(was[was >= 0], return_counts=True))):
+            self.owned[p] -= c
+            if not self.owned[p]:
+                del self.owned[p], self.states[p]
+                self.memory.pop(p, None)
+                self.index.pop(p, None)
+        self.owner[ext] = j
+        self.owned[j] = len(ext)
+        cap = np.asarray(res.cap_faces)
+        kinds, inside = np.unique(self.kind[cap], return_counts=True)
+        for k, c in zip(kinds.tolist(), inside.tolist()):
+            if c < self.size[k]:
+                self.kind[cap[self.kind[cap] == k]] = len(self.history)
+                self.history.append(self.history[k] | {j})
+                self.size[k] -= c
+                self.size.append(c)
+            else:
+                self.history[k].add(j)
+        self.kind = np.r_[self.kind, np.full(len(res.loop.faces), len(self.history), dtype=np.int64)]
+        self.history.append({j})
+        self.size.append(len(res.loop.faces))
+        self.born = np.r_[self.born, np.full(len(res.cap_rail), j, dtype=np.int64)]
+        self.copied = np.r_[self.copied, res.outer_rail]
+
+
+def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: bool,
+               version: str = VERSION) -> Decomposition:
+    """Pass 2 for a collapse sequence (collapse order; the build order is its reverse)."""
+    chain = collapses[::-1]                    # build order: chain[j-1] is extrusion j
+    cur = collapses[-1].after if collapses else mesh
+
+    if not complete:
+        bad = seed_problem(cur, collapses[-1].base_faces if collapses else None)
+        if bad is not None:
+            return Decomposition(program=None, codebook=[], seed=None, extrusions=(), vertex_map=None,
+                                 face_map=None, complete=False, mesh=mesh, rebuilt=None, remainder=cur,
+                                 reason=f"{reason}; the remaining mesh cannot seed a TEE program: {bad}",
+                                 collapses=tuple(collapses))
+    if not chain:
+        seed_obj = _ex.Seed(cur, (0,), int(cur.F[0, 0]))
+        sha = _ex.mesh_checksum(cur)[7:]
+        head = Header(version, SeedDirective("mesh", sha, (0,), int(cur.F[0, 0])), Codebook(records_checksum([])[7:], 0))
+        return Decomposition(program=Program(head, ()), codebook=[], seed=seed_obj, extrusions=(),
+                             vertex_map=np.arange(mesh.n_vertices), face_map=np.arange(mesh.n_faces),
+                             complete=False, mesh=mesh, rebuilt=cur, remainder=cur, reason=reason, collapses=())
+
+    # reference vertex of extrusion 1: the first vertex of the first base face (analysed numbering)
+    first = chain[0]
+    ref0 = int(first.after.F[first.base_faces[0], 0]) if complete else None
+    if not complete:
+        _, bnd = patch_boundary(first.after, first.base_faces)
+        ref0 = int(first.after.tail(bnd[0]))
+    seed_obj, psi, phi = seed_from(first.after, first.base_faces, ref0, complete)
+    syn = Synthesis(mesh, seed_obj, psi, phi, version)
+    for j, col in enumerate(chain, start=1):
+        syn.step(j, col)
+
+    used = {s.pref for sels in syn.steps for s in sels}
+    steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(syn.steps, start=1))
+    cb = Codebook(records_checksum(syn.records)[7:], len(syn.records))
+    if complete:
+        head = Header(version, SeedDirective("pillow"), cb)
+    else:
+        sm = seed_obj.mesh
+        head = Header(version, SeedDirective("mesh", _ex.mesh_checksum(sm)[7:], tuple(seed_obj.faces), seed_obj.ref), cb)
+    B, psi, phi = syn.B, syn.psi, syn.phi
+    dec = Decomposition(program=Program(head, steps), codebook=syn.records, seed=seed_obj,
+                        extrusions=tuple(syn.extrusions), vertex_map=psi, face_map=phi, complete=complete,
+                        mesh=mesh, rebuilt=B, remainder=None if complete else seed_obj.mesh, reason=reason,
+                        collapses=tuple(collapses))
+    if verify:
+        # ``B`` is the executor's mesh: the loop above ran its state machine (the same ``select``,
+        # ``remember`` and ``apply_extrusion`` calls on the same arguments), so no second build
+        cmp = compare_meshes(mesh, B, psi, phi)
+        if not cmp["exact"]:
+            raise DecompositionError(f"the program does not rebuild the mesh: {cmp}", where=cmp)
+    return dec
