@@ -347,12 +347,12 @@ def _stage_complete(run: _Run) -> None:
 # ----------------------------------------------------------------------------- pictures and report
 
 def _pictures(run: _Run) -> list[str]:
-    from .commands.render import program_frames
     from .mesh.halfedge import QuadMesh
     from .mesh.io import read_mesh
     from .mesh.loops import face_loops
     from .render import (BASE_COLOR, HIGHLIGHT_COLOR, construction_strip, grid, loop_colors, render_mesh,
                          write_png)
+    from .tee.frames import program_frames
 
     written = []
     manifest = json.loads((run.data / "manifest.json").read_text())

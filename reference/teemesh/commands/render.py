@@ -19,7 +19,7 @@ import numpy as np
 from ..entry import finite, integer, positive
 from ._common import usage, writable_target
 
-__all__ = ["register", "program_frames", "iter_frames"]
+__all__ = ["register"]
 
 _DEFAULT_VIEW = (-35.0, 25.0)
 #: Default of ``--max-pixels``: 2048 x 2048 (the supersampled buffer is 4 times as large).
@@ -130,54 +130,12 @@ def _picture(args, view, size):
     return 0, image
 
 
-def program_frames(program, codebook, seed=None):
-    """The meshes a program goes through: the seed's, then one per extrusion.
-
-    Parameters
-    ----------
-    program : teemesh.tee.nodes.Program
-        A checked program.
-    codebook : list of ExtrusionRecord
-    seed : teemesh.tee.execute.Seed, optional
-
-    Returns
-    -------
-    meshes : list of QuadMesh
-    new_faces, cap_faces : list of (k,) int64 or None
-        Per frame, the newest loop's faces and cap (``None`` for the seed).
-    labels : list of str
-        ``"seed"``, then ``"<step> E<k>"``.
-
-    Raises
-    ------
-    teemesh.tee.execute.BuildError
-    """
-    frames = list(iter_frames(program, codebook, seed))
-    return tuple(list(col) for col in zip(*frames))
-
-
-def iter_frames(program, codebook, seed=None, keep=None):
-    """:func:`program_frames` one frame at a time, ``(mesh, new_faces, cap_faces, label)``, only the
-    frames whose index (0 = the seed) is in ``keep`` (default all); the meshes in between are not kept.
-    The whole program is built (a build error is raised even after the last kept frame)."""
-    from ..tee.execute import build_steps
-    from ..tee.plan import plan
-
-    steps = plan(program)
-    for i, (mesh, res) in enumerate(build_steps(program, codebook, seed)):   # %seed mesh without a seed raises
-        if keep is not None and i not in keep:
-            continue
-        if res is None:
-            yield mesh, None, None, "seed"
-        else:
-            yield mesh, res.loop.faces, res.cap_faces, f"{i} E{steps[i - 1].extrusion}"
-
-
 def _strip(args, view, size):
     from ..render import construction_strip
     from ..tee import check
     from ..tee.checker import InputError, load_codebook, load_seed_mesh, read_source
     from ..tee.execute import BuildError, Seed
+    from ..tee.frames import iter_frames
 
     if not args.codebook:
         return usage("render", "--steps needs --codebook CB (the program's codebook, .npz or .json)"), None
