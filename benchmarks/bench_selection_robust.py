@@ -89,7 +89,7 @@ def sample_count(n: int, seed: int) -> tuple[list[str], callable]:
     from teemesh.learn.model import load_model
     from teemesh.learn.sample import check_program, generate_bodies, program_header
     from teemesh.learn.tokenizer import make_tokenizer
-    from teemesh.learn.train import MODEL_FORMAT
+    from teemesh.learn.model import MODEL_FORMAT
 
     records = records_from_json((HERE.parent / "examples" / "boxes.codebook.json").read_text())
     tok = make_tokenizer("digit")

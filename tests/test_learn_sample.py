@@ -40,7 +40,7 @@ def records():
 def _model_dir(path, kind, records, context=128):
     from transformers import LlamaConfig, LlamaForCausalLM
 
-    from teemesh.learn.train import MODEL_FORMAT
+    from teemesh.learn.model import MODEL_FORMAT
 
     K = len(records)
     tok = make_tokenizer("digit") if kind == "digit" else make_tokenizer("word", words=word_vocabulary(K, 16))

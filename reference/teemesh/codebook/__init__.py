@@ -1,4 +1,4 @@
-"""Codebooks for decomposed datasets (issue 6): parallel decomposition
+"""Codebooks for decomposed datasets: parallel decomposition
 (:mod:`.parallel`), the paper's K-means clustering of extrusions
 (:mod:`.cluster`), programs rewritten with representatives (:mod:`.rewrite`,
 :mod:`.build`) and the reconstruction study (:mod:`.study`). The dataset

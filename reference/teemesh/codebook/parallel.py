@@ -1,4 +1,4 @@
-"""Decompose a whole dataset in parallel, resumably (issue 6, "Codebook").
+"""Decompose a whole dataset in parallel, resumably.
 
 The map runs on any :class:`concurrent.futures.Executor`: a process pool by
 default (``workers``), or one you pass, such as a Dask cluster's::
@@ -44,12 +44,13 @@ def _portable(program, records, seed):
     seed's geometry, so that the three files alone rebuild the mesh."""
     from dataclasses import replace
 
+    from ..checksums import sha256_hex
     from ..geometry.records import records_checksum
     from ..tee.execute import mesh_checksum
     from ..tee.nodes import Codebook, Seed
 
-    cb = Codebook(records_checksum(records).removeprefix("sha256:"), len(records))
-    sd = Seed("mesh", mesh_checksum(seed.mesh).removeprefix("sha256:"), tuple(int(f) for f in seed.faces),
+    cb = Codebook(sha256_hex(records_checksum(records)), len(records))
+    sd = Seed("mesh", sha256_hex(mesh_checksum(seed.mesh)), tuple(int(f) for f in seed.faces),
               int(seed.ref))
     return replace(program, header=replace(program.header, codebook=cb, seed=sd))
 

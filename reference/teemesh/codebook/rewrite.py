@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..checksums import sha256_hex
 from ..tee import check
 from ..tee.nodes import Codebook, Header, Program, Seed
 from .store import CodebookError
@@ -55,7 +56,7 @@ def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str,
         if not 0 <= st.extrusion < len(mapping):
             raise CodebookError(f"E{st.extrusion} is outside the program's own codebook of {len(mapping)} records")
         steps.append(replace(st, extrusion=int(mapping[st.extrusion])))
-    start = Seed("pillow") if seed_sha256 is None else Seed("mesh", seed_sha256.removeprefix("sha256:"), (0,), 0)
+    start = Seed("pillow") if seed_sha256 is None else Seed("mesh", sha256_hex(seed_sha256), (0,), 0)
     head = Header(program.header.version, start,
-                  Codebook(codebook_sha256.removeprefix("sha256:"), int(size)))
+                  Codebook(sha256_hex(codebook_sha256), int(size)))
     return Program(head, tuple(steps))

@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checksums import sha256_hex
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from ..geometry.records import records_checksum
 from ..mesh.extrude import collapse, patch_boundary
@@ -256,7 +257,7 @@ def _merge_codebooks(dec: "Decomposition", verify: bool) -> None:
     if not plans:
         return
     h = dec.program.header
-    head = Header(h.version, h.seed, Codebook(records_checksum(records)[7:], len(records)))
+    head = Header(h.version, h.seed, Codebook(sha256_hex(records_checksum(records)), len(records)))
     new = list(dec.variants)
     for i, v in enumerate(dec.variants):
         if v.program is None or (not v.shared and i not in plans):

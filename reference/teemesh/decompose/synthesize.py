@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checksums import sha256_hex
 from ..errors import InvalidMeshError, NotDiskError, SelectionError, TeemeshError
 from ..geometry.generic import ids_to_points
 from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
@@ -337,8 +338,8 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
                                  collapses=tuple(collapses))
     if not chain:
         seed_obj = _ex.Seed(cur, (0,), int(cur.F[0, 0]))
-        sha = _ex.mesh_checksum(cur)[7:]
-        head = Header(version, SeedDirective("mesh", sha, (0,), int(cur.F[0, 0])), Codebook(records_checksum([])[7:], 0))
+        head = Header(version, SeedDirective("mesh", sha256_hex(_ex.mesh_checksum(cur)), (0,), int(cur.F[0, 0])),
+                      Codebook(sha256_hex(records_checksum([])), 0))
         return Decomposition(program=Program(head, ()), codebook=[], seed=seed_obj, extrusions=(),
                              vertex_map=np.arange(mesh.n_vertices), face_map=np.arange(mesh.n_faces),
                              complete=False, mesh=mesh, rebuilt=cur, remainder=cur, reason=reason, collapses=())
@@ -356,12 +357,12 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
 
     used = {s.pref for sels in syn.steps for s in sels}
     steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(syn.steps, start=1))
-    cb = Codebook(records_checksum(syn.records)[7:], len(syn.records))
+    cb = Codebook(sha256_hex(records_checksum(syn.records)), len(syn.records))
     if complete:
         head = Header(version, SeedDirective("pillow"), cb)
     else:
-        sm = seed_obj.mesh
-        head = Header(version, SeedDirective("mesh", _ex.mesh_checksum(sm)[7:], tuple(seed_obj.faces), seed_obj.ref), cb)
+        head = Header(version, SeedDirective("mesh", sha256_hex(_ex.mesh_checksum(seed_obj.mesh)), tuple(seed_obj.faces),
+                                             seed_obj.ref), cb)
     B, psi, phi = syn.B, syn.psi, syn.phi
     dec = Decomposition(program=Program(head, steps), codebook=syn.records, seed=seed_obj,
                         extrusions=tuple(syn.extrusions), vertex_map=psi, face_map=phi, complete=complete,

@@ -1,4 +1,4 @@
-"""Learning to write TEE: tokenizers, token files, training and sampling (issue 7).
+"""Learning to write TEE: tokenizers, token files, training and sampling.
 
 The only part of teemesh that imports torch and transformers; nothing else
 imports this package, and importing it imports nothing heavy. Modules:

@@ -92,12 +92,13 @@ def _portable(text: str, mesh, faces, ref) -> str:
     """``text`` with ``%seed mesh`` naming ``mesh``, its start faces and reference vertex."""
     from dataclasses import replace
 
+    from ..checksums import sha256_hex
     from ..tee import check, write
     from ..tee.execute import mesh_checksum
     from ..tee.nodes import Seed
 
     program = check(text).program
-    seed = Seed("mesh", mesh_checksum(mesh).removeprefix("sha256:"), tuple(faces), int(ref))
+    seed = Seed("mesh", sha256_hex(mesh_checksum(mesh)), tuple(faces), int(ref))
     return write(replace(program, header=replace(program.header, seed=seed)))
 
 

@@ -237,12 +237,13 @@ def rebuild_programs(programs_dir, codebook, split: str = "test") -> tuple[list,
     LearnError
         An unreadable programs folder, one written for another codebook, or no ``split`` program.
     """
+    from ..checksums import sha256_tag
     from . import LearnError
     from .prepare import programs_seed, read_programs
     from .sample import check_program
 
     index, programs = read_programs(programs_dir)
-    if index["codebook"] != "sha256:" + codebook.sha256:
+    if index["codebook"] != sha256_tag(codebook.sha256):
         raise LearnError(f"{programs_dir}: the programs are written for {index['codebook'][:19]}..., "
                          f"the codebook is sha256:{codebook.sha256[:12]}...",
                          hint="pass the codebook the programs folder was built with (--codebook, --programs)")

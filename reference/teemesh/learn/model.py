@@ -19,12 +19,15 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from ..checksums import sha256_tag
 from ..inputs import InputFileError, open_regular, read_json
 from . import LearnError, check_keys
 
-__all__ = ["load_model", "model_codebook", "model_seed", "default_model", "load_base_model", "load_base_tokenizer",
+__all__ = ["MODEL_FORMAT", "load_model", "model_codebook", "model_seed", "default_model", "load_base_model", "load_base_tokenizer",
            "gguf_to_checkpoint", "smollm2_gguf"]
 
+#: ``format`` of a model folder's ``teemesh.json``.
+MODEL_FORMAT = "teemesh.model/1"
 _SMOLLM2 = "SmolLM2-135M-Instruct.Q4_1.gguf"
 
 
@@ -149,8 +152,6 @@ def load_model(path):
     import torch
     from transformers import AutoModelForCausalLM, AutoTokenizer
 
-    from .train import MODEL_FORMAT
-
     path = Path(path)
     hint = "give the folder written by `teemesh train --out MODEL`"
     try:
@@ -196,7 +197,7 @@ def model_codebook(path, meta: dict):
         book = load_codebook(file)
     except InputError as e:
         raise LearnError(f"{file}: {e.message}", hint=hint) from None
-    if "sha256:" + book.sha256 != meta.get("codebook"):
+    if sha256_tag(book.sha256) != meta.get("codebook"):
         raise LearnError(f"{file}: checksum sha256:{book.sha256[:12]}... is not the model's "
                          f"{str(meta.get('codebook'))[:19]}...", hint=hint)
     return book
@@ -216,29 +217,25 @@ def model_seed(path, meta: dict):
         The file is missing or unreadable, or is not the header's mesh.
     """
     from ..errors import MeshIOError
-    from ..mesh.halfedge import QuadMesh
-    from ..mesh.io import read_mesh
-    from ..tee import check
-    from ..tee.execute import Seed, mesh_checksum
+    from .seeds import header_seed, read_seed
 
     name = meta.get("seed_file")
     if not name:
         return None
     file = Path(path) / name
     hint = "train the model again from `teemesh prepare` output"
-    res = check(f"{meta.get('header', '')}\nE0\n")
-    head = res.program.header.seed if res.program is not None else None
+    head = header_seed(meta.get("header", ""))
     if head is None or head.kind != "mesh":
         raise LearnError(f"{path}/teemesh.json: a seed file but no %seed mesh line in its header", hint=hint)
     if Path(name).name != name or not file.is_file():
         raise LearnError(f"{file}: the model's seed mesh is missing", hint=hint)
     try:
-        mesh = QuadMesh(*read_mesh(file))
-    except MeshIOError as e:
-        raise LearnError(f"{file}: {e}", hint=hint) from None
-    if mesh_checksum(mesh) != f"sha256:{head.sha256}":
+        _, seed = read_seed(file, head)
+    except (MeshIOError, InputFileError) as e:
+        raise LearnError(f"{file}: {getattr(e, 'detail', None) or e}", hint=hint) from None
+    if seed is None:
         raise LearnError(f"{file}: not the mesh of the model's %seed line", hint=hint)
-    return Seed(mesh, tuple(head.faces), int(head.ref))
+    return seed
 
 
 def default_model() -> Path:

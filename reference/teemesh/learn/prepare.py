@@ -22,7 +22,6 @@ Programs of the ``test`` split are held out: counted, never tokenised.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
@@ -31,9 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checksums import sha256_of, sha256_tag
 from ..inputs import InputFileError, contained, open_regular, read_json, read_regular
 from ..progress import progress
 from . import LearnError, check_keys
+from .model import load_base_tokenizer
+from .seeds import header_seed, read_seed
 from .tokenizer import body_text, encode_sample, make_tokenizer, sample_markers, word_vocabulary
 
 __all__ = ["FORMAT", "SPLITS", "prepare", "read_programs", "programs_seed", "load_split", "load_prepared"]
@@ -113,8 +115,6 @@ def read_programs(programs_dir) -> tuple[dict, list[dict]]:
 
 def _tokenizer_for(kind: str, base_model, k: int, programs: list[dict]):
     if base_model is not None:
-        from .model import load_base_tokenizer
-
         return load_base_tokenizer(base_model), "base"
     if kind == "digit":
         return make_tokenizer("digit"), "digit"
@@ -122,10 +122,6 @@ def _tokenizer_for(kind: str, base_model, k: int, programs: list[dict]):
         max_e = max((sum(w.startswith("E") for w in p["body"].split()) for p in programs), default=1)
         return make_tokenizer("word", words=word_vocabulary(k, max(max_e, 1))), "word"
     raise LearnError(f"unknown tokenizer {kind!r}", hint="use --tokenizer digit or --tokenizer word")
-
-
-def _sha256(data: bytes) -> str:
-    return "sha256:" + hashlib.sha256(data).hexdigest()
 
 
 def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] | None:
@@ -145,7 +141,7 @@ def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] 
     except (InputError, InputFileError) as e:
         raise LearnError(f"{codebook}: {getattr(e, 'message', None) or e.detail}",
                          hint="give the codebook written with the programs (CB.npz)") from None
-    if "sha256:" + loaded.sha256 != checksum:
+    if sha256_tag(loaded.sha256) != checksum:
         raise LearnError(f"{codebook}: its checksum sha256:{loaded.sha256[:12]}... is not the programs' "
                          f"{checksum[:19]}...", hint="give the codebook written with the programs (CB.npz)")
     return data, ".npz" if data.startswith(b"PK") else ".json"
@@ -157,19 +153,17 @@ def programs_seed(programs_dir, index: dict, header: str):
     Returns
     -------
     (bytes, teemesh.tee.execute.Seed) or None
-        The seed file's bytes, and the mesh with start face 0 and reference vertex 0.
+        The seed file's bytes, and the mesh with the header's start faces and reference vertex.
 
     Raises
     ------
     LearnError
         No ``seed_mesh`` entry, an unreadable file, or a mesh whose checksum is not the header's.
     """
-    from ..mesh.halfedge import QuadMesh
-    from ..mesh.io import MeshIOError, read_mesh
-    from ..tee.execute import Seed, mesh_checksum
+    from ..mesh.io import MeshIOError
 
-    line = next((ln.split() for ln in header.splitlines() if ln.startswith("%seed")), [])
-    if len(line) < 3 or line[1] != "mesh":
+    node = header_seed(header)
+    if node is None or node.kind != "mesh":
         return None
     hint = "run `teemesh codebook build` again (it writes CB.programs/seed.obj)"
     entry = index.get("seed_mesh")
@@ -178,15 +172,13 @@ def programs_seed(programs_dir, index: dict, header: str):
                          hint=hint)
     try:
         path = contained(Path(programs_dir), entry["file"], listed_in=Path(programs_dir) / "index.json")
-        data = read_regular(path, "mesh")
-        V, F = read_mesh(path)
+        data, seed = read_seed(path, node)
     except (InputFileError, MeshIOError) as e:
         raise LearnError(f"{programs_dir}: the seed mesh {entry['file']!r} is unreadable: "
                          f"{getattr(e, 'detail', None) or e}", hint=hint) from None
-    mesh = QuadMesh(V, F)
-    if mesh_checksum(mesh) != line[2]:
-        raise LearnError(f"{path}: not the mesh of the programs' %seed {line[2][:19]}...", hint=hint)
-    return data, Seed(mesh, (0,), 0)
+    if seed is None:
+        raise LearnError(f"{path}: not the mesh of the programs' %seed sha256:{node.sha256[:12]}...", hint=hint)
+    return data, seed
 
 
 def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, codebook=None,
@@ -288,7 +280,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
             arr = np.concatenate(streams[s]) if streams[s] else np.zeros(0, dtype=dtype)
             data = arr.astype(arr.dtype.newbyteorder("<"), copy=False).tobytes()
             atomic_write(out / f"{s}.bin", data, overwrite=force)
-            entry.update(tokens=int(arr.size), sha256=_sha256(data))
+            entry.update(tokens=int(arr.size), sha256=sha256_of(data))
         splits[s] = entry
     for old in ("codebook.npz", "codebook.json", "seed.obj"):      # no stale file of another run
         if (out / old).is_file():
@@ -311,7 +303,7 @@ def prepare(programs_dir, out, *, tokenizer: str = "digit", base_model=None, cod
         "codebook_file": None if book is None else f"codebook{book[1]}",
         "seed_file": None if seed_data is None else "seed.obj", "valid_only": bool(valid_only),
         "max_sample_tokens": longest, "source": os.path.abspath(programs_dir),
-        "index_sha256": _sha256((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
+        "index_sha256": sha256_of((Path(programs_dir) / "index.json").read_bytes()), "splits": splits,
     }
     atomic_write(out / "meta.json", (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode(), overwrite=force)
     return meta

@@ -274,6 +274,7 @@ def check_codebook(codebook, meta: dict):
     """``(records or None, sha256 hex or None)``; a codebook that is not the model's is refused."""
     if codebook is None:
         return None, None
+    from ..checksums import sha256_hex
     from ..geometry.records import records_checksum
 
     records = list(getattr(codebook, "records", codebook))
@@ -285,7 +286,7 @@ def check_codebook(codebook, meta: dict):
     if len(records) != int(meta["k"]):
         raise LearnError(f"the codebook has {len(records)} records, the model {meta['k']}",
                          hint="pass the codebook the model was trained on")
-    return records, sha.removeprefix("sha256:")
+    return records, sha256_hex(sha)
 
 
 def sample_programs(model, tokenizer, meta: dict, codebook, n: int, *, temperature: float = DEFAULTS["temperature"],

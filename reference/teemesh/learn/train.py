@@ -48,12 +48,12 @@ from ..entry import finite, integer, positive
 from ..inputs import InputFileError, open_regular
 from ..progress import progress
 from . import LearnError
+from .model import MODEL_FORMAT, load_base_model, save_pretrained_atomic
 from .prepare import load_prepared, load_split
 
-__all__ = ["MODEL_FORMAT", "TrainConfig", "add_arguments", "config_from_args", "train", "model_size",
+__all__ = ["TrainConfig", "add_arguments", "config_from_args", "train", "model_size",
            "context_length", "sample_starts"]
 
-MODEL_FORMAT = "teemesh.model/1"
 _CHECKPOINT = "checkpoint.pt"
 # fields that may differ between an interrupted run and its resumption
 _RUNTIME_FIELDS = {"resume", "force", "threads", "quiet", "out"}     # a moved run folder still resumes
@@ -211,8 +211,6 @@ def _build_model(cfg: TrainConfig, meta: dict):
             max_position_embeddings=cfg.block_size, bos_token_id=meta["bos_token_id"],
             eos_token_id=meta["eos_token_id"], pad_token_id=meta["pad_token_id"], tie_word_embeddings=True)
         return LlamaForCausalLM(config), None
-    from .model import load_base_model
-
     model = load_base_model(cfg.base_model)
     rows = model.get_input_embeddings().num_embeddings
     if rows < meta["vocab_size"]:
@@ -326,7 +324,6 @@ def _save_final(model, tokenizer, out: Path, info: dict, history: dict, carried:
     ``carried`` files of the prepared folder (its codebook and seed mesh copies)."""
     from ..inputs import read_regular
     from ..mesh.io import atomic_write
-    from .model import save_pretrained_atomic
 
     save_pretrained_atomic(model, tokenizer, out)
     for old in ("codebook.npz", "codebook.json", "seed.obj"):
@@ -337,6 +334,15 @@ def _save_final(model, tokenizer, out: Path, info: dict, history: dict, carried:
     atomic_write(out / "history.json", (json.dumps(history) + "\n").encode(), overwrite=True)
     atomic_write(out / "teemesh.json", (json.dumps(info, indent=1, sort_keys=True) + "\n").encode(),
                  overwrite=True)
+
+
+def _portable_config(cfg: TrainConfig) -> dict:
+    """``cfg`` as a dict with its paths (``prep``, ``out``, ``base_model``) relative to the model folder."""
+    doc = dataclasses.asdict(cfg)
+    for key in ("prep", "out", "base_model"):
+        if doc[key] is not None:
+            doc[key] = os.path.relpath(doc[key], cfg.out)
+    return doc
 
 
 def _prepare_out(cfg: TrainConfig) -> Path:
@@ -376,7 +382,8 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         ``train_loss`` (mean of the last 10 steps), ``val_loss`` (nats/token,
         null without a validation split), ``val_nats_per_word``,
         ``tokens_per_second`` (training), ``seconds``, ``device``,
-        ``resumed_from`` (step or null) and ``config``.
+        ``resumed_from`` (step or null) and ``config`` (the settings, with paths relative to
+        the model folder).
 
     Raises
     ------
@@ -524,7 +531,7 @@ def train(cfg: TrainConfig, *, on_step=None) -> dict:
         "val_nats_per_word": (None if val_loss is None or not words
                               else val_loss * meta["splits"]["val"]["tokens"] / words),
         "tokens_per_second": tokens / seconds if seconds else None, "seconds": seconds,
-        "device": str(device), "resumed_from": resumed_from, "config": dataclasses.asdict(cfg),
+        "device": str(device), "resumed_from": resumed_from, "config": _portable_config(cfg),
     }
     if main:
         final.generation_config.bos_token_id = meta["bos_token_id"]
