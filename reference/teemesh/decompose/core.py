@@ -55,7 +55,6 @@ unchanged on that collapse sequence, so selections, continuations, the
 checks each program.
 """
 
-
 from __future__ import annotations
 
 import numpy as np
