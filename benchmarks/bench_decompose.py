@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import importlib.util
 import multiprocessing
 import os
 import resource
@@ -244,11 +245,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     budget = a.budget if a.budget is not None else (20.0 if a.quick else 1800.0 if a.huge else 300.0)
     repeat = a.repeat or (1 if a.quick else 3)
-    try:
-        import pygel3d  # noqa: F401
-        peers = not a.no_peers
-    except ImportError:
-        peers = False
+    peers = not a.no_peers and importlib.util.find_spec("pygel3d") is not None
     rows, last = [], {}
     print(f"{'mesh':<18}{'faces':>8}{'ext':>6}{'zoom':>6}{'pass1 s':>9}{'dec s':>9}{'us/face':>9}{'build s':>9}"
           f"{'us/face':>9}{'RSS MB':>8}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}{'sv/ext':>8}{'1.0 sv/ext':>11}"

@@ -1,4 +1,4 @@
-"""Whole-mesh decomposition into TEE (issue 5, first cut): round trips through
+"""Whole-mesh decomposition into TEE: round trips through
 the text, the checker and the executor."""
 
 import numpy as np
