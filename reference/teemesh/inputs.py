@@ -17,6 +17,7 @@ caller names its own error class.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import stat
@@ -226,7 +227,7 @@ def contained(root, name, *, error=InputFileError, listed_in=None) -> Path:
 
 
 def read_npz(path, expected: dict, *, kind: str = "codebook", limit: int | None = None,
-             entry_limit: int = NPZ_ENTRY_LIMIT, total_limit: int = NPZ_TOTAL_LIMIT) -> dict:
+             entry_limit: int = NPZ_ENTRY_LIMIT, total_limit: int = NPZ_TOTAL_LIMIT, data: bytes | None = None) -> dict:
     """Read the expected arrays of an NPZ archive, and nothing else.
 
     Each entry's declared uncompressed size is checked against ``entry_limit``
@@ -243,6 +244,9 @@ def read_npz(path, expected: dict, *, kind: str = "codebook", limit: int | None 
     kind, limit : as in :func:`read_regular` (the archive's own byte cap)
     entry_limit, total_limit : int
         Caps on the uncompressed entries, in bytes.
+    data : bytes, optional
+        The archive's bytes, already read (by :func:`read_regular`) from ``path``, which then only
+        names it in messages.
 
     Returns
     -------
@@ -255,7 +259,8 @@ def read_npz(path, expected: dict, *, kind: str = "codebook", limit: int | None 
     """
     p = os.fspath(path)
     try:
-        with open_regular(p, kind, limit=limit) as fh, zipfile.ZipFile(fh) as zf:
+        source = open_regular(p, kind, limit=limit) if data is None else io.BytesIO(data)
+        with source as fh, zipfile.ZipFile(fh) as zf:
             infos = {i.filename: i for i in zf.infolist()}
             missing = [n for n in expected if n + ".npy" not in infos]
             if missing:

@@ -46,13 +46,14 @@ def _portable(program, codebook, seed):
     so that the files alone rebuild the mesh."""
     from dataclasses import replace
 
+    from ..checksums import sha256_hex
     from ..geometry.records import records_checksum
     from ..tee.execute import mesh_checksum
     from ..tee.nodes import Codebook, Seed
 
     head = program.header
-    cb = Codebook(records_checksum(codebook).removeprefix("sha256:"), len(codebook))
-    sd = Seed("mesh", mesh_checksum(seed.mesh).removeprefix("sha256:"), tuple(int(f) for f in seed.faces),
+    cb = Codebook(sha256_hex(records_checksum(codebook)), len(codebook))
+    sd = Seed("mesh", sha256_hex(mesh_checksum(seed.mesh)), tuple(int(f) for f in seed.faces),
               int(seed.ref))
     return replace(program, header=replace(head, codebook=cb, seed=sd))
 

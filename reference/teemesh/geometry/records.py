@@ -34,6 +34,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._files import atomic_write
+from ..checksums import sha256_tag
 from ..errors import InvalidMeshError, NotDiskError, TeemeshError
 from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
@@ -347,7 +348,7 @@ def records_checksum(records: list[ExtrusionRecord]) -> str:
             h.update(repr(a.shape).encode())
             h.update(a.tobytes())
         h.update(np.float64(r.scale).astype("<f8").tobytes())
-    return "sha256:" + h.hexdigest()
+    return sha256_tag(h.hexdigest())
 
 
 def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = None) -> None:
@@ -396,8 +397,8 @@ def _as_field(name: str, values) -> np.ndarray:
     return a.astype(np.int64 if name in _INT_FIELDS else np.float64).reshape(_SHAPES[name])
 
 
-def load_records(path) -> tuple[list[ExtrusionRecord], dict]:
-    """Read and validate an NPZ written by :func:`save_records`.
+def load_records(path, *, data: bytes | None = None) -> tuple[list[ExtrusionRecord], dict]:
+    """Read and validate an NPZ written by :func:`save_records` (or its bytes ``data``, read from ``path``).
 
     Only the expected entries are read, each within the limits of
     :func:`teemesh.inputs.read_npz`; the header's ``checksum`` is mandatory and
@@ -409,7 +410,7 @@ def load_records(path) -> tuple[list[ExtrusionRecord], dict]:
 
     expected = {"format": "U", "scale": "f", **{f: "iuf" for f in _FIELDS}, **{f + "_offsets": "iu" for f in _FIELDS}}
     try:
-        data = read_npz(path, expected, kind="codebook")
+        data = read_npz(path, expected, kind="codebook", data=data)
         head = parse_json(str(data["format"]).encode("utf-8"), path)
     except InputFileError as e:
         raise RecordError(f"cannot read records: {e.message}") from None

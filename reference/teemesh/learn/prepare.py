@@ -136,8 +136,8 @@ def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] 
             return None
         codebook = found[0]
     try:
-        loaded = load_codebook(codebook)
         data = read_regular(codebook, "codebook")
+        loaded = load_codebook(codebook, data=data)
     except (InputError, InputFileError) as e:
         raise LearnError(f"{codebook}: {getattr(e, 'message', None) or e.detail}",
                          hint="give the codebook written with the programs (CB.npz)") from None

@@ -21,6 +21,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+from ..checksums import sha256_hex
 from ..errors import TeemeshError
 from .diagnostics import Diagnostic, Pos, Sink
 from .limits import DEFAULT_LIMITS, Limits
@@ -171,8 +172,9 @@ class LoadedCodebook:
         return len(self.records)
 
 
-def load_codebook(path) -> LoadedCodebook:
-    """Load and validate a codebook: NPZ (``save_records``) or JSON (``records_to_json``).
+def load_codebook(path, *, data: bytes | None = None) -> LoadedCodebook:
+    """Load and validate a codebook: NPZ (``save_records``) or JSON (``records_to_json``), from the
+    file ``path`` or from its bytes ``data`` already read (``path`` then names it in messages).
 
     The format is chosen by content (an NPZ is a zip file, starting ``PK``).
 
@@ -185,10 +187,14 @@ def load_codebook(path) -> LoadedCodebook:
     from ..inputs import INPUT_LIMITS, InputFileError, open_regular
 
     cap = INPUT_LIMITS["codebook"]
+    npz = data
     try:
-        with open_regular(path, "codebook") as fh:
-            head = fh.read(4)
-            data = None if head.startswith(b"PK") else head + fh.read(cap + 1)
+        if data is None:
+            with open_regular(path, "codebook") as fh:
+                head = fh.read(4)
+                data = None if head.startswith(b"PK") else head + fh.read(cap + 1)
+        elif data.startswith(b"PK"):
+            data = None
     except InputFileError as exc:
         raise InputError(f"cannot read the codebook: {exc.message}", "TEE-E093") from None
     except OSError as exc:
@@ -199,7 +205,7 @@ def load_codebook(path) -> LoadedCodebook:
         raise InputError(f"{path}: the codebook is larger than the limit of {cap} bytes", "TEE-E093")
     try:
         if data is None:
-            records, _ = load_records(path)
+            records, _ = load_records(path, data=npz)
         else:
             records = records_from_json(data.decode("utf-8"))
     except UnicodeDecodeError:
@@ -213,7 +219,7 @@ def load_codebook(path) -> LoadedCodebook:
                          "TEE-E093") from None
     if not records:
         raise InputError(f"{path}: the codebook has no records", "TEE-E093")
-    return LoadedCodebook(list(records), records_checksum(records).removeprefix("sha256:"))
+    return LoadedCodebook(list(records), sha256_hex(records_checksum(records)))
 
 
 def load_seed_mesh(path):

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checksums import sha256_tag
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
 from ..geometry.harmonic import combinatorial_map, parametrize_patch
@@ -95,7 +96,7 @@ def mesh_checksum(mesh: QuadMesh) -> str:
     h = hashlib.sha256(f"teemesh-mesh/1 {mesh.n_vertices} {mesh.n_faces}\n".encode())
     h.update(np.ascontiguousarray(mesh.V, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(mesh.F, dtype="<i8").tobytes())
-    return "sha256:" + h.hexdigest()
+    return sha256_tag(h.hexdigest())
 
 
 @dataclass(frozen=True)
@@ -313,7 +314,7 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
     if head.seed.kind == "mesh":
         if seed is None:
             raise _fail("TEE-E094", "%seed mesh needs the base mesh", head.seed.pos, "pass --seed MESH")
-        if mesh_checksum(seed.mesh) != f"sha256:{head.seed.sha256}":
+        if mesh_checksum(seed.mesh) != sha256_tag(head.seed.sha256):
             raise _fail("TEE-E094", "the base mesh's checksum differs from %seed mesh", head.seed.pos)
         seed = Seed(seed.mesh, tuple(head.seed.faces), int(head.seed.ref))
     elif seed is None:
