@@ -24,7 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from teemesh.datasets import FAMILIES, make_mesh  # noqa: E402
 from teemesh.datasets.manifest import mesh_seed  # noqa: E402
-from teemesh.decompose import compare_meshes, decompose  # noqa: E402
+from teemesh.decomposition import compare_meshes, decompose  # noqa: E402
 from teemesh.errors import TeemeshError  # noqa: E402
 
 

@@ -63,10 +63,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from teemesh.decompose import DecompositionError, compare_meshes, decompose  # noqa: E402
-from teemesh.decompose import core as _core  # noqa: E402
-from teemesh.decompose import synthesize as _synth  # noqa: E402
-from teemesh.decompose.analysis import search  # noqa: E402
+from teemesh.decomposition import DecompositionError, compare_meshes, decompose  # noqa: E402
+from teemesh.decomposition import core as _core  # noqa: E402
+from teemesh.decomposition import synthesize as _synth  # noqa: E402
+from teemesh.decomposition.analysis import search  # noqa: E402
 from teemesh.mesh import catmull_clark, grow  # noqa: E402
 from teemesh.mesh.shapes import grid_box  # noqa: E402
 from teemesh.tee import execute as _ex  # noqa: E402
@@ -74,8 +74,8 @@ from teemesh.tee.limits import Limits  # noqa: E402
 
 #: Limits for rebuilding the huge cases (the defaults refuse builds of more than 2x10^7 face-steps).
 BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
-#: Functions timed as each phase (they do not call one another): those :mod:`teemesh.decompose.core`
-#: (``search``) and :mod:`teemesh.decompose.synthesize` call, and two of the executor's (``_ex.``).
+#: Functions timed as each phase (they do not call one another): those :mod:`teemesh.decomposition.core`
+#: (``search``) and :mod:`teemesh.decomposition.synthesize` call, and two of the executor's (``_ex.``).
 PHASES = {"analysis": ("search",), "records": ("record_extrusion", "apply_extrusion"),
           "encoding": ("encode_faces", "PatchIndex", "_ex.remember_rows", "_ex.select"),
           "verification": ("compare_meshes", "step_correspondence")}

@@ -34,7 +34,7 @@ from collections import defaultdict
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"))
 
 from teemesh.datasets.families import make_mesh  # noqa: E402
-from teemesh.decompose import compare_meshes, decompose  # noqa: E402
+from teemesh.decomposition import compare_meshes, decompose  # noqa: E402
 from teemesh.tee.writer import write_step  # noqa: E402
 
 WAYS = {"v10-area": ("1.0", "area"), "v11-area": ("1.1", "area"), "v11-faces": ("1.1", "faces")}

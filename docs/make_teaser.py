@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from teemesh.datasets import make_mesh
-from teemesh.decompose import decompose
+from teemesh.decomposition import decompose
 from teemesh.mesh import face_loops
 from teemesh.render import construction_strip, grid, loop_colors, render_mesh, write_png
 from teemesh.tee.frames import program_frames

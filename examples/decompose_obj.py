@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 import teemesh
-from teemesh.decompose import compare_meshes
+from teemesh.decomposition import compare_meshes
 from teemesh.geometry.records import save_records
 
 HERE = Path(__file__).resolve().parent

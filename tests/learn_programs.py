@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from teemesh.decompose import decompose
+from teemesh.decomposition import decompose
 from teemesh.mesh.shapes import grow
 
 K = 32

@@ -18,7 +18,7 @@ from teemesh.datasets import FAMILIES, DatasetError, assign_splits, generate_dat
     make_mesh
 from teemesh.datasets.manifest import FORMAT, mesh_seed, meshes_sha256, obj_bytes
 from teemesh.datasets.skeleton import extrude_bone, grid_block, rotation
-from teemesh.decompose import compare_meshes, decompose
+from teemesh.decomposition import compare_meshes, decompose
 from teemesh.errors import TeemeshError
 from teemesh.mesh import check_feq, collapse, extrude, grow
 from teemesh.mesh.shapes import random_disk_patch

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from teemesh.decompose import DecompositionError, compare_meshes, decompose, leaf_loops
+from teemesh.decomposition import DecompositionError, compare_meshes, decompose, leaf_loops
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, grow, pillow
 from teemesh.mesh.shapes import grid_box
 from teemesh.tee import check
@@ -179,7 +179,7 @@ def test_partial_decomposition_of_a_non_feq_mesh_rebuilds_it_from_a_mesh_seed():
 
 # -- random topological orders and the extrusion DAG -----------------------------------------
 
-from teemesh.decompose import ExtrusionDAG
+from teemesh.decomposition import ExtrusionDAG
 
 
 def _chains_contiguous(order, chains):
@@ -301,8 +301,8 @@ def test_orders_share_one_codebook_and_seed_even_when_a_record_differs():
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teemesh.decompose.analysis import LoopBook, _leaves, _start, search
-from teemesh.decompose.encode import PatchIndex, encode_faces
+from teemesh.decomposition.analysis import LoopBook, _leaves, _start, search
+from teemesh.decomposition.encode import PatchIndex, encode_faces
 from teemesh.mesh import catmull_clark, face_loops
 from teemesh.tee.execute import remember, select
 from teemesh.tee.nodes import Selection
@@ -403,7 +403,7 @@ def test_a_sliver_face_is_selected_by_a_square_around_its_centre():
 @settings(max_examples=6)
 @given(st.integers(2, 12), st.integers(0, 10_000), st.integers(0, 1), st.sampled_from(["1.1", "1.0"]))
 def test_the_synthesised_mesh_is_the_executors_build(n, s, level, version):
-    from teemesh.decompose.compare import match_rows
+    from teemesh.decomposition.compare import match_rows
 
     # verify checks the synthesis's own mesh instead of building again: it must be the executor's
     # build of the program text, bit for bit

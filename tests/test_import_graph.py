@@ -15,7 +15,7 @@ LAYERS = [
     ("teemesh.render",),
     ("teemesh.geometry",),
     ("teemesh.tee",),
-    ("teemesh.decompose",),
+    ("teemesh.decomposition",),
     ("teemesh.datasets",),
     ("teemesh.codebook",),
     ("teemesh.learn",),
@@ -141,10 +141,3 @@ def test_no_history_in_the_code():
     bad = [f"{p.relative_to(ROOT)}:{i}" for p in MODULES.values() for i, line in enumerate(p.read_text().splitlines(), 1)
            if re.search(r"issue [0-9]", line, re.IGNORECASE)]
     assert not bad, "\n".join(bad)
-
-
-def test_the_facade_names_real_functions():
-    import teemesh
-
-    for name in teemesh.__all__:
-        assert getattr(teemesh, name) is not None

@@ -194,7 +194,7 @@ def test_decomposed_hands_survive_records_scaled_by_one_percent():
     from dataclasses import replace
 
     from teemesh.datasets.families import hand, sample_hand
-    from teemesh.decompose import decompose
+    from teemesh.decomposition import decompose
 
     for seed in range(4):
         mesh = hand(sample_hand(np.random.default_rng(seed)))

@@ -70,7 +70,7 @@ def test_most_random_programs_build_so_the_property_is_not_vacuous():
 
 
 def test_one_record_codebook_keeps_the_faces_of_a_decomposed_program():
-    from teemesh.decompose import decompose
+    from teemesh.decomposition import decompose
     from teemesh.mesh import check_feq
     from teemesh.mesh.io import read_mesh
 

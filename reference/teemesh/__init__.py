@@ -3,12 +3,12 @@
 The names below load on first use, so ``import teemesh`` stays cheap::
 
     import teemesh
-    dec = teemesh.decompose(teemesh.check_feq(*teemesh.read_mesh("examples/creature.obj")).mesh)
+    dec = teemesh.decompose(teemesh.read_mesh("examples/creature.obj"))
     print(teemesh.write(dec.program))
 
 Subpackages, lowest layer first: :mod:`teemesh.mesh` (the quad-mesh engine),
 :mod:`teemesh.geometry` (harmonic maps, selection, extrusion records),
-:mod:`teemesh.tee` (the language), :mod:`teemesh.decompose`,
+:mod:`teemesh.tee` (the language), :mod:`teemesh.decomposition`,
 :mod:`teemesh.datasets`, :mod:`teemesh.codebook` and :mod:`teemesh.learn`.
 """
 
@@ -24,7 +24,7 @@ _LAZY = {
     "QuadMesh": "teemesh.mesh", "check_feq": "teemesh.mesh", "extrude": "teemesh.mesh",
     "collapse": "teemesh.mesh", "face_loops": "teemesh.mesh",
     "harmonic_map": "teemesh.geometry", "parametrize_patch": "teemesh.geometry", "select_faces": "teemesh.geometry",
-    "decompose": "teemesh.decompose",
+    "decompose": "teemesh.decomposition",
     "parse": "teemesh.tee", "check": "teemesh.tee", "write": "teemesh.tee", "build": "teemesh.tee",
     "load_codebook": "teemesh.tee",
 }

@@ -71,7 +71,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     F : (m, 4) int64
     orders, seed : int
     collapse_order : str
-        As :func:`teemesh.decompose.decompose`.
+        As :func:`teemesh.decomposition.decompose`.
 
     Returns
     -------
@@ -82,7 +82,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
         that cannot be decomposed is ``status["ok"] == False`` with the
         reason in ``status["error"]``, never an exception.
     """
-    from ..decompose import compare_meshes, decompose
+    from ..decomposition import compare_meshes, decompose
     from ..mesh.halfedge import QuadMesh
     from ..tee.writer import write
 
@@ -172,9 +172,9 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
     workers : int
         Without ``executor``: 1 runs in this process, more start a process pool.
     orders, seed : int
-        Extrusion orders per mesh and their seed (:func:`teemesh.decompose.decompose`).
+        Extrusion orders per mesh and their seed (:func:`teemesh.decomposition.decompose`).
     collapse_order : {"area", "faces"}
-        Leaves collapsed smallest area or fewest faces first (:func:`teemesh.decompose.decompose`).
+        Leaves collapsed smallest area or fewest faces first (:func:`teemesh.decomposition.decompose`).
 
     Returns
     -------

@@ -101,7 +101,7 @@ def reference_for(data_dir, mesh, *, samples: int, seed: int) -> Reference:
     """
     from scipy.spatial import cKDTree
 
-    from ..decompose import compare_meshes
+    from ..decomposition import compare_meshes
 
     folder = decomposed_dir(data_dir)
     fname, text = mesh.programs[0]

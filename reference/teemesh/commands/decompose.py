@@ -61,7 +61,7 @@ def _portable(program, codebook, seed):
 def _cmd_decompose(args) -> int:
     from pathlib import Path
 
-    from ..decompose import DecompositionError, decompose
+    from ..decomposition import DecompositionError, decompose
     from ..errors import ScaleError
     from ..geometry.records import records_to_json, save_records
     from .._files import check_target

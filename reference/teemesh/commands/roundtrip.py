@@ -34,7 +34,7 @@ def register(subparsers) -> None:
 def _cmd_roundtrip(args) -> int:
     import numpy as np
 
-    from ..decompose import DecompositionError, compare_meshes, decompose
+    from ..decomposition import DecompositionError, compare_meshes, decompose
     from ..mesh.scale import check_scale
     from ..tee.execute import build
     from ..tee.writer import write

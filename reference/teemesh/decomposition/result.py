@@ -1,4 +1,4 @@
-"""What :func:`teemesh.decompose.decompose` returns: the decomposition, its
+"""What :func:`teemesh.decomposition.decompose` returns: the decomposition, its
 extrusions and its programs (one :class:`Variant` per extrusion order), and
 the error it raises."""
 
@@ -72,7 +72,7 @@ class Extrusion:
 
 @dataclass(kw_only=True)
 class Decomposition:
-    """What :func:`~teemesh.decompose.decompose` returns (fields by keyword only).
+    """What :func:`~teemesh.decomposition.decompose` returns (fields by keyword only).
 
     Attributes
     ----------

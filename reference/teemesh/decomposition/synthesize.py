@@ -5,8 +5,8 @@ sequence, in build order, as TEE steps and records.
 (:func:`teemesh.tee.execute.remember_rows`, :func:`teemesh.tee.execute.select`,
 ``apply_extrusion``) while keeping a vertex and face correspondence between
 the analysed mesh at each stage and the rebuilt one (see
-:mod:`teemesh.decompose.core`); :func:`synthesize` turns its steps into a
-:class:`~teemesh.decompose.result.Decomposition`.
+:mod:`teemesh.decomposition.core`); :func:`synthesize` turns its steps into a
+:class:`~teemesh.decomposition.result.Decomposition`.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Whole-mesh decomposition of an FEQ mesh into a TEE program (the paper's
 "From Features to Extrusion Sequences").
 
-Pass 1 (analysis, :mod:`teemesh.decompose.analysis`): repeatedly pick a
+Pass 1 (analysis, :mod:`teemesh.decomposition.analysis`): repeatedly pick a
 *leaf* -- a face loop and a side of it such that every loop through a face
 of that side also passes through the loop's own faces (so the side holds no
 complete other loop) -- with the smallest base-patch area, and collapse it,
@@ -13,7 +13,7 @@ break this lead to dead ends); a dead end backtracks (depth-first,
 its positions are the ones the collapses left, so the program is built with
 :attr:`Decomposition.seed`).
 
-Pass 2 (synthesis, :mod:`teemesh.decompose.synthesize`): walk the extrusions in reverse collapse order (a
+Pass 2 (synthesis, :mod:`teemesh.decomposition.synthesize`): walk the extrusions in reverse collapse order (a
 topological order of the extrusion DAG) while running the executor's state
 machine on the rebuilt mesh (:func:`teemesh.tee.execute.remember`,
 :func:`teemesh.tee.execute.select`, ``apply_extrusion``), keeping a face and
@@ -23,7 +23,7 @@ rebuilt one. For each extrusion:
 - base patch == previous cap -> a continuation (reference vertex = cap copy
   of the previous one, which the executor also uses);
 - otherwise, per parent ``p`` (the extrusion that last produced the faces:
-  its cap or loop faces), the selections of :func:`teemesh.decompose.encode.encode_faces`
+  its cap or loop faces), the selections of :func:`teemesh.decomposition.encode.encode_faces`
   on ``p``'s remembered harmonic map (as the executor computes it): one
   quantised boundary loop, with zoom loops before it when the faces are too
   small for the generic grid, or several zoomed pieces whose union is the
@@ -34,7 +34,7 @@ rebuilt one. For each extrusion:
 - the record is made by :func:`record_extrusion` on the analysed mesh with
   that same reference vertex, so applying it reproduces the cap; when the
   rebuilt base patch has drifted from the analysed one by more than
-  :data:`~teemesh.decompose.synthesize.DRIFT` (rounding compounds along long chains of extrusions), the
+  :data:`~teemesh.decomposition.synthesize.DRIFT` (rounding compounds along long chains of extrusions), the
   record is also made on the rebuilt base patch boundary and the better one
   kept, so errors do not compound.
 
@@ -133,13 +133,13 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
     return out
 
 
-def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
+def decompose(mesh: QuadMesh | tuple, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
               max_backtracks: int = 64, collapse_order: str = "area", version: str = VERSION) -> Decomposition:
     """Decompose a closed FEQ quad mesh into a TEE program that rebuilds it.
 
     Parameters
     ----------
-    mesh : QuadMesh
+    mesh : QuadMesh, or (V, F) arrays as :func:`~teemesh.mesh.io.read_mesh` returns them
     seed : int
         Seed of ``numpy.random.default_rng`` for the random extrusion orders
         (the default program does not depend on it).
@@ -167,7 +167,7 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
     collapse_order : {"area", "faces"}
         Which leaf pass 1 collapses first: the smallest base-patch area (the
         paper's rule), or the fewest faces, so that the program's structure
-        depends on the connectivity alone (:mod:`teemesh.decompose.analysis`).
+        depends on the connectivity alone (:mod:`teemesh.decomposition.analysis`).
     max_backtracks : int
         Dead ends of the leaf search (a mesh, not yet the pillow, with no
         collapsible leaf) that may be undone before giving up.
@@ -184,8 +184,8 @@ def decompose(mesh: QuadMesh, seed: int = 0, *, orders: int = 1, partial: bool =
     """
     if int(orders) != orders or orders < 1:
         raise ValueError(f"orders must be a positive integer, got {orders!r}")
-    report = check_feq(mesh.V, mesh.F)
-    if not report.feq and not partial:
+    report = check_feq(mesh.V, mesh.F) if isinstance(mesh, QuadMesh) else check_feq(*mesh)
+    if not report.feq and (not partial or report.mesh is None and not isinstance(mesh, QuadMesh)):
         v = report.violation
         raise DecompositionError(f"the mesh is not FEQ: {v.message}", where=dict(v.where),
                                  hint="decomposition needs a closed genus-0 FEQ quad mesh")
