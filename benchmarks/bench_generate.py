@@ -165,7 +165,7 @@ def quality(work: Path, quick: bool) -> str:
         fields += [f"nna_{minutes}m={row['nna']}", f"cov_{minutes}m={row['cov']}",
                    f"faces_w_{minutes}m={row['faces_w']}", f"built_{minutes}m={row['built']:.2f}",
                    f"geo_ok_{minutes}m={row['geo_ok']:.2f}"]
-    from teemesh.tee.check import load_codebook
+    from teemesh.tee.checking import load_codebook
 
     rebuilt, _ = rebuild_programs(work / "codebook.programs", load_codebook(work / "codebook.npz"), "test")
     ceiling = ceiling_rows(split["train"], split["test"], rebuilt, size=n, n_points=512)

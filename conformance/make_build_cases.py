@@ -50,7 +50,7 @@ from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E40
 from teemesh.mesh.io import write_mesh  # noqa: E402
 from teemesh.mesh.shapes import grid_box  # noqa: E402
 from teemesh.tee import check  # noqa: E402
-from teemesh.tee.check import load_codebook, load_seed_mesh  # noqa: E402
+from teemesh.tee.checking import load_codebook, load_seed_mesh  # noqa: E402
 from teemesh.tee.conformance import BUILD_CATEGORY, regenerate  # noqa: E402
 from teemesh.tee.conformance_impl import protocol_build  # noqa: E402
 from teemesh.tee.limits import Limits  # noqa: E402

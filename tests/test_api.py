@@ -35,7 +35,7 @@ def test_every_public_name_resolves_to_its_subpackages_object():
 def test_importing_teemesh_loads_no_subpackage():
     code = "import sys, teemesh; print(sorted(m for m in sys.modules if m.startswith(('teemesh.', 'numpy'))))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "['teemesh.errors']"
+    assert out.strip() == "['teemesh.errors', 'teemesh.lazy']"
 
 
 def test_decompose_takes_what_read_mesh_returns():
@@ -53,3 +53,19 @@ def test_decompose_names_what_breaks_an_array_mesh():
     assert exc.value.where
     with pytest.raises(teemesh.TeemeshError):
         teemesh.decompose((np.zeros((3, 2)), F))
+
+
+@pytest.mark.parametrize("package", ["teemesh", "teemesh.tee", "teemesh.learn"])
+def test_no_lazy_name_is_also_a_submodule(package):
+    """Importing a submodule binds it to its name in the package, which would hide a lazy function of
+    that name (a name bound when the package is imported is safe: the package binds it last)."""
+    code = f"import {package} as m; print(' '.join(n for n in m.__all__ if n not in vars(m)))"
+    lazy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert lazy
+    import importlib
+    import importlib.util
+
+    mod = importlib.import_module(package)
+    for name in lazy:
+        assert importlib.util.find_spec(f"{package}.{name}") is None, f"{package}.{name} is a module"
+        assert not isinstance(getattr(mod, name), type(importlib))

@@ -21,7 +21,7 @@ from teemesh.mesh import extrude
 from teemesh.mesh.io import read_mesh, write_mesh
 from teemesh.mesh.shapes import grow
 from teemesh.tee import check, write
-from teemesh.tee.check import load_codebook
+from teemesh.tee.checking import load_codebook
 from teemesh.tee.execute import Seed, build
 
 # (extrusions, grow seed, split); the test mesh repeats the first training mesh

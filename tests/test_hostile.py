@@ -25,7 +25,7 @@ from teemesh.mesh.io import MAX_FACE_CORNERS, read_mesh, write_mesh, write_ply
 from teemesh.mesh.scale import check_scale
 from teemesh.render import render_mesh
 from teemesh.tee import Limits, check
-from teemesh.tee.check import load_codebook
+from teemesh.tee.checking import load_codebook
 from teemesh.tee.check_cli import main as tee_check
 from teemesh.tee.conformance import default_suite, load_suite
 from teemesh.tee.execute import BuildError, Seed, build

@@ -19,7 +19,7 @@ from teemesh.errors import TeemeshError
 from teemesh.geometry.records import records_from_json, save_records
 from teemesh.mesh.feq import check_feq
 from teemesh.mesh.io import read_mesh, write_off, write_ply
-from teemesh.tee.check import InputError, check, load_codebook, read_source
+from teemesh.tee.checking import InputError, check, load_codebook, read_source
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

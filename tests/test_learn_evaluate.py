@@ -120,7 +120,7 @@ def test_evaluate_command_reports_both_ceilings(codebook_data, tmp_path, capsys)
     from teemesh.cli import main
     from teemesh.learn.evaluate import rebuild_programs
     from teemesh.mesh.io import read_mesh
-    from teemesh.tee.check import load_codebook
+    from teemesh.tee.checking import load_codebook
 
     data, cb = codebook_data
     train = [read_mesh(data / f"grow_{i:04d}.obj") for i in range(3)]

@@ -14,7 +14,7 @@ from teemesh.geometry.records import records_checksum, records_from_json, save_r
 from teemesh.mesh import check_feq
 from teemesh.mesh.io import read_mesh, write_mesh
 from teemesh.tee import conformance_impl
-from teemesh.tee.check import load_codebook
+from teemesh.tee.checking import load_codebook
 from teemesh.tee.check_cli import main
 from teemesh.tee.conformance import (Case, SuiteError, compare_mesh_files, load_suite, main as runner,
                                      reference_build, run_case)

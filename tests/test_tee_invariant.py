@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from teemesh.tee.execute import BuildError, Seed, build, builtin_seed
-from teemesh.tee.check import load_codebook
+from teemesh.tee.checking import load_codebook
 from teemesh.tee.random_programs import random_program
 from teemesh.tee.nodes import Codebook, Header
 from teemesh.tee.nodes import Seed as SeedDirective

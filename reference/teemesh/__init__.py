@@ -12,9 +12,8 @@ Subpackages, lowest layer first: :mod:`teemesh.mesh` (the quad-mesh engine),
 :mod:`teemesh.datasets`, :mod:`teemesh.codebook` and :mod:`teemesh.learn`.
 """
 
-from importlib import import_module
-
 from .errors import CollapseError, InvalidMeshError, MeshIOError, NotDiskError, ScaleError, TeemeshError
+from .lazy import lazy_names
 
 __version__ = "0.1.0"
 
@@ -32,14 +31,4 @@ _LAZY = {
 __all__ = [*_LAZY, "TeemeshError", "MeshIOError", "InvalidMeshError", "NotDiskError", "CollapseError", "ScaleError",
            "__version__"]
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        value = getattr(import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'teemesh' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)

@@ -297,7 +297,7 @@ def _stage_evaluate(run: _Run) -> None:
     evaluate = _need("learn.evaluate", "evaluate")
     from .learn.prepare import read_programs
     from .learn.tokenizer import body_text
-    from .tee.check import load_codebook
+    from .tee.checking import load_codebook
 
     generated = [(m.V, m.F) for _, m, _ in run.samples]
     if not generated:                                # reported, not hidden: the metrics need shapes
@@ -371,7 +371,7 @@ def _pictures(run: _Run) -> list[str]:
     if tee.exists():
         from .codebook.rewrite import parse_program
         from .geometry.records import load_records
-        from .tee.check import load_seed_mesh
+        from .tee.checking import load_seed_mesh
         from .tee.execute import Seed
 
         records, _ = load_records(run.data / "decomposed" / f"{first}.npz")

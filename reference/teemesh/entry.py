@@ -107,6 +107,19 @@ def guarded(prog: str, run, *, debug: bool = False) -> int:
             return 2
 
 
+def run_command(prog: str, parser: argparse.ArgumentParser, argv, run, *, intermixed: bool = False) -> int:
+    """Parse ``argv`` and return ``run(args)`` under :func:`guarded` (``--debug`` where the parser has it).
+
+    Bad usage returns argparse's status (2) with its message; ``intermixed`` parses options and
+    positionals in any order (``parse_intermixed_args``).
+    """
+    try:
+        args = (parser.parse_intermixed_args if intermixed else parser.parse_args)(argv)
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else 2
+    return guarded(prog, lambda: run(args), debug=getattr(args, "debug", False))
+
+
 def add_debug_flag(parser: argparse.ArgumentParser, *, top: bool = True) -> None:
     """``--debug`` on ``parser`` (a subparser's flag does not reset the top-level one)."""
     parser.add_argument("--debug", action="store_true", default=False if top else argparse.SUPPRESS,

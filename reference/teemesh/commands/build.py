@@ -39,7 +39,7 @@ def _cmd_build(args) -> int:
     from dataclasses import replace
 
     from ..mesh.io import write_mesh
-    from ..tee.check import InputError, check, load_codebook, load_seed_mesh, read_source
+    from ..tee.checking import InputError, check, load_codebook, load_seed_mesh, read_source
     from ..tee.execute import BuildError, Seed, build
     from ..tee.limits import Limits
     from ..tee.nodes import Seed as SeedNode

@@ -133,7 +133,7 @@ def _picture(args, view, size):
 def _strip(args, view, size):
     from ..render import construction_strip
     from ..tee import check
-    from ..tee.check import InputError, load_codebook, load_seed_mesh, read_source
+    from ..tee.checking import InputError, load_codebook, load_seed_mesh, read_source
     from ..tee.execute import BuildError, Seed
     from ..tee.frames import iter_frames
 

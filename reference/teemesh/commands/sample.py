@@ -132,9 +132,9 @@ def _load(args):
 
 
 def _read_codebook(path, hint: str):
-    """:func:`teemesh.tee.check.load_codebook`; its :class:`~teemesh.tee.check.InputError`
+    """:func:`teemesh.tee.checking.load_codebook`; its :class:`~teemesh.tee.checking.InputError`
     (``TEE-E093``) gets ``hint``."""
-    from ..tee.check import InputError, load_codebook
+    from ..tee.checking import InputError, load_codebook
 
     try:
         return load_codebook(path)

@@ -221,7 +221,7 @@ def rebuild_programs(programs_dir, codebook, split: str = "test") -> tuple[list,
     programs_dir : path-like
         Written by ``teemesh codebook build`` (:func:`teemesh.learn.prepare.read_programs`).
     codebook : LoadedCodebook
-        The codebook the programs were written for (:func:`teemesh.tee.check.load_codebook`).
+        The codebook the programs were written for (:func:`teemesh.tee.checking.load_codebook`).
     split : {"train", "val", "test"}
 
     Returns

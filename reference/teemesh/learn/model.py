@@ -184,7 +184,7 @@ def model_codebook(path, meta: dict):
     LearnError
         The file is missing or unreadable, or its checksum is not ``meta["codebook"]``.
     """
-    from ..tee.check import InputError, load_codebook
+    from ..tee.checking import InputError, load_codebook
 
     name = meta.get("codebook_file")
     if not name:

@@ -126,7 +126,7 @@ def _tokenizer_for(kind: str, base_model, k: int, programs: list[dict]):
 
 def _codebook_bytes(programs_dir, codebook, checksum: str) -> tuple[bytes, str] | None:
     """``(file bytes, suffix)`` of the programs' codebook, or None when none is given or beside the folder."""
-    from ..tee.check import InputError, load_codebook
+    from ..tee.checking import InputError, load_codebook
 
     root = Path(programs_dir)
     if codebook is None:

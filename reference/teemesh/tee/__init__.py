@@ -27,7 +27,8 @@ The specification is SPEC.md; the grammar grammar/tee.lark.
 ``tee-check`` without ``--build``) does not import NumPy and the geometry.
 """
 
-from .check import CheckResult, LoadedCodebook, check, load_codebook
+from ..lazy import lazy_names
+from .checking import CheckResult, LoadedCodebook, check, load_codebook
 from .diagnostics import CODES, SYNTAX_CODES, CodeInfo, Diagnostic, Pos
 from .limits import DEFAULT_LIMITS, Limits
 from .nodes import Codebook, Header, Program, Seed, Selection, Step
@@ -43,11 +44,4 @@ __all__ = [
     "Diagnostic", "Pos", "CODES", "CodeInfo", "SYNTAX_CODES", "Limits", "DEFAULT_LIMITS",
 ]
 
-
-def __getattr__(name: str):
-    """``build`` (:func:`teemesh.tee.execute.build`), imported when first asked for."""
-    if name == "build":
-        from .execute import build
-
-        return build
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = lazy_names(__name__, {"build": "teemesh.tee.execute"})

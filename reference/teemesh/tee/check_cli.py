@@ -16,16 +16,16 @@ produces a Python traceback. ``--json`` prints one object
 "col", "hint"}], "extrusions", "tokens", "remembered"}]}``; an unreadable
 file has ``"error"`` (its message) instead of diagnostics.
 
-``--codebook CB`` loads a codebook (:func:`teemesh.tee.check.load_codebook`):
+``--codebook CB`` loads a codebook (:func:`teemesh.tee.checking.load_codebook`):
 its size bounds ``E<k>`` and its checksum must equal a ``%codebook``
 directive's. An unusable codebook is ``TEE-E093``, exit status 2 (with
 ``--json``: a top-level ``"error"`` object ``{"code", "message"}`` and no
 files). ``--build`` (needs ``--codebook``) runs each valid file with
-:func:`teemesh.tee.check.build_checked`; each file's JSON object then has
+:func:`teemesh.tee.checking.build_checked`; each file's JSON object then has
 ``"built": {"vertices", "faces", "feq"}`` (``null`` when nothing was built)
 and a build failure (``TEE-E090``..``TEE-E095``) is one more diagnostic,
 making the file invalid. ``--seed MESH`` is the base mesh of ``%seed mesh``
-programs (:func:`teemesh.tee.check.load_seed_mesh`). ``--out OBJ`` (one
+programs (:func:`teemesh.tee.checking.load_seed_mesh`). ``--out OBJ`` (one
 ``FILE`` only) writes the built mesh with :func:`teemesh.mesh.io.write_mesh`,
 never over an existing file unless ``--force``.
 """
@@ -38,8 +38,8 @@ import os
 import sys
 from dataclasses import fields
 
-from ..entry import ArgumentParser, add_debug_flag, guarded, positive
-from .check import InputError, build_checked, check, load_codebook, load_seed_mesh, read_source
+from ..entry import ArgumentParser, add_debug_flag, positive, run_command
+from .checking import InputError, build_checked, check, load_codebook, load_seed_mesh, read_source
 from .limits import DEFAULT_LIMITS, Limits
 
 __all__ = ["add_limit_options", "limits_from_args", "build_parser", "main"]
@@ -103,12 +103,8 @@ def _usage_problem(args) -> tuple[str, str | None] | None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``tee-check``; returns the exit status (0 valid, 1 invalid, 2 usage/I/O)."""
-    try:
-        args = build_parser().parse_intermixed_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 2
     # every error is one coded line (a closed stdout, `tee-check *.tee | head`, stops quietly)
-    return guarded("tee-check", lambda: _run(args), debug=args.debug)
+    return run_command("tee-check", build_parser(), argv, _run, intermixed=True)
 
 
 def _plural(n: int, word: str) -> str:

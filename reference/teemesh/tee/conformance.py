@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..entry import ArgumentParser, add_debug_flag, guarded, positive_finite
+from ..entry import ArgumentParser, add_debug_flag, positive_finite, run_command
 from ..errors import TeemeshError
 from ..inputs import InputFileError
-from .check import InputError, load_codebook, load_seed_mesh, read_source
+from .checking import InputError, load_codebook, load_seed_mesh, read_source
 from .conformance_impl import protocol_build, protocol_result
 from .diagnostics import CODES
 from .limits import Limits
@@ -574,11 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run ``tee-conformance``; 0 all passed, 1 some failed, 2 usage or suite error
     (every error one coded line, :func:`teemesh.entry.guarded`)."""
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 2
-    return guarded("tee-conformance", lambda: _main(args), debug=args.debug)
+    return run_command("tee-conformance", build_parser(), argv, _main)
 
 
 def _main(args) -> int:

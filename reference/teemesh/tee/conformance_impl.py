@@ -14,7 +14,7 @@
 
 and exits 0 if the file is valid, 1 if it is invalid, 2 on bad usage or an
 unreadable file. ``build`` checks the file with the codebook's size and
-checksum, builds it (:func:`teemesh.tee.check.build_checked`: the
+checksum, builds it (:func:`teemesh.tee.checking.build_checked`: the
 executor, then the FEQ check) and writes the mesh to ``OBJ``; it prints the
 same object (with ``"built": {"vertices", "faces", "feq"}`` or ``null``,
 and the build diagnostic among ``codes``) and exits 0 when the OBJ was
@@ -28,8 +28,8 @@ import argparse
 import json
 import sys
 
-from ..entry import ArgumentParser, guarded, positive
-from .check import InputError, LoadedCodebook, build_checked, check, load_codebook, load_seed_mesh, read_source
+from ..entry import ArgumentParser, positive, run_command
+from .checking import InputError, LoadedCodebook, build_checked, check, load_codebook, load_seed_mesh, read_source
 from .check_cli import add_limit_options, limits_from_args
 from .limits import DEFAULT_LIMITS, Limits
 
@@ -95,11 +95,7 @@ def _fail(message: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the protocol command; returns 0 valid, 1 invalid, 2 usage or I/O error
     (every error one coded line, :func:`teemesh.entry.guarded`)."""
-    try:
-        args = build_parser().parse_args(argv)
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 2
-    return guarded("conformance_impl", lambda: _main(args))
+    return run_command("conformance_impl", build_parser(), argv, _main)
 
 
 def _main(args) -> int:

@@ -267,7 +267,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
 
 def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
           limits: Limits = DEFAULT_LIMITS) -> BuildResult:
-    """Run a program that passed :func:`teemesh.tee.check`.
+    """Run a program that passed :func:`teemesh.tee.checking`.
 
     Parameters
     ----------
