@@ -419,3 +419,49 @@ def test_the_synthesised_mesh_is_the_executors_build(n, s, level, version):
     for v in dec.variants:
         if v.program is not None:
             assert compare_meshes(mesh, v.build().mesh, v.vertex_map, v.face_map)["exact"]
+
+
+@settings(max_examples=12)
+@given(st.integers(2, 8), st.integers(0, 10_000), st.data())
+def test_a_root_face_is_never_collapsed_and_seeds_the_program(n, s, data):
+    """With ``root_face`` the pillow holds that face; the program still rebuilds the mesh exactly."""
+    mesh = grow(n, s).mesh
+    root = data.draw(st.integers(0, mesh.n_faces - 1))
+    try:
+        dec = decompose(mesh, root_face=root)
+    except DecompositionError as e:                    # a root can leave no collapsible leaf
+        assert "no leaf loop" in e.message
+        return
+    assert dec.complete and int(dec.face_map[root]) in (0, 1)        # a face of the pillow it starts on
+    built = build(dec.program, dec.codebook, dec.seed).mesh
+    assert compare_meshes(mesh, built, dec.vertex_map, dec.face_map)["exact"]
+    r = root
+    for col in dec.collapses:                           # follow the root through the collapses
+        assert r not in col.loop.faces.tolist()
+        r = int(col.face_map[r])
+        assert r >= 0
+
+
+def test_a_root_face_outside_the_mesh_is_a_clear_error():
+    mesh = grow(3, 0).mesh
+    for bad in (mesh.n_faces, -1, 1.5, True):
+        with pytest.raises(DecompositionError, match="root face"):
+            decompose(mesh, root_face=bad)
+
+
+def test_hands_decomposed_from_the_wrist_start_on_pillows_of_one_place_and_shape():
+    """The hands family's root face is its wrist end; from there every hand's seed pillow is the
+    wrist's end quad (the default order ends on pillows of other places: mirrored, sideways)."""
+    from teemesh.datasets import FAMILIES, make_mesh
+
+    root = FAMILIES["hands"].root_face
+    seeds = []
+    for seed in range(3):
+        mesh, _ = make_mesh("hands", seed)
+        centres = mesh.V[mesh.F].mean(axis=1)
+        assert np.argmin(centres[:, 2]) == root                  # the wrist end: the lowest face
+        dec = decompose(mesh, root_face=root)
+        assert int(dec.face_map[root]) in (0, 1)
+        seeds.append(dec.seed.mesh.V - dec.seed.mesh.V[0])
+    spread = max(np.abs(a - seeds[0]).max() for a in seeds)
+    assert spread < 0.25 * np.abs(seeds[0]).max()                 # one quad, up to the hands' sizes

@@ -61,7 +61,7 @@ def _failed(name: str, error: str | None, faces: int | None = None) -> dict:
 
 
 def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, seed: int = 0,
-                   collapse_order: str = "area") -> dict:
+                   collapse_order: str = "area", root_face: int | None = None) -> dict:
     """Decompose one mesh (the task each worker runs; module-level, so it pickles).
 
     Parameters
@@ -71,6 +71,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     F : (m, 4) int64
     orders, seed : int
     collapse_order : str
+    root_face : int, optional
         As :func:`teemesh.decomposition.decompose`.
 
     Returns
@@ -89,7 +90,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     status = _failed(name, None, int(len(F)))
     try:
         mesh = QuadMesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64))
-        dec = decompose(mesh, seed=seed, orders=orders, collapse_order=collapse_order)
+        dec = decompose(mesh, seed=seed, orders=orders, collapse_order=collapse_order, root_face=root_face)
         cmp = compare_meshes(dec.mesh, dec.rebuilt, dec.vertex_map, dec.face_map)
         texts = []
         for v in dec.variants:                 # unshared variants (another seed) cannot use the one npz
@@ -112,7 +113,8 @@ def _sha256_file(path: Path) -> str:
     return hashlib.sha256(read_regular(path, "mesh")).hexdigest()
 
 
-def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, collapse_order: str) -> bool:
+def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, collapse_order: str,
+             root_face: int | None) -> bool:
     """The status matches the input and settings, and a decomposed mesh still has its files
     (programs, seed mesh, and records that load with their checksum)."""
     from ..geometry.records import RecordError, load_records
@@ -120,7 +122,7 @@ def _is_done(data_dir, name: str, source_sha: str, orders: int, seed: int, colla
 
     st = read_status(data_dir, name)
     if st is None or st.get("source_sha256") != source_sha or st.get("orders") != orders or st.get("seed") != seed \
-            or st.get("collapse_order", "area") != collapse_order:
+            or st.get("collapse_order", "area") != collapse_order or st.get("root_face") != root_face:
         return False
     if not st.get("ok"):
         return True
@@ -159,7 +161,7 @@ def _write_result(data_dir, name: str, result: dict, extra: dict) -> dict:
 
 
 def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: int = 1, orders: int = 1,
-                      seed: int = 0, collapse_order: str = "area") -> dict:
+                      seed: int = 0, collapse_order: str = "area", root_face: int | None = None) -> dict:
     """Decompose every mesh of a dataset into ``DATA/decomposed/`` (see :mod:`teemesh.codebook.store`).
 
     Parameters
@@ -175,6 +177,9 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
         Extrusion orders per mesh and their seed (:func:`teemesh.decomposition.decompose`).
     collapse_order : {"area", "faces"}
         Leaves collapsed smallest area or fewest faces first (:func:`teemesh.decomposition.decompose`).
+    root_face : int, optional
+        The face no collapse removes, the same id in every mesh (meshes of one connectivity, such as
+        a family's: :attr:`teemesh.datasets.Family.root_face`); recorded in each status.
 
     Returns
     -------
@@ -201,7 +206,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
             raise TeemeshError(f"cannot read a mesh of the manifest: {e.message}") from None
         except OSError as e:
             raise TeemeshError(f"{path}: cannot read a mesh of the manifest: {e.strerror or e}") from None
-        if _is_done(data, m["name"], sha, orders, seed, collapse_order):
+        if _is_done(data, m["name"], sha, orders, seed, collapse_order, root_face):
             skipped += 1
         else:
             todo.append((m, sha))
@@ -222,16 +227,16 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
             while queue and len(pending) < window:
                 m, sha = queue.pop()
                 extra = {"source_sha256": sha, "orders": orders, "seed": seed, "collapse_order": collapse_order,
-                         "file": m["file"]}
+                         "file": m["file"], **({} if root_face is None else {"root_face": root_face})}
                 try:
                     V, F = read_mesh(data / m["file"])
                 except MeshIOError as e:
                     finish(m["name"], {"status": _failed(m["name"], str(e))}, extra)
                     continue
                 if pool is None:
-                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed, collapse_order), extra)
+                    finish(m["name"], decompose_mesh(m["name"], V, F, orders, seed, collapse_order, root_face), extra)
                 else:
-                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed, collapse_order)] = \
+                    pending[pool.submit(decompose_mesh, m["name"], V, F, orders, seed, collapse_order, root_face)] = \
                         (m["name"], extra)
             if pending:
                 done, _ = wait(list(pending), return_when=FIRST_COMPLETED)

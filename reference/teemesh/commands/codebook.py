@@ -38,6 +38,9 @@ def register(subparsers) -> None:
     d.add_argument("--seed", type=count, default=0, metavar="S", help="seed of the random orders")
     d.add_argument("--collapse-order", choices=("area", "faces"), default="area",
                    help="collapse the leaf with the smallest base area (default) or the fewest faces first")
+    d.add_argument("--root-face", type=_root_face, metavar="F|family",
+                   help="a face no collapse removes, the same id in every mesh; 'family': the generated "
+                        "family's own (a hand's wrist end)")
     d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     d.set_defaults(func=_cmd_decompose)
 
@@ -49,6 +52,24 @@ def register(subparsers) -> None:
     b.add_argument("--force", action="store_true", help="overwrite CB.npz and CB.programs/")
     b.add_argument("--json", action="store_true", help="print the codebook's meta as one JSON object")
     b.set_defaults(func=_cmd_build)
+
+
+def _root_face(text: str):
+    """``--root-face``: a face id, or ``family``."""
+    return text if text == "family" else count(text)
+
+
+def _family_root_face(data) -> int:
+    """The root face of the generated family of the dataset ``data`` (:attr:`Family.root_face`)."""
+    from ..codebook import read_manifest
+    from ..datasets import FAMILIES
+    from ..errors import TeemeshError
+
+    family = read_manifest(data).get("family")
+    root = FAMILIES[family].root_face if family in FAMILIES else None
+    if root is None:
+        raise TeemeshError(f"{data}: the family {family!r} has no root face", hint="give --root-face F, a face id")
+    return root
 
 
 def _cmd_decompose(args) -> int:
@@ -70,8 +91,9 @@ def _cmd_decompose(args) -> int:
             except (OSError, TimeoutError) as e:
                 return fail(f"error: cannot reach the Dask scheduler {args.dask}: {e}")
             executor = client.get_executor()
+        root = _family_root_face(args.data) if args.root_face == "family" else args.root_face
         summary = decompose_dataset(args.data, executor=executor, workers=args.workers, orders=args.orders,
-                                    seed=args.seed, collapse_order=args.collapse_order)
+                                    seed=args.seed, collapse_order=args.collapse_order, root_face=root)
     except TeemeshError as e:
         return fail(e)
     finally:

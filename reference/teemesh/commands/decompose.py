@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 
 from ..entry import MAX_ORDERS, at_most, count
-from ._common import count_tokens, read_feq, refuse_existing
+from ._common import count_tokens, read_feq, refuse_existing, usage
 
 __all__ = ["register"]
 
@@ -31,6 +31,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=count, default=0, help="seed of the random orders")
     p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
                    help="collapse the leaf with the smallest base area (default) or the fewest faces first")
+    p.add_argument("--root-face", type=count, metavar="F",
+                   help="a face never collapsed: the program starts on the pillow that holds it")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.set_defaults(func=_cmd_decompose)
 
@@ -72,6 +74,8 @@ def _cmd_decompose(args) -> int:
     mesh, status = read_feq(args.mesh)
     if mesh is None:
         return status
+    if args.root_face is not None and args.root_face >= mesh.n_faces:
+        return usage("decompose", f"--root-face {args.root_face}: {args.mesh} has faces 0 to {mesh.n_faces - 1}")
     try:
         check_scale(mesh.V, what=args.mesh)          # outside it the geometry overflows or underflows
     except ScaleError as e:
@@ -83,7 +87,8 @@ def _cmd_decompose(args) -> int:
     order_paths = [out.with_suffix(f".order{i}.tee") for i in range(1, args.orders)]
     refuse_existing([out, codebook_path, seed_path, *order_paths], args.force)
     try:
-        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order,
+                        root_face=args.root_face)
     except DecompositionError as e:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1

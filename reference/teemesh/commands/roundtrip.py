@@ -14,7 +14,7 @@ import json
 
 from ..entry import MAX_ORDERS, at_most, count
 from ..errors import TeemeshError
-from ._common import count_tokens, read_feq
+from ._common import count_tokens, read_feq, usage
 
 __all__ = ["register"]
 
@@ -27,6 +27,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=count, default=0)
     p.add_argument("--collapse-order", choices=("area", "faces"), default="area",
                    help="collapse the leaf with the smallest base area (default) or the fewest faces first")
+    p.add_argument("--root-face", type=count, metavar="F",
+                   help="a face never collapsed: the program starts on the pillow that holds it")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_roundtrip)
 
@@ -40,6 +42,8 @@ def _cmd_roundtrip(args) -> int:
     from ..tee.writer import write
 
     mesh, status = read_feq(args.mesh)
+    if mesh is not None and args.root_face is not None and args.root_face >= mesh.n_faces:
+        return usage("roundtrip", f"--root-face {args.root_face}: {args.mesh} has faces 0 to {mesh.n_faces - 1}")
     if mesh is None:
         if args.json and status == 1:
             print(json.dumps({"path": args.mesh, "connectivity_exact": False, "max_error": None, "mean_error": None,
@@ -49,7 +53,8 @@ def _cmd_roundtrip(args) -> int:
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
         check_scale(mesh.V, what=args.mesh)
-        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order)
+        dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order,
+                        root_face=args.root_face)
         programs, maps = list(dec.programs), list(dec.vertex_maps)
         exact, worst, means = True, 0.0, []
         diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0

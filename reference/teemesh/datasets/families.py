@@ -20,7 +20,7 @@ from ..errors import TeemeshError
 from ..mesh.halfedge import QuadMesh
 from .skeleton import grid_block, grow_chain, rotation, turn
 
-__all__ = ["Family", "FAMILIES", "make_mesh", "hand", "sample_hand", "body", "sample_body", "quadruped",
+__all__ = ["Family", "FAMILIES", "HAND_ROOT_FACE", "make_mesh", "hand", "sample_hand", "body", "sample_body", "quadruped",
            "sample_quadruped", "tree", "sample_tree"]
 
 _DIGITS = 6
@@ -83,6 +83,11 @@ def _digit_bones(d, length: float, curl: float, width: float, first=None):
         bones.append((share * length, R, 1.0))
     bones.append((0.1, np.eye(3), 0.6))
     return bones
+
+
+#: The first face of the wrist's end (``grid_block((4, 2, 3), ...).cells(2, 0, 0, 0)``; extrusions keep
+#: cap face ids): a hand's programs start there, as a hand grows from its wrist.
+HAND_ROOT_FACE = 36
 
 
 def hand(p: dict) -> QuadMesh:
@@ -276,16 +281,23 @@ def tree(p: dict) -> QuadMesh:
 
 @dataclass(frozen=True)
 class Family:
-    """A parametric family: ``build(params) -> QuadMesh``, ``sample(rng) -> params``."""
+    """A parametric family: ``build(params) -> QuadMesh``, ``sample(rng) -> params``.
+
+    ``root_face``, where the family has one, is the face its meshes grow from, the same id in
+    every mesh of it (one connectivity): decomposed with ``decompose(mesh, root_face=...)``,
+    every program starts on a pillow of the same place and shape.
+    """
 
     name: str
     build: Callable[[dict], QuadMesh]
     sample: Callable[[np.random.Generator], dict]
     description: str
+    root_face: int | None = None
 
 
 FAMILIES: dict[str, Family] = {
-    "hands": Family("hands", hand, sample_hand, "palm, four fingers and a thumb of three phalanges, wrist"),
+    "hands": Family("hands", hand, sample_hand, "palm, four fingers and a thumb of three phalanges, wrist",
+                    root_face=HAND_ROOT_FACE),
     "bodies": Family("bodies", body, sample_body, "humanoid upper body: torso, neck, head, arms, hands"),
     "quadrupeds": Family("quadrupeds", quadruped, sample_quadruped, "body, four legs, neck and head, tail"),
     "trees": Family("trees", tree, sample_tree, "random branching creatures/trees: trunk and limbs"),

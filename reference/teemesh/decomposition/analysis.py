@@ -6,7 +6,10 @@ complete other loop). :func:`search` repeatedly collapses the leaf with the
 smallest base-patch size (``order="area"``: the 3D area of the side's faces,
 the paper's rule; ``order="faces"``: their number, so that the order, like the
 loop ids, depends on the connectivity alone; ties: fewer faces, lower loop
-id, side ``a`` before ``b``), backtracking depth-first from dead ends.
+id, side ``a`` before ``b``), backtracking depth-first from dead ends. A
+*root face* (``keep``) is never collapsed: every loop through it is passed
+over, so the pillow reached holds it, as the paper's user-marked first face
+loop fixes where a feature starts.
 
 For an FEQ input the bookkeeping is incremental (:class:`LoopBook`): the
 face loops of a collapsed mesh are the loops of the mesh before minus the
@@ -273,13 +276,14 @@ def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order:
                         np.sort(base), leaf.area), nxt)
 
 
-def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str = "area"):
+def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str = "area", keep: int | None = None):
     """Depth-first search for a collapse sequence down to the pillow.
 
     Leaves are tried smallest base first (``order``: by area or by face count,
     :data:`ORDERS`); a dead end (no valid collapse before the pillow)
     backtracks. ``strict`` (an FEQ input): incremental bookkeeping, and every
-    intermediate mesh stays FEQ.
+    intermediate mesh stays FEQ. ``keep``: a face of ``mesh`` that no collapse
+    may remove (the root face); the pillow then holds it.
 
     Returns
     -------
@@ -301,9 +305,23 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
             return ((c, c.after) for c in _valid_collapses(st, why, order))
         state = mesh
     mesh_of = (lambda st: st.mesh) if incremental else (lambda st: st)
+
+    def kept(st, root, why):
+        """The moves from ``st`` that keep the root face, with its id after each."""
+        for col, nxt in moves(st, why):
+            if root is None:
+                yield col, nxt, None
+            elif col.face_map[root] >= 0:
+                yield col, nxt, int(col.face_map[root])
+            else:
+                why.append(f"loop {col.loop.id}: it passes through the root face")
+
+    root = None if keep is None else int(keep)
+    if root is not None and not 0 <= root < mesh.n_faces:
+        raise ValueError(f"the root face must be a face of the mesh (0..{mesh.n_faces - 1}), got {keep!r}")
     path: list = []
     why: list[str] = []
-    gen = moves(state, why)
+    gen = kept(state, root, why)
     best: tuple[list, list[str], QuadMesh] = ([], why, mesh)
     backtracks = 0
     bar = progress(total=None, desc="collapses")
@@ -311,7 +329,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         step = next(gen, None)
         if step is None:
             if len(path) > len(best[0]) or not best[0]:
-                best = ([c for c, _, _, _ in path], list(why), mesh_of(state))
+                best = ([c for c, _, _, _, _ in path], list(why), mesh_of(state))
             if not path or backtracks >= max_backtracks:
                 bar.close()
                 cols, w, stuck = best
@@ -322,14 +340,14 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
                     msg += f" (gave up after {backtracks} backtracks)"
                 return cols, (msg, w, stuck)
             backtracks += 1
-            _, gen, why, state = path.pop()
+            _, gen, why, state, root = path.pop()
             bar.update(-1)
             continue
-        col, nxt = step
-        path.append((col, gen, why, state))
+        col, nxt, after = step
+        path.append((col, gen, why, state, root))
         bar.update(1)
-        state = nxt
+        state, root = nxt, after
         why = []
-        gen = moves(state, why)
+        gen = kept(state, root, why)
     bar.close()
-    return [c for c, _, _, _ in path], None
+    return [c for c, _, _, _, _ in path], None

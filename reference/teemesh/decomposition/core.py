@@ -134,7 +134,8 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
 
 
 def decompose(mesh: QuadMesh | tuple, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
-              max_backtracks: int = 64, collapse_order: str = "area", version: str = VERSION) -> Decomposition:
+              max_backtracks: int = 64, collapse_order: str = "area", version: str = VERSION,
+              root_face: int | None = None) -> Decomposition:
     """Decompose a closed FEQ quad mesh into a TEE program that rebuilds it.
 
     Parameters
@@ -168,6 +169,12 @@ def decompose(mesh: QuadMesh | tuple, seed: int = 0, *, orders: int = 1, partial
         Which leaf pass 1 collapses first: the smallest base-patch area (the
         paper's rule), or the fewest faces, so that the program's structure
         depends on the connectivity alone (:mod:`teemesh.decomposition.analysis`).
+    root_face : int, optional
+        A face that is never collapsed (:func:`~teemesh.decomposition.analysis.search`): the
+        program then starts on the pillow that holds it. Meshes of one family decomposed with the
+        same root (a hand's wrist end: :attr:`teemesh.datasets.Family.root_face`) start on
+        pillows of the same place and shape, so a program built on another one of them, such as
+        a codebook's family seed, keeps its shape.
     max_backtracks : int
         Dead ends of the leaf search (a mesh, not yet the pillow, with no
         collapsible leaf) that may be undone before giving up.
@@ -190,9 +197,13 @@ def decompose(mesh: QuadMesh | tuple, seed: int = 0, *, orders: int = 1, partial
         raise DecompositionError(f"the mesh is not FEQ: {v.message}", where=dict(v.where),
                                  hint="decomposition needs a closed genus-0 FEQ quad mesh")
     mesh = report.mesh if report.mesh is not None else mesh
+    if root_face is not None and (isinstance(root_face, bool) or not isinstance(root_face, (int, np.integer))
+                                  or not 0 <= root_face < mesh.n_faces):
+        raise DecompositionError(f"the root face {root_face!r} is not a face of the mesh", where={"root_face": root_face},
+                                 hint=f"give a face id from 0 to {mesh.n_faces - 1}")
 
     # pass 1
-    collapses, stuck = search(mesh, max_backtracks, strict=report.feq, order=collapse_order)
+    collapses, stuck = search(mesh, max_backtracks, strict=report.feq, order=collapse_order, keep=root_face)
     reason = None
     cur = collapses[-1].after if collapses else mesh
     if stuck is not None:
