@@ -3,7 +3,9 @@
 The recipe, each step a library call (the same as the commands in docs/generator.md):
 
 1. ``teemesh dataset hands --n 60 --seed 0``: 60 hands (train/val/test 48/6/6);
-2. ``teemesh codebook decompose --orders 3 --workers 2``: three topological orders per mesh;
+2. ``teemesh codebook decompose --orders 3 --workers 2 --root-face family``: three topological
+   orders per mesh, each program starting at the wrist (so every hand's seed pillow is its wrist's
+   end, and a program built on the family seed keeps its hand's shape);
 3. ``teemesh codebook build --k 96``: the clustered codebook, the family seed and the rewritten programs;
 4. ``teemesh prepare --tokenizer word --valid-only``: whole-word tokens (a program is about 260
    tokens), only the programs that build with the codebook on the family seed into geometrically
@@ -26,7 +28,7 @@ import tempfile
 from pathlib import Path
 
 from teemesh.codebook import build_codebook, decompose_dataset
-from teemesh.datasets import generate_dataset
+from teemesh.datasets import FAMILIES, generate_dataset
 from teemesh.learn.model import default_model
 from teemesh.learn.prepare import prepare, read_programs
 from teemesh.learn.train import TrainConfig, train
@@ -45,7 +47,7 @@ def main(argv=None) -> int:
     work = args.work or Path(tempfile.mkdtemp(prefix="teemesh-hands-"))
     data = work / "data"
     generate_dataset("hands", 60, 0, data)
-    decompose_dataset(data, workers=2, orders=3, seed=0)
+    decompose_dataset(data, workers=2, orders=3, seed=0, root_face=FAMILIES["hands"].root_face)
     cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True)
     prepare(cb.programs, work / "prep", tokenizer="word", valid_only=True, force=True)
     trained = work / "model"
