@@ -37,7 +37,8 @@ from teemesh.learn.train import TrainConfig, train
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=default_model(), help="model folder (default: the package's)")
-    ap.add_argument("--work", type=Path, help="folder for the dataset, codebook and token files (default: a temp)")
+    ap.add_argument("--work", type=Path, help="folder for the dataset, codebook and token files (default: a temp; "
+                                              "an earlier run's is reused: decomposition resumes)")
     ap.add_argument("--steps", type=int, default=250)
     ap.add_argument("--force", action="store_true", help="replace an existing model folder")
     args = ap.parse_args(argv)
@@ -46,7 +47,8 @@ def main(argv=None) -> int:
         return 2
     work = args.work or Path(tempfile.mkdtemp(prefix="teemesh-hands-"))
     data = work / "data"
-    generate_dataset("hands", 60, 0, data)
+    if not (data / "manifest.json").is_file():          # a --work folder of an earlier run is reused
+        generate_dataset("hands", 60, 0, data)
     decompose_dataset(data, workers=2, orders=3, seed=0, root_face=FAMILIES["hands"].root_face)
     cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True)
     prepare(cb.programs, work / "prep", tokenizer="word", valid_only=True, force=True)
