@@ -115,15 +115,14 @@ def sample_throughput(model, tok, pieces, batch: int, max_new: int, constrained:
 def recipe_data(work: Path, quick: bool) -> Path:
     """Dataset, decomposition, codebook and token files of the recipe in ``work`` (kept when there)."""
     from teemesh.codebook import build_codebook, decompose_dataset
-    from teemesh.datasets import FAMILIES, generate_dataset
+    from teemesh.datasets import generate_dataset
     from teemesh.learn.prepare import prepare
 
     if (work / "prep" / "meta.json").exists():
         return work
     work.mkdir(parents=True, exist_ok=True)
     generate_dataset("hands", 16 if quick else 60, 0, work / "data", force=True)
-    decompose_dataset(work / "data", workers=2, orders=1 if quick else 3, seed=0,
-                      root_face=FAMILIES["hands"].root_face)
+    decompose_dataset(work / "data", workers=2, orders=1 if quick else 3, seed=0)
     cb = build_codebook(work / "data", 8 if quick else 96, work / "codebook.npz", seed=0, force=True)
     prepare(cb.programs, work / "prep", tokenizer="word", force=True)
     return work

@@ -3,9 +3,7 @@
 The recipe, each step a library call (the same as the commands in docs/generator.md):
 
 1. ``teemesh dataset hands --n 60 --seed 0``: 60 hands (train/val/test 48/6/6);
-2. ``teemesh codebook decompose --orders 3 --workers 2 --root-face family``: three topological
-   orders per mesh, each program starting at the wrist (so every hand's seed pillow is its wrist's
-   end, and a program built on the family seed keeps its hand's shape);
+2. ``teemesh codebook decompose --orders 3 --workers 2``: three topological orders per mesh;
 3. ``teemesh codebook build --k 96``: the clustered codebook, the family seed and the rewritten programs;
 4. ``teemesh prepare --tokenizer word --valid-only``: whole-word tokens (a program is about 260
    tokens), only the programs that build with the codebook on the family seed into geometrically
@@ -16,7 +14,9 @@ The model folder gets the codebook and seed it carries, and ``programs.txt``: th
 training and validation programs, one per line, so that tests can replay every one of them
 through the sampler's constraint. About 20 minutes on a 2-core CPU.
 
-Usage: ``python docs/make_default_model.py [--out DIR] [--work DIR] [--steps N] [--force]``.
+Usage: ``python docs/make_default_model.py [--out DIR] [--work DIR] [--steps N] [--root-face] [--force]``
+(``--root-face``: decompose from the wrist, ``--root-face family``; measured in docs/generator.md,
+not shipped).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--work", type=Path, help="folder for the dataset, codebook and token files (default: a temp; "
                                               "an earlier run's is reused: decomposition resumes)")
     ap.add_argument("--steps", type=int, default=250)
+    ap.add_argument("--root-face", action="store_true", help="decompose every hand from its wrist's end")
     ap.add_argument("--force", action="store_true", help="replace an existing model folder")
     args = ap.parse_args(argv)
     if args.out.exists() and any(args.out.iterdir()) and not args.force:
@@ -49,7 +50,7 @@ def main(argv=None) -> int:
     data = work / "data"
     if not (data / "manifest.json").is_file():          # a --work folder of an earlier run is reused
         generate_dataset("hands", 60, 0, data)
-    decompose_dataset(data, workers=2, orders=3, seed=0, root_face=FAMILIES["hands"].root_face)
+    decompose_dataset(data, workers=2, orders=3, seed=0, root_face=FAMILIES["hands"].root_face if args.root_face else None)
     cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True)
     prepare(cb.programs, work / "prep", tokenizer="word", valid_only=True, force=True)
     trained = work / "model"

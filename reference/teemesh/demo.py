@@ -4,7 +4,7 @@ Stages, each timed, each calling the package's own APIs (a stage whose module
 is missing fails the demo with a clear message; nothing is made up):
 
 1. ``dataset``: a small hand dataset (:func:`teemesh.datasets.generate_dataset`);
-2. ``decompose``: every mesh to TEE programs from the family's root face, with round-trip verdicts
+2. ``decompose``: every mesh to TEE programs, with round-trip verdicts
    (:func:`teemesh.codebook.decompose_dataset`);
 3. ``study``: reconstruction error against the codebook size K
    (:func:`teemesh.codebook.study.reconstruction_study`);
@@ -171,11 +171,8 @@ def _stage_dataset(run: _Run) -> None:
 def _stage_decompose(run: _Run) -> None:
     codebook = _need("codebook", "decompose")
     store = _need("codebook.store", "decompose")
-    datasets = _need("datasets", "decompose")
-    root = datasets.FAMILIES[run.cfg.family].root_face
     summary = _attr(codebook, "decompose_dataset", "decompose")(run.data, workers=run.cfg.workers,
-                                                                 orders=run.cfg.orders, seed=run.cfg.seed,
-                                                                 root_face=root)
+                                                                 orders=run.cfg.orders, seed=run.cfg.seed)
     manifest = store.read_manifest(run.data)
     statuses = [store.read_status(run.data, m["name"]) for m in manifest["meshes"]]
     done = [s for s in statuses if s is not None]
@@ -183,8 +180,7 @@ def _stage_decompose(run: _Run) -> None:
     exact = [s for s in ok if s["connectivity_exact"]]
     errors = [s["max_error"] for s in ok if s["max_error"] is not None]
     run.report["roundtrip"] = {
-        "meshes": len(statuses), "orders": run.cfg.orders, "root_face": root, "decomposed": len(ok),
-        "failed": len(statuses) - len(ok),
+        "meshes": len(statuses), "orders": run.cfg.orders, "decomposed": len(ok), "failed": len(statuses) - len(ok),
         "failures": summary.get("failures", [])[:10],
         "connectivity_exact": len(exact), "exact_rate": len(exact) / len(statuses) if statuses else None,
         "max_error": float(max(errors)) if errors else None,
