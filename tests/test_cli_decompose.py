@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from meshes import torus
 from teemesh.cli import main
@@ -85,3 +86,18 @@ def test_roundtrip_with_random_orders(tmp_path, capsys):
     assert info["connectivity_exact"] is True and info["orders"] == 3 and info["max_error"] <= 1e-6
     assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "m.tee"), "--orders", "3"]) == 0
     assert (tmp_path / "m.order1.tee").exists() and (tmp_path / "m.order2.tee").exists()
+
+
+def test_decompose_and_roundtrip_from_a_root_face(tmp_path, capsys):
+    mesh = grow(6, seed=2).mesh
+    write_mesh(tmp_path / "m.obj", mesh.V, mesh.F)
+    assert main(["roundtrip", str(tmp_path / "m.obj"), "--root-face", "3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["connectivity_exact"] is True
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "m.tee"), "--root-face", "3"]) == 0
+    for command in (["roundtrip", str(tmp_path / "m.obj")], ["decompose", str(tmp_path / "m.obj"), "-o",
+                                                             str(tmp_path / "n.tee")]):
+        assert main([*command, "--root-face", str(mesh.n_faces)]) == 2          # not a face of the mesh
+        assert f"faces 0 to {mesh.n_faces - 1}" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:                                        # argparse: bad usage
+        main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "n.tee"), "--root-face", "-1"])
+    assert exc.value.code == 2

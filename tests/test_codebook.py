@@ -377,3 +377,24 @@ def test_build_refuses_to_overwrite(data, tmp_path, capsys):
     listed = json.loads((tmp_path / "cb.programs" / "index.json").read_text())["programs"]
     assert sorted(p.name for p in (tmp_path / "cb.programs").iterdir()) == sorted(
         ["index.json", "seed.obj"] + [f for e in listed for f in e["files"]])
+
+
+def test_codebook_decompose_from_the_family_root_face(tmp_path, capsys):
+    """``--root-face family`` decomposes a generated family from its root face, records it in each
+    status (a rerun with it skips the mesh; one without it redoes it), and is refused for a family
+    that has none."""
+    from teemesh.datasets import FAMILIES, generate_dataset
+
+    d = tmp_path / "hands"
+    generate_dataset("hands", 2, 0, d)
+    assert main(["codebook", "decompose", str(d), "--root-face", "family", "--json"]) == 0
+    capsys.readouterr()
+    root = FAMILIES["hands"].root_face
+    for name in ("hands_0000", "hands_0001"):
+        assert json.loads((d / "decomposed" / f"{name}.json").read_text())["root_face"] == root
+    assert main(["codebook", "decompose", str(d), "--root-face", str(root), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["skipped"] == 2
+    trees = tmp_path / "trees"
+    generate_dataset("trees", 1, 0, trees)
+    assert main(["codebook", "decompose", str(trees), "--root-face", "family"]) == 2
+    assert "has no root face" in capsys.readouterr().err
