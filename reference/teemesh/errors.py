@@ -6,6 +6,8 @@ and carries a stable ``code`` (``TM-...``), a message and an optional hint.
 
 from __future__ import annotations
 
+import os
+
 
 class TeemeshError(Exception):
     """Base class of all teemesh errors.
@@ -54,9 +56,8 @@ class MeshIOError(TeemeshError):
         self.line = line
 
 
-class OutputFileError(TeemeshError):
-    """An output file (picture, JSON, archive, program, mesh bytes) cannot be written,
-    or its target may not be replaced.
+class FileError(TeemeshError):
+    """An error about one file, its message prefixed with the file's path.
 
     Attributes
     ----------
@@ -65,12 +66,18 @@ class OutputFileError(TeemeshError):
         The message without the path.
     """
 
-    code = "TM-OUTPUT"
-
-    def __init__(self, message: str, *, path: str | None = None, hint: str | None = None):
+    def __init__(self, message: str, *, path=None, hint: str | None = None):
+        path = None if path is None else os.fspath(path)
         super().__init__(f"{path}: {message}" if path else message, hint=hint)
         self.path = path
         self.detail = message
+
+
+class OutputFileError(FileError):
+    """An output file (picture, JSON, archive, program, mesh bytes) cannot be written,
+    or its target may not be replaced."""
+
+    code = "TM-OUTPUT"
 
 
 class InvalidMeshError(TeemeshError):

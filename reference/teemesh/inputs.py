@@ -25,7 +25,7 @@ import zipfile
 import zlib
 from pathlib import Path
 
-from .errors import TeemeshError
+from .errors import FileError
 
 __all__ = ["INPUT_LIMITS", "NPZ_ENTRY_LIMIT", "NPZ_TOTAL_LIMIT", "InputFileError", "nonblocking_opener",
            "check_regular", "read_checked", "open_regular", "read_regular", "read_json", "parse_json", "contained",
@@ -52,22 +52,10 @@ NPZ_TOTAL_LIMIT = 1024 * MiB
 _RESOURCE_ERRORS = (RecursionError, OverflowError, MemoryError)
 
 
-class InputFileError(TeemeshError):
-    """An input file that is not a readable regular file within its limits.
-
-    Attributes
-    ----------
-    path : str or None
-    detail : str
-        The message without the path.
-    """
+class InputFileError(FileError):
+    """An input file that is not a readable regular file within its limits (``path``, ``detail``)."""
 
     code = "TM-INPUT"
-
-    def __init__(self, message: str, *, path=None, hint: str | None = None):
-        super().__init__(f"{path}: {message}" if path is not None else message, hint=hint)
-        self.path = None if path is None else os.fspath(path)
-        self.detail = message
 
 
 def _limit(kind: str, limit: int | None) -> int:

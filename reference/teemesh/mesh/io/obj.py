@@ -36,19 +36,7 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray]:
     ``#`` comments and blank lines are skipped; a trailing backslash joins a
     line with the next.  Any other statement is an error.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-
-    Returns
-    -------
-    V : ndarray, shape (n, 3), float64
-    F : ndarray, shape (m, k), int64
-        0-based; rows of faces with fewer than ``k`` corners end in -1.
-
-    Raises
-    ------
-    MeshIOError
+    Returns ``(V, F)`` and raises ``MeshIOError`` (with the line) as :func:`read_mesh` does.
     """
     p, data = read_bytes(path)
     text = decode(data, p)
@@ -216,19 +204,7 @@ def _obj_slow(text: str, path: str):
 def write_obj(path, V, F, *, overwrite: bool = False) -> None:
     """Write a Wavefront OBJ file: ``# teemesh``, ``v`` lines, 1-based ``f`` lines.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-    V : array_like, shape (n, 3), float
-        Finite vertex positions.
-    F : array_like, shape (m, k), int
-        0-based vertex indices; -1 entries at the end of a row are padding.
-    overwrite : bool, default False
-        Replace an existing file; otherwise an existing file is an error.
-
-    Raises
-    ------
-    MeshIOError
+    Arguments and errors as :func:`write_mesh`.
     """
     def render(V, F, valid, degrees):
         return "# teemesh\n" + vertex_text(V, "v ") + face_text(F, valid, degrees, "f ", False, 1)

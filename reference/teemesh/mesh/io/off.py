@@ -25,19 +25,7 @@ def read_off(path) -> tuple[np.ndarray, np.ndarray]:
     (trailing colour values ignored).  ``#`` comments and blank lines are
     allowed anywhere.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-
-    Returns
-    -------
-    V : ndarray, shape (n, 3), float64
-    F : ndarray, shape (m, k), int64
-        0-based; rows of faces with fewer than ``k`` corners end in -1.
-
-    Raises
-    ------
-    MeshIOError
+    Returns ``(V, F)`` and raises ``MeshIOError`` (with the line) as :func:`read_mesh` does.
     """
     p, data = read_bytes(path)
     text = decode(data, p)

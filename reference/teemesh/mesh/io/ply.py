@@ -70,19 +70,7 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray]:
     ``vertex_indices`` (or ``vertex_index``) of element ``face``.  Other
     properties and elements are skipped.  Binary PLY is rejected.
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-
-    Returns
-    -------
-    V : ndarray, shape (n, 3), float64
-    F : ndarray, shape (m, k), int64
-        0-based; rows of faces with fewer than ``k`` corners end in -1.
-
-    Raises
-    ------
-    MeshIOError
+    Returns ``(V, F)`` and raises ``MeshIOError`` (with the line) as :func:`read_mesh` does.
     """
     p, data = read_bytes(path)
     elements, body_pos, header_lines = _ply_header(data, p)
