@@ -142,10 +142,21 @@ def _try_collapse(mesh: QuadMesh, leaf, why: list[str]):
     return col, base, tag
 
 
-def _valid_collapses(mesh: QuadMesh, why: list[str], order: str = "area"):
+def _untried(leaf: Leaf, root: int | None, why: list[str]) -> bool:
+    """Whether ``leaf``'s loop passes through the root face (never collapsed; described in ``why``)."""
+    if root is not None and root in leaf.loop.faces:
+        why.append(f"loop {leaf.loop.id}: it passes through the root face")
+        return True
+    return False
+
+
+def _valid_collapses(mesh: QuadMesh, why: list[str], order: str = "area", root: int | None = None):
     """Collapses of the leaves of :func:`leaf_loops`, in its order, that leave a manifold mesh and a
-    disk base patch (the non-FEQ search); rejected leaves are described in ``why``."""
+    disk base patch (the non-FEQ search), keeping the face ``root``; rejected leaves are described
+    in ``why``."""
     for leaf in leaf_loops(mesh, order):
+        if _untried(leaf, root, why):
+            continue
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
             continue
@@ -254,12 +265,14 @@ class _Collapsed:
     loop_id: int
 
 
-def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str):
+def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str, root: int | None = None):
     """As :func:`_valid_collapses`, on the incremental state, also rejecting a collapse that leaves a
     self-adjacent loop (the result stays FEQ); yields ``(Collapse, next state)``."""
     mesh = state.mesh
     leaves, _ = _leaves(state, book, order)
     for leaf in leaves:
+        if _untried(leaf, root, why):
+            continue
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
             continue
@@ -297,24 +310,19 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
     if incremental:
         book = LoopBook(mesh, face_loops(mesh))
 
-        def moves(st, why):
-            return _incremental_collapses(st, book, why, order)
+        def moves(st, root, why):
+            return _incremental_collapses(st, book, why, order, root)
         state = _start(mesh, book)
     else:
-        def moves(st, why):
-            return ((c, c.after) for c in _valid_collapses(st, why, order))
+        def moves(st, root, why):
+            return ((c, c.after) for c in _valid_collapses(st, why, order, root))
         state = mesh
     mesh_of = (lambda st: st.mesh) if incremental else (lambda st: st)
 
     def kept(st, root, why):
         """The moves from ``st`` that keep the root face, with its id after each."""
-        for col, nxt in moves(st, why):
-            if root is None:
-                yield col, nxt, None
-            elif col.face_map[root] >= 0:
-                yield col, nxt, int(col.face_map[root])
-            else:
-                why.append(f"loop {col.loop.id}: it passes through the root face")
+        for col, nxt in moves(st, root, why):
+            yield col, nxt, None if root is None else int(col.face_map[root])
 
     root = None if keep is None else int(keep)
     if root is not None and not 0 <= root < mesh.n_faces:
