@@ -294,3 +294,11 @@ def test_cli_from_exit_status(tmp_path, capsys):
     (src / "good.obj").unlink()
     assert main(["dataset", "--from", str(src), "--out", str(tmp_path / "o2")]) == 1
     assert "no FEQ mesh" in capsys.readouterr().err
+
+
+def test_the_hand_root_face_is_the_first_face_of_the_wrist_end():
+    """``HAND_ROOT_FACE`` is the palm block's first cell of its bottom side, which the wrist's cap keeps."""
+    from teemesh.datasets import HAND_ROOT_FACE
+    from teemesh.datasets.skeleton import grid_block
+
+    assert HAND_ROOT_FACE == grid_block((4, 2, 3), (1.0, 1.0, 1.0)).cells(2, 0, 0, 0)[0]

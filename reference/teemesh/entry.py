@@ -23,7 +23,7 @@ import warnings
 
 from .errors import TeemeshError
 
-__all__ = ["MAX_ORDERS", "MAX_LEVELS", "INT_MAX", "ArgumentParser", "guarded", "silence_stdout", "add_debug_flag",
+__all__ = ["MAX_ORDERS", "MAX_LEVELS", "INT_MAX", "ArgumentParser", "guarded", "add_debug_flag",
            "integer", "count", "positive", "int_range", "at_most", "finite", "positive_finite"]
 
 #: Largest integer a numeric flag accepts (fits int64 arithmetic with room to spare).
@@ -47,7 +47,7 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def silence_stdout() -> None:
+def _silence_stdout() -> None:
     """Point file descriptor 1 at the null device, so that writing to a closed pipe
     (``... | head``) raises no more errors; does nothing where that is impossible."""
     try:
@@ -85,7 +85,7 @@ def guarded(prog: str, run, *, debug: bool = False) -> int:
             print(f"{prog}: interrupted", file=sys.stderr)
             return 130
         except BrokenPipeError:
-            silence_stdout()            # the reader went away (`... | head`): stop quietly
+            _silence_stdout()            # the reader went away (`... | head`): stop quietly
             return 2
         except (MemoryError, RecursionError, OverflowError) as e:
             if debug:

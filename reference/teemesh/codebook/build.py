@@ -163,7 +163,7 @@ def programs_dir(out) -> Path:
     return out.with_name(out.stem + ".programs")
 
 
-def family_seed(data_dir, meshes) -> tuple[str, bytes, str]:
+def family_seed(data_dir, meshes) -> tuple[str, bytes, str, QuadMesh]:
     """The training meshes' medoid seed pillow.
 
     Parameters

@@ -29,30 +29,9 @@ from ..errors import TeemeshError
 from ..progress import progress
 from .store import decomposed_dir, read_manifest, read_status
 
-__all__ = ["IN_FLIGHT", "decompose_mesh", "decompose_dataset", "count_tokens"]
+__all__ = ["IN_FLIGHT", "decompose_mesh", "decompose_dataset"]
 
 IN_FLIGHT = 256
-
-
-def count_tokens(text: str) -> int:
-    """Body tokens of a TEE text (directive and comment lines excluded)."""
-    return sum(len(line.split("#", 1)[0].split()) for line in text.splitlines() if not line.startswith("%"))
-
-
-def _portable(program, records, seed):
-    """``program`` with the ``%codebook`` of ``records`` and a ``%seed mesh`` naming the
-    seed's geometry, so that the three files alone rebuild the mesh."""
-    from dataclasses import replace
-
-    from ..checksums import sha256_hex
-    from ..geometry.records import records_checksum
-    from ..tee.execute import mesh_checksum
-    from ..tee.nodes import Codebook, Seed
-
-    cb = Codebook(sha256_hex(records_checksum(records)), len(records))
-    sd = Seed("mesh", sha256_hex(mesh_checksum(seed.mesh)), tuple(int(f) for f in seed.faces),
-              int(seed.ref))
-    return replace(program, header=replace(program.header, codebook=cb, seed=sd))
 
 
 def _failed(name: str, error: str | None, faces: int | None = None) -> dict:
@@ -85,7 +64,8 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
     """
     from ..decomposition import compare_meshes, decompose
     from ..mesh.halfedge import QuadMesh
-    from ..tee.writer import write
+    from ..tee.execute import portable_program
+    from ..tee.writer import count_tokens, write
 
     status = _failed(name, None, int(len(F)))
     try:
@@ -95,7 +75,7 @@ def decompose_mesh(name: str, V: np.ndarray, F: np.ndarray, orders: int = 1, see
         texts = []
         for v in dec.variants:                 # unshared variants (another seed) cannot use the one npz
             if v.program is not None and v.shared:
-                text = write(_portable(v.program, dec.codebook, dec.seed))
+                text = write(portable_program(v.program, dec.codebook, dec.seed))
                 if text not in texts:
                     texts.append(text)
     except (TeemeshError, ValueError, ArithmeticError, RecursionError) as e:

@@ -6,7 +6,7 @@ import os
 import sys
 
 __all__ = ["fail", "no_action", "usage", "writable_target", "writable_folder", "refuse_existing", "read_feq",
-           "count_tokens"]
+           "write_text"]
 
 
 def fail(e) -> int:
@@ -100,6 +100,8 @@ def read_feq(path: str):
     return report.mesh, None
 
 
-def count_tokens(text: str) -> int:
-    """Body tokens of a TEE text (directive and comment lines excluded)."""
-    return sum(len(line.split("#", 1)[0].split()) for line in text.splitlines() if not line.startswith("%"))
+def write_text(path, text: str, overwrite: bool) -> None:
+    """Write ``text`` as UTF-8, atomically (:func:`teemesh._files.atomic_write`)."""
+    from .._files import atomic_write
+
+    atomic_write(path, text.encode("utf-8"), overwrite=overwrite)

@@ -15,7 +15,7 @@ import sys
 
 from ..entry import count, positive
 from ..tee.limits import DEFAULT_LIMITS
-from ._common import fail, refuse_existing
+from ._common import fail, refuse_existing, usage
 
 __all__ = ["register"]
 
@@ -62,15 +62,12 @@ def _cmd_build(args) -> int:
         try:
             faces = tuple(int(f) for f in args.faces.split(","))
         except (AttributeError, ValueError):
-            print("teemesh build: error: --on needs --faces F,F,... (face ids)", file=sys.stderr)
-            return 2
+            return usage("build", "--on needs --faces F,F,... (face ids)")
         if args.ref_vertex is None:
-            print("teemesh build: error: --on needs --ref-vertex V", file=sys.stderr)
-            return 2
+            return usage("build", "--on needs --ref-vertex V")
         if not all(0 <= f < on.n_faces for f in faces) or args.ref_vertex >= on.n_vertices:
-            print(f"teemesh build: error: --faces must be face ids below {on.n_faces} and --ref-vertex a vertex "
-                  f"id below {on.n_vertices} of {args.on}", file=sys.stderr)
-            return 2
+            return usage("build", f"--faces must be face ids below {on.n_faces} and --ref-vertex a vertex "
+                                  f"id below {on.n_vertices} of {args.on}")
         # the program runs on the given patch of the given mesh instead of its own seed
         program = replace(program, header=replace(program.header, seed=SeedNode("pillow")))
         seed = Seed(on, faces, int(args.ref_vertex))

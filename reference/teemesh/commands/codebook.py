@@ -80,6 +80,7 @@ def _cmd_decompose(args) -> int:
         return fail("error: --workers and --orders must be positive")
     client = None
     try:
+        root = _family_root_face(args.data) if args.root_face == "family" else args.root_face
         executor = None
         if args.dask:
             try:
@@ -91,7 +92,6 @@ def _cmd_decompose(args) -> int:
             except (OSError, TimeoutError) as e:
                 return fail(f"error: cannot reach the Dask scheduler {args.dask}: {e}")
             executor = client.get_executor()
-        root = _family_root_face(args.data) if args.root_face == "family" else args.root_face
         summary = decompose_dataset(args.data, executor=executor, workers=args.workers, orders=args.orders,
                                     seed=args.seed, collapse_order=args.collapse_order, root_face=root)
     except TeemeshError as e:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 
 from ..entry import MAX_ORDERS, at_most, count
-from ._common import count_tokens, read_feq, refuse_existing, usage
+from ._common import read_feq, refuse_existing, usage, write_text
 
 __all__ = ["register"]
 
@@ -37,29 +37,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_decompose)
 
 
-def _write_text_atomic(path, text: str, overwrite: bool) -> None:
-    from .._files import atomic_write
-
-    atomic_write(path, text.encode("utf-8"), overwrite=overwrite)
-
-
-def _portable(program, codebook, seed):
-    """The program with ``%codebook`` and a ``%seed mesh`` naming the seed's geometry,
-    so that the files alone rebuild the mesh."""
-    from dataclasses import replace
-
-    from ..checksums import sha256_hex
-    from ..geometry.records import records_checksum
-    from ..tee.execute import mesh_checksum
-    from ..tee.nodes import Codebook, Seed
-
-    head = program.header
-    cb = Codebook(sha256_hex(records_checksum(codebook)), len(codebook))
-    sd = Seed("mesh", sha256_hex(mesh_checksum(seed.mesh)), tuple(int(f) for f in seed.faces),
-              int(seed.ref))
-    return replace(program, header=replace(head, codebook=cb, seed=sd))
-
-
 def _cmd_decompose(args) -> int:
     from pathlib import Path
 
@@ -69,7 +46,8 @@ def _cmd_decompose(args) -> int:
     from .._files import check_target
     from ..mesh.io import write_mesh
     from ..mesh.scale import check_scale
-    from ..tee.writer import write
+    from ..tee.execute import portable_program
+    from ..tee.writer import count_tokens, write
 
     mesh, status = read_feq(args.mesh)
     if mesh is None:
@@ -93,33 +71,33 @@ def _cmd_decompose(args) -> int:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1
     programs = [p for p in dec.programs if p is not None]
-    texts = [write(_portable(p, dec.codebook, dec.seed)) for p in programs]
+    texts = [write(portable_program(p, dec.codebook, dec.seed)) for p in programs]
     if codebook_path.suffix == ".json":
-        _write_text_atomic(codebook_path, records_to_json(dec.codebook), args.force)
+        write_text(codebook_path, records_to_json(dec.codebook), args.force)
     else:
         check_target(codebook_path, args.force)       # save_records itself always replaces
         save_records(codebook_path, dec.codebook, meta={"source": str(args.mesh)})
     write_mesh(seed_path, dec.seed.mesh.V, dec.seed.mesh.F, overwrite=args.force)
-    _write_text_atomic(out, texts[0], args.force)
+    write_text(out, texts[0], args.force)
     for i, text in enumerate(texts[1:], start=1):
-        _write_text_atomic(out.with_suffix(f".order{i}.tee"), text, args.force)
+        write_text(out.with_suffix(f".order{i}.tee"), text, args.force)
     if args.force:
-        _remove_stale_orders(out, len(texts))
+        _remove_stale_orders(out, texts[0], len(texts))
     print(f"{args.mesh}: {len(dec.codebook)} extrusions, {count_tokens(texts[0])} tokens -> {out} "
           f"(codebook {codebook_path}, seed {seed_path}" + (f", {len(texts) - 1} more orders" if len(texts) > 1 else "")
           + ")")
     return 0
 
 
-def _remove_stale_orders(out, n: int) -> None:
+def _remove_stale_orders(out, text: str, n: int) -> None:
     """Remove ``OUT.order<k>.tee`` for ``k >= n`` that an earlier ``--force`` run with
-    more ``--orders`` left (only TEE files naming the same seed as ``OUT``)."""
+    more ``--orders`` left (only TEE files naming the same seed as ``OUT``, whose ``text`` is given)."""
     import glob
     import re
 
     from ..inputs import InputFileError, read_regular
 
-    seed_line = next((ln for ln in out.read_text(encoding="utf-8").splitlines() if ln.startswith("%seed")), None)
+    seed_line = next((ln for ln in text.splitlines() if ln.startswith("%seed")), None)
     for path in out.parent.glob(glob.escape(out.stem) + ".order*.tee"):
         m = re.fullmatch(re.escape(out.stem) + r"\.order([1-9][0-9]*)\.tee", path.name)
         if m is None or int(m.group(1)) < n:

@@ -14,7 +14,7 @@ import json
 
 from ..entry import MAX_ORDERS, at_most, count
 from ..errors import TeemeshError
-from ._common import count_tokens, read_feq, usage
+from ._common import read_feq, usage
 
 __all__ = ["register"]
 
@@ -39,17 +39,17 @@ def _cmd_roundtrip(args) -> int:
     from ..decomposition import DecompositionError, compare_meshes, decompose
     from ..mesh.scale import check_scale
     from ..tee.execute import build
-    from ..tee.writer import write
+    from ..tee.writer import count_tokens, write
 
     mesh, status = read_feq(args.mesh)
-    if mesh is not None and args.root_face is not None and args.root_face >= mesh.n_faces:
-        return usage("roundtrip", f"--root-face {args.root_face}: {args.mesh} has faces 0 to {mesh.n_faces - 1}")
     if mesh is None:
         if args.json and status == 1:
             print(json.dumps({"path": args.mesh, "connectivity_exact": False, "max_error": None, "mean_error": None,
                               "faces": None, "extrusions": None, "tokens": None, "orders": 0,
                               "error": "not an FEQ mesh"}))
         return status
+    if args.root_face is not None and args.root_face >= mesh.n_faces:
+        return usage("roundtrip", f"--root-face {args.root_face}: {args.mesh} has faces 0 to {mesh.n_faces - 1}")
     result = {"path": args.mesh, "faces": mesh.n_faces, "error": None}
     try:
         check_scale(mesh.V, what=args.mesh)

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ..entry import count, positive, positive_finite
 from ..errors import TeemeshError
-from ._common import fail, usage, writable_folder
+from ._common import fail, read_feq, refuse_existing, usage, writable_folder, write_text
 
 __all__ = ["register"]
 
@@ -149,12 +149,6 @@ def _options(args) -> dict:
             "max_extrusions": args.max_extrusions}
 
 
-def _write_text(path: Path, text: str, force: bool) -> None:
-    from .._files import atomic_write
-
-    atomic_write(path, text.encode("utf-8"), force)
-
-
 def _gallery(meshes, labels, path: Path, force: bool) -> bool:
     """A grid of renders; False when there is nothing to draw."""
     if not meshes:
@@ -192,7 +186,7 @@ def _cmd_sample(args) -> int:
     records, built, labels = [], [], []
     for i, r in enumerate(results):
         name = f"sample_{i:03d}"
-        _write_text(out / f"{name}.tee", r.text, args.force)
+        write_text(out / f"{name}.tee", r.text, args.force)
         rec = {"file": f"{name}.tee", "mesh": None, **r.to_dict()}
         if r.mesh is not None:
             write_mesh(out / f"{name}.obj", r.mesh.V, r.mesh.F, overwrite=args.force)
@@ -208,7 +202,7 @@ def _cmd_sample(args) -> int:
                "built_feq": sum(r.built_feq for r in results) if codebook is not None else None,
                "faces": [int(r.mesh.n_faces) for r in results if r.mesh is not None]}
     has_gallery = _gallery(built[:16], labels[:16], out / "gallery.png", args.force)
-    _write_text(out / "samples.json", json.dumps({**summary, "samples": records}, indent=1, sort_keys=True) + "\n",
+    write_text(out / "samples.json", json.dumps({**summary, "samples": records}, indent=1, sort_keys=True) + "\n",
                 args.force)
     tokens = timing.get("tokens", 0)
     seconds = timing.get("seconds", 0.0)
@@ -238,30 +232,25 @@ def _parse_faces(text: str) -> list[int]:
 
 def _cmd_complete(args) -> int:
     from ..learn.complete import complete
-    from ..mesh.feq import check_feq
-    from ..mesh.io import read_mesh, write_mesh
+    from ..mesh.io import write_mesh
 
     out = Path(args.output)
     program_path = out.with_suffix(".tee")
-    for path in (out, program_path):
-        if path.exists() and not args.force:
-            return fail(TeemeshError(f"{path} exists", hint="pass --force to overwrite it"))
+    refuse_existing([out, program_path], args.force)
     try:
         faces = _parse_faces(args.faces)
-        V, F = read_mesh(args.mesh)
     except TeemeshError as e:
         return fail(e)
-    report = check_feq(V, F)
-    if not report.feq:
-        print(f"{args.mesh}: not an FEQ mesh: {report.violation.kind}: {report.violation.message}", file=sys.stderr)
-        return 1
+    mesh, status = read_feq(args.mesh)
+    if mesh is None:
+        return status
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, _ = _load(args)
         if codebook is None:
             raise TeemeshError("completion needs the model's codebook, and the model carries none",
                                hint="pass --codebook CB (.npz or .json)")
-        res = complete(model, tokenizer, meta, codebook, report.mesh, faces, args.ref_vertex,
+        res = complete(model, tokenizer, meta, codebook, mesh, faces, args.ref_vertex,
                        temperature=args.temperature, top_k=args.top_k, top_p=args.top_p, seed=args.seed,
                        attempts=args.attempts,
                        prefix=args.prefix, max_new_tokens=args.max_new_tokens, constraint_options=options)
@@ -274,11 +263,11 @@ def _cmd_complete(args) -> int:
             "errors": [a.error for a in res.attempts if a.error]}
     if res.mesh is not None:
         write_mesh(out, res.mesh.V, res.mesh.F, overwrite=args.force)
-        _write_text(program_path, res.text, args.force)
+        write_text(program_path, res.text, args.force)
     if args.json:
         print(json.dumps(info, sort_keys=True))
     elif res.mesh is not None:
-        print(f"{args.mesh}: grew {res.mesh.n_faces - report.mesh.n_faces} faces from {len(res.faces)} "
+        print(f"{args.mesh}: grew {res.mesh.n_faces - mesh.n_faces} faces from {len(res.faces)} "
               f"(attempt {len(res.attempts)} of {args.attempts}) -> {out}, program {program_path}")
     else:
         print(f"{args.mesh}: none of {len(res.attempts)} attempts built; first error: {info['errors'][0]}",

@@ -45,14 +45,13 @@ class Block:
         return np.unique(np.asarray(self.sides[(axis, end)][u, w], dtype=np.int64).ravel())
 
 
-def grid_block(counts, size, origin=(0.0, 0.0, 0.0)) -> Block:
-    """The box ``origin + [0, size]`` with ``counts[a]`` cells along axis ``a``, outward quads.
+def grid_block(counts, size) -> Block:
+    """The box ``[0, size]`` with ``counts[a]`` cells along axis ``a``, outward quads.
 
     Parameters
     ----------
     counts : (3,) int >= 1
     size : (3,) float > 0
-    origin : (3,) float
 
     Returns
     -------
@@ -61,8 +60,7 @@ def grid_block(counts, size, origin=(0.0, 0.0, 0.0)) -> Block:
     counts = tuple(int(c) for c in counts)
     if min(counts) < 1:
         raise TeemeshError(f"grid block counts must be >= 1, got {counts}")
-    mesh, sides = grid_box_sides(counts, size)
-    return Block(QuadMesh(mesh.V + np.asarray(origin, dtype=np.float64), mesh.F), sides)
+    return Block(*grid_box_sides(counts, size))
 
 
 def rotation(axis, angle: float) -> np.ndarray:

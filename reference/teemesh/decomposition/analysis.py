@@ -325,8 +325,6 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
             yield col, nxt, None if root is None else int(col.face_map[root])
 
     root = None if keep is None else int(keep)
-    if root is not None and not 0 <= root < mesh.n_faces:
-        raise ValueError(f"the root face must be a face of the mesh (0..{mesh.n_faces - 1}), got {keep!r}")
     path: list = []
     why: list[str] = []
     gen = kept(state, root, why)

@@ -133,6 +133,12 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
     return out
 
 
+def _same_seed(a, b) -> bool:
+    """Whether two :class:`teemesh.tee.execute.Seed` are the same mesh, start faces and reference vertex."""
+    return (np.array_equal(a.mesh.F, b.mesh.F) and np.array_equal(a.mesh.V, b.mesh.V) and a.faces == b.faces
+            and a.ref == b.ref)
+
+
 def decompose(mesh: QuadMesh | tuple, seed: int = 0, *, orders: int = 1, partial: bool = False, verify: bool = True,
               max_backtracks: int = 64, collapse_order: str = "area", version: str = VERSION,
               root_face: int | None = None) -> Decomposition:
@@ -250,8 +256,7 @@ def _merge_codebooks(dec: "Decomposition", verify: bool) -> None:
     plans = {}
     for i in own:
         v = dec.variants[i]
-        if not (np.array_equal(v.seed.mesh.F, dec.seed.mesh.F) and np.array_equal(v.seed.mesh.V, dec.seed.mesh.V)
-                and v.seed.faces == dec.seed.faces and v.seed.ref == dec.seed.ref):
+        if not _same_seed(v.seed, dec.seed):
             continue
         ks = []
         for k, r in enumerate(v.codebook):
@@ -287,7 +292,6 @@ def _merge_codebooks(dec: "Decomposition", verify: bool) -> None:
     dec.program, dec.codebook = dec.variants[0].program, records
 
 
-
 def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: bool) -> Variant:
     """A :class:`Variant` for order ``order`` synthesised as ``d``; when each of its records equals
     the default codebook's record of the same extrusion (the usual case: the same loop recorded
@@ -295,9 +299,7 @@ def _share_codebook(dec: "Decomposition", order, d: "Decomposition", verify: boo
     (step ``k`` -> ``E<order[k-1] - 1>``) and the default seed, so every program of ``dec`` builds
     with ``dec.codebook`` and ``dec.seed``; otherwise it keeps its own codebook and seed."""
     own = Variant(order, d.program, d.codebook, d.seed, d.vertex_map, d.face_map, d.extrusions)
-    same_seed = (np.array_equal(d.seed.mesh.F, dec.seed.mesh.F) and np.array_equal(d.seed.mesh.V, dec.seed.mesh.V)
-                 and d.seed.faces == dec.seed.faces and d.seed.ref == dec.seed.ref)
-    if not same_seed or any(records_checksum([r]) != records_checksum([dec.codebook[order[k] - 1]])
+    if not _same_seed(d.seed, dec.seed) or any(records_checksum([r]) != records_checksum([dec.codebook[order[k] - 1]])
                             for k, r in enumerate(d.codebook)):
         return own
     steps = tuple(Step(st.selections, order[k] - 1, st.remember) for k, st in enumerate(d.program.steps))

@@ -410,8 +410,8 @@ def load_records(path, *, data: bytes | None = None) -> tuple[list[ExtrusionReco
 
     expected = {"format": "U", "scale": "f", **{f: "iuf" for f in _FIELDS}, **{f + "_offsets": "iu" for f in _FIELDS}}
     try:
-        data = read_npz(path, expected, kind="codebook", data=data)
-        head = parse_json(str(data["format"]).encode("utf-8"), path)
+        arrays = read_npz(path, expected, kind="codebook", data=data)
+        head = parse_json(str(arrays["format"]).encode("utf-8"), path)
     except InputFileError as e:
         raise RecordError(f"cannot read records: {e.message}") from None
     if not isinstance(head, dict) or head.get("format") != RECORD_FORMAT:
@@ -420,18 +420,18 @@ def load_records(path, *, data: bytes | None = None) -> tuple[list[ExtrusionReco
     checksum = head.get("checksum")
     if not isinstance(checksum, str):
         raise RecordError(f"{path}: the header has no checksum", hint="write the file with save_records")
-    count, scale = head.get("count"), data["scale"]
+    count, scale = head.get("count"), arrays["scale"]
     if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= len(scale.reshape(-1)):
         raise RecordError(f"{path}: bad record count {str(count)[:40]!r} for {scale.size} scales")
     out = []
     try:
         fields = {}
         for f in _FIELDS:
-            off = data[f + "_offsets"].reshape(-1)
+            off = arrays[f + "_offsets"].reshape(-1)
             if (len(off) != count + 1 or off[0] != 0 or (np.diff(off.astype(np.int64)) < 0).any()
-                    or int(off[-1]) != len(data[f])):
+                    or int(off[-1]) != len(arrays[f])):
                 raise ValueError(f"{f}_offsets are not {count + 1} increasing offsets into {f}")
-            fields[f] = (_as_field(f, data[f]), off.astype(np.int64))
+            fields[f] = (_as_field(f, arrays[f]), off.astype(np.int64))
         for i in range(count):
             kw = {f: a[off[i]:off[i + 1]] for f, (a, off) in fields.items()}
             rec = ExtrusionRecord(scale=float(scale.reshape(-1)[i]), **kw)

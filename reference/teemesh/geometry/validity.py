@@ -44,15 +44,16 @@ def quad_triangles(F: np.ndarray) -> np.ndarray:
     return np.stack([F[:, [0, 1, 2]], F[:, [0, 2, 3]]], axis=1).reshape(-1, 3)
 
 
-def _normalised(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """``V`` checked against ``F``, moved to its centroid and divided by the mesh scale, ``(n, 3) float64``."""
+def _normalised(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(X, F)``: ``V`` checked against ``F``, moved to its centroid and divided by the mesh scale,
+    ``(n, 3) float64``, and ``F`` checked, ``(m, 4) int64``."""
     V = as_vertices(V)
     if len(V) == 0:
         raise InvalidMeshError("bad_array", "V has no vertices")
-    as_cells(F, 4, len(V), "F")
+    F = as_cells(F, 4, len(V), "F")
     X = V - V.mean(axis=0)
     scale = 2.0 * float(np.sqrt((X * X).sum(axis=1).mean()))
-    return X / (scale if scale > 0 else 1.0)
+    return X / (scale if scale > 0 else 1.0), F
 
 
 def _det(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -241,8 +242,7 @@ def geometric_check(V: np.ndarray, F: np.ndarray) -> dict:
         ``bad_array`` or ``bad_index``: arrays of the wrong shape or dtype, non-finite coordinates,
         indices out of range.
     """
-    X = _normalised(V, F)
-    F = np.asarray(F, dtype=np.int64)
+    X, F = _normalised(V, F)
     T = quad_triangles(F)
     owner = np.repeat(np.arange(len(F)), 2)
     pairs = triangle_pairs(X, T, owner)

@@ -4,7 +4,7 @@ A model generates program *bodies* (BOS, body tokens, EOS: the training
 format of :mod:`teemesh.learn.tokenizer`); the header is rebuilt from the
 model's ``teemesh.json`` (``%TEE 1.0``, ``%codebook sha256:... K``,
 ``%seed pillow``). Every sample is parsed and validated
-(:func:`teemesh.tee.checking`) and, given the codebook, built
+(:func:`teemesh.tee.check`) and, given the codebook, built
 (:func:`teemesh.tee.execute.build`) into a mesh checked FEQ. Failures keep
 their text and first error. With ``constrained=True`` (the default) decoding
 goes through :class:`~teemesh.learn.constrain.TeeConstraint`, so every

@@ -16,7 +16,7 @@ Modules: :mod:`.lexer`, :mod:`.header` and :mod:`.syntax` (parsing),
 :mod:`.nodes` (syntax tree), :mod:`.validate` (static semantics),
 :mod:`.limits` (resource limits), :mod:`.diagnostics` (codes),
 :mod:`.writer` (canonical text), :mod:`.plan` (what each step extrudes),
-:mod:`.execute` (the executor: ``build``), :mod:`.check` (``check``, and the
+:mod:`.execute` (the executor: ``build``), :mod:`.checking` (``check``, and the
 codebook, seed mesh and checked build of ``tee-check``), :mod:`.check_cli`
 (``tee-check``), :mod:`.conformance` (``tee-conformance``),
 :mod:`.conformance_impl` (the reference side of the conformance protocol),

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..checksums import sha256_tag
+from ..checksums import sha256_hex, sha256_tag
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
 from ..geometry.harmonic import combinatorial_map, parametrize_patch
@@ -46,7 +46,7 @@ from .nodes import Program
 from .plan import plan
 
 __all__ = ["SELECTION_MAPS", "BuildError", "BuildResult", "BuiltStep", "Remembered", "Seed", "builtin_seed",
-           "mesh_checksum", "remember", "remember_rows", "select", "build", "build_steps"]
+           "mesh_checksum", "portable_program", "remember", "remember_rows", "select", "build", "build_steps"]
 
 #: The selection map of each TEE version (SPEC.md 11.1): ``"combinatorial"``
 #: (:func:`teemesh.geometry.harmonic.combinatorial_map`, connectivity alone) or
@@ -97,6 +97,22 @@ def mesh_checksum(mesh: QuadMesh) -> str:
     h.update(np.ascontiguousarray(mesh.V, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(mesh.F, dtype="<i8").tobytes())
     return sha256_tag(h.hexdigest())
+
+
+def portable_program(program: Program, records: list, seed: Seed) -> Program:
+    """``program`` with the ``%codebook`` of ``records`` and a ``%seed mesh`` naming ``seed``'s
+    geometry, start faces and reference vertex, so that the program, codebook and seed files alone
+    rebuild the mesh."""
+    from dataclasses import replace
+
+    from ..geometry.records import records_checksum
+    from .nodes import Codebook
+    from .nodes import Seed as SeedDirective
+
+    cb = Codebook(sha256_hex(records_checksum(records)), len(records))
+    sd = SeedDirective("mesh", sha256_hex(mesh_checksum(seed.mesh)), tuple(int(f) for f in seed.faces),
+                       int(seed.ref))
+    return replace(program, header=replace(program.header, codebook=cb, seed=sd))
 
 
 @dataclass(frozen=True)
@@ -267,7 +283,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
 
 def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
           limits: Limits = DEFAULT_LIMITS) -> BuildResult:
-    """Run a program that passed :func:`teemesh.tee.checking`.
+    """Run a program that passed :func:`teemesh.tee.check`.
 
     Parameters
     ----------

@@ -52,7 +52,7 @@ class PlannedStep:
 
 
 def plan(program: Program) -> tuple[PlannedStep, ...]:
-    """The steps of a program that passed :func:`teemesh.tee.checking`."""
+    """The steps of a program that passed :func:`teemesh.tee.check`."""
     out = []
     for n, step in enumerate(program.steps, start=1):
         base = "selection" if step.selections else ("start" if n == 1 else "cap")

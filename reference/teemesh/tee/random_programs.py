@@ -1,6 +1,6 @@
 """Random valid TEE programs, for tests and benchmarks (deterministic per ``rng``).
 
-Every program :func:`random_program` returns passes :func:`teemesh.tee.checking`.
+Every program :func:`random_program` returns passes :func:`teemesh.tee.check`.
 Selection loops are star-shaped around the disk's centre: points with
 distinct angles, in angular order, no gap of half a turn or more, so the
 polygon is simple by construction (an independent check of the validator).

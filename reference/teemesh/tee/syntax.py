@@ -245,7 +245,7 @@ def parse_partial(source: bytes | str, *, limits: Limits = DEFAULT_LIMITS, sink:
 
 
 def parse(source: bytes | str, *, limits: Limits = DEFAULT_LIMITS) -> ParseResult:
-    """Parse a TEE file (syntax only; see :func:`teemesh.tee.checking` for semantics).
+    """Parse a TEE file (syntax only; see :func:`teemesh.tee.check` for semantics).
 
     Parameters
     ----------

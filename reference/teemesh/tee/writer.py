@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .nodes import Header, Program, Seed, Step
 
-__all__ = ["write", "write_header", "write_step"]
+__all__ = ["write", "write_header", "write_step", "count_tokens"]
 
 
 def _seed(seed: Seed) -> str:
@@ -54,3 +54,8 @@ def write(program: Program) -> str:
     """The canonical text of ``program``."""
     body = "".join(write_step(s) + "\n" for s in program.steps)
     return write_header(program.header) + body
+
+
+def count_tokens(text: str) -> int:
+    """Body tokens of a TEE text (directive and comment lines excluded)."""
+    return sum(len(line.split("#", 1)[0].split()) for line in text.splitlines() if not line.startswith("%"))
