@@ -1,11 +1,11 @@
 """Generation: sample quality against training time, and training and sampling throughput.
 
-**Quality** (the shipped model's recipe, docs/make_default_model.py): 60 hands (3 topological orders
+**Quality** (the shipped model's recipe, docs/make_default_model.py): 240 hands (3 topological orders
 each, K = 96, whole-word tokens) are prepared once into ``--work``; then for each training budget
 (5, 10 and 30 minutes; ``--quick``: 16 hands, 1 order, K = 8, budgets of 1, 2 and 3 minutes) a
 3-step calibration gives the seconds per step, ``teemesh train`` runs ``budget / seconds_per_step``
-steps of the default model, 32 constrained samples (8 with ``--quick``) are drawn with the default
-settings and built, and 1-NNA, COV and the face-count distance (1-D Wasserstein) against the test
+steps of the default model, 32 constrained samples (8 with ``--quick``) are drawn with the recipe's
+sampling settings (``teemesh.learn.model.DEFAULT_MODEL_SAMPLING``, redraws included) and built, and 1-NNA, COV and the face-count distance (1-D Wasserstein) against the test
 split are measured, beside the ceiling rows (the training meshes, and the test meshes rebuilt through
 the codebook). The curve is written to ``--work``/generate_quality.png.
 
@@ -121,9 +121,9 @@ def recipe_data(work: Path, quick: bool) -> Path:
     if (work / "prep" / "meta.json").exists():
         return work
     work.mkdir(parents=True, exist_ok=True)
-    generate_dataset("hands", 16 if quick else 60, 0, work / "data", force=True)
+    generate_dataset("hands", 16 if quick else 240, 0, work / "data", force=True)
     decompose_dataset(work / "data", workers=2, orders=1 if quick else 3, seed=0)
-    cb = build_codebook(work / "data", 8 if quick else 96, work / "codebook.npz", seed=0, force=True)
+    cb = build_codebook(work / "data", 8 if quick else 96, work / "codebook.npz", seed=0, force=True, encoding="nearest")
     prepare(cb.programs, work / "prep", tokenizer="word", force=True)
     return work
 
@@ -131,7 +131,7 @@ def recipe_data(work: Path, quick: bool) -> Path:
 def quality(work: Path, quick: bool) -> str:
     """Train for each budget, sample, build and evaluate; the RESULT fields."""
     from teemesh.learn.evaluate import ceiling_rows, evaluate_sets, rebuild_programs
-    from teemesh.learn.model import load_model, model_codebook, model_seed
+    from teemesh.learn.model import DEFAULT_MODEL_SAMPLING, load_model, model_codebook, model_seed
     from teemesh.learn.sample import sample_programs
     from teemesh.learn.train import train
     from teemesh.mesh.io import read_mesh
@@ -152,7 +152,8 @@ def quality(work: Path, quick: bool) -> str:
                                  warmup=max(1, steps // 20), eval_interval=max(1, steps // 4),
                                  checkpoint_interval=0, quiet=True, force=True))
         model, tok, meta = load_model(out)
-        res = sample_programs(model, tok, meta, model_codebook(out, meta), n, seed=0, start=model_seed(out, meta))
+        res = sample_programs(model, tok, meta, model_codebook(out, meta), n, seed=0, start=model_seed(out, meta),
+                              **DEFAULT_MODEL_SAMPLING)
         built = [(r.mesh.V, r.mesh.F) for r in res if r.mesh is not None]
         ev = evaluate_sets(built, split["test"], n_points=512) if built else None
         row = {"minutes": minutes, "steps": steps, "seconds": info["seconds"], "val_loss": info["val_loss"],

@@ -2,19 +2,22 @@
 
 The recipe, each step a library call (the same as the commands in docs/generator.md):
 
-1. ``teemesh dataset hands --n 60 --seed 0``: 60 hands (train/val/test 48/6/6);
+1. ``teemesh dataset hands --n 240 --seed 0``: 240 hands (train/val/test 192/24/24);
 2. ``teemesh codebook decompose --orders 3 --workers 2``: three topological orders per mesh;
-3. ``teemesh codebook build --k 96``: the clustered codebook, the family seed and the rewritten programs;
+3. ``teemesh codebook build --k 96 --encoding nearest``: the clustered codebook, the family seed and the
+   rewritten programs;
 4. ``teemesh prepare --tokenizer word --valid-only``: whole-word tokens (a program is about 260
    tokens), only the programs that build with the codebook on the family seed into geometrically
-   valid hands (23 of the 48 training hands, 3 of the 6 validation hands);
-5. ``teemesh train --steps 250 --batch-size 8``: the default small Llama (1.2M parameters).
+   valid hands (234 of the 576 training programs, of 78 of the 192 training hands);
+5. ``teemesh train --steps 1000 --batch-size 8``: the default small Llama (1.2M parameters);
+6. the sampling settings it carries (``teemesh.learn.model.DEFAULT_MODEL_SAMPLING``).
 
 The model folder gets the codebook and seed it carries, and ``programs.txt``: the bodies of its
 training and validation programs, one per line, so that tests can replay every one of them
-through the sampler's constraint. About 20 minutes on a 2-core CPU.
+through the sampler's constraint. About 15 minutes on an idle 2-core CPU (7 of them training).
 
-Usage: ``python docs/make_default_model.py [--out DIR] [--work DIR] [--steps N] [--root-face] [--force]``
+Usage: ``python docs/make_default_model.py [--out DIR] [--work DIR] [--steps N] [--meshes N]
+[--encoding nearest|closed-loop] [--root-face] [--force]``
 (``--root-face``: decompose from the wrist, ``--root-face family``; measured in docs/generator.md,
 not shipped).
 """
@@ -22,16 +25,26 @@ not shipped).
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
 
-from teemesh.codebook import build_codebook, decompose_dataset
+from teemesh.codebook import ENCODINGS, build_codebook, decompose_dataset
 from teemesh.datasets import FAMILIES, generate_dataset
-from teemesh.learn.model import default_model
+from teemesh.learn.model import DEFAULT_MODEL_SAMPLING, default_model
 from teemesh.learn.prepare import prepare, read_programs
 from teemesh.learn.train import TrainConfig, train
+
+
+def add_sampling(model_dir: Path) -> None:
+    """Write the recipe's sampling settings (``DEFAULT_MODEL_SAMPLING``) into ``model_dir/teemesh.json``:
+    ``teemesh sample`` uses them when no flag is given."""
+    path = Path(model_dir) / "teemesh.json"
+    meta = json.loads(path.read_text())
+    meta["sampling"] = DEFAULT_MODEL_SAMPLING
+    path.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
 
 
 def main(argv=None) -> int:
@@ -39,7 +52,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=default_model(), help="model folder (default: the package's)")
     ap.add_argument("--work", type=Path, help="folder for the dataset, codebook and token files (default: a temp; "
                                               "an earlier run's is reused: decomposition resumes)")
-    ap.add_argument("--steps", type=int, default=250)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--meshes", type=int, default=240, help="generated hands (default 240)")
+    ap.add_argument("--encoding", default="nearest", choices=ENCODINGS,
+                    help="codebook programs' records (default nearest: its samples measured better)")
     ap.add_argument("--root-face", action="store_true", help="decompose every hand from its wrist's end")
     ap.add_argument("--force", action="store_true", help="replace an existing model folder")
     args = ap.parse_args(argv)
@@ -49,9 +65,9 @@ def main(argv=None) -> int:
     work = args.work or Path(tempfile.mkdtemp(prefix="teemesh-hands-"))
     data = work / "data"
     if not (data / "manifest.json").is_file():          # a --work folder of an earlier run is reused
-        generate_dataset("hands", 60, 0, data)
+        generate_dataset("hands", args.meshes, 0, data)
     decompose_dataset(data, workers=2, orders=3, seed=0, root_face=FAMILIES["hands"].root_face if args.root_face else None)
-    cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True)
+    cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True, encoding=args.encoding)
     prepare(cb.programs, work / "prep", tokenizer="word", valid_only=True, force=True)
     trained = work / "model"
     train(TrainConfig(prep=str(work / "prep"), out=str(trained), steps=args.steps, batch_size=8, threads=2,
@@ -59,6 +75,7 @@ def main(argv=None) -> int:
     _, programs = read_programs(cb.programs)
     bodies = [p["body"] for p in programs if p["split"] in ("train", "val") and p["geometric_ok"]]
     (trained / "programs.txt").write_text("\n".join(bodies) + "\n")
+    add_sampling(trained)
     if args.out.exists():
         shutil.rmtree(args.out)
     shutil.copytree(trained, args.out, ignore=shutil.ignore_patterns("checkpoint.pt"))

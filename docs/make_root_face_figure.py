@@ -34,7 +34,7 @@ def rewritten(work: Path, root_face):
     if not (data / "manifest.json").is_file():
         generate_dataset("hands", 60, 0, data)
     decompose_dataset(data, workers=2, orders=3, seed=0, root_face=root_face)
-    cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True)
+    cb = build_codebook(data, 96, work / "codebook.npz", seed=0, force=True, encoding="nearest")
     return teemesh.load_codebook(work / "codebook.npz").records, cb.programs, data
 
 

@@ -101,3 +101,36 @@ def test_decompose_and_roundtrip_from_a_root_face(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:                                        # argparse: bad usage
         main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "n.tee"), "--root-face", "-1"])
     assert exc.value.code == 2
+
+
+def _with_unshared_order(monkeypatch):
+    """Make ``decompose`` return its order 1 as an unshared variant: its own (reversed) codebook,
+    the program's ``E<k>`` renumbered to match, so only that codebook builds it."""
+    from dataclasses import replace
+
+    import teemesh.decomposition as decomposition
+
+    real = decomposition.decompose
+
+    def fake(*args, **kwargs):
+        dec = real(*args, **kwargs)
+        v = dec.variants[1]
+        n = len(dec.codebook)
+        steps = tuple(replace(s, extrusion=n - 1 - s.extrusion) for s in v.program.steps)
+        own = replace(v, program=replace(v.program, steps=steps), codebook=dec.codebook[::-1], shared=False)
+        return replace(dec, variants=(dec.variants[0], own, *dec.variants[2:]))
+
+    monkeypatch.setattr(decomposition, "decompose", fake)
+
+
+def test_an_order_with_its_own_codebook_is_built_with_it_and_not_written(tmp_path, capsys, monkeypatch):
+    mesh = grow(7, seed=2).mesh
+    write_mesh(tmp_path / "m.obj", mesh.V, mesh.F)
+    _with_unshared_order(monkeypatch)
+    assert main(["roundtrip", str(tmp_path / "m.obj"), "--orders", "3", "--seed", "5", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["connectivity_exact"] is True and info["orders"] == 3 and info["max_error"] <= 1e-6
+    assert main(["decompose", str(tmp_path / "m.obj"), "-o", str(tmp_path / "m.tee"), "--orders", "3",
+                 "--seed", "5"]) == 0
+    assert "1 order(s) ending on another seed not written" in capsys.readouterr().out
+    assert (tmp_path / "m.order1.tee").exists() and not (tmp_path / "m.order2.tee").exists()

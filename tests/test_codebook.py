@@ -289,7 +289,7 @@ def _rebuild(data, cbfile, name, text):
 
 def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
     out = tmp_path / "cb.npz"
-    res = build_codebook(data, 1000, out)
+    res = build_codebook(data, 1000, out, encoding="nearest")       # closed-loop aims at the family seed
     n_train = sum(len(load_records(data / "decomposed" / f"grow_{i:04d}.npz")[0]) for i in range(3))
     records, meta = load_records(out)
     assert len(records) == n_train == meta["size"] == res.codebook.size and meta["method"] == "identity"
@@ -310,6 +310,33 @@ def test_codebook_with_every_record_rebuilds_exactly(data, tmp_path):
                                    f"%seed mesh {index['seed_mesh']['sha256']} faces 0 ref 0\n")
             got = _rebuild(data, out, entry["name"], text)       # the test mesh repeats a training mesh
             assert np.allclose(np.sort(got.V, axis=0), np.sort(orig_V, axis=0), atol=1e-9)
+
+
+def test_closed_loop_encoding_keeps_the_faces_and_takes_the_own_records_when_it_can(data):
+    from teemesh.codebook import cluster_dataset, encode_program, load_decomposed, mesh_features, own_seed, \
+        parse_program, rewrite_steps
+    from teemesh.codebook.assign import ENCODINGS
+
+    meshes = load_decomposed(data, read_manifest(data))
+    features = mesh_features(meshes)
+    every = cluster_dataset(meshes, features, 1000)
+    few = cluster_dataset(meshes, features, 3)
+    for m in meshes:
+        for fname, text in m.programs:
+            prog = parse_program(text, path=fname)
+            seed = own_seed(data, m, prog)
+            own = build(prog, m.records, seed).mesh
+            steps = [st_.extrusion for st_ in prog.steps]
+            if m.split == "train":        # its own records are in the codebook: the reference itself comes back
+                ext, got = encode_program(m, prog, seed, every, features, "closed-loop", 4)
+                assert ext.tolist() == every.mappings[m.name][steps].tolist()
+                assert np.array_equal(got.F, own.F) and np.allclose(got.V, own.V, atol=1e-12)
+            for encoding in ENCODINGS:    # other records move vertices, never faces
+                ext, got = encode_program(m, prog, seed, few, features, encoding, 2)
+                assert len(ext) == len(steps) and 0 <= ext.min() and ext.max() < few.size
+                if got is None:
+                    got = build(rewrite_steps(prog, ext, few.checksum, few.size), few.records, seed).mesh
+                assert np.array_equal(got.F, own.F)
 
 
 def test_programs_start_on_the_family_seed(data, tmp_path):
@@ -374,6 +401,14 @@ def test_build_refuses_to_overwrite(data, tmp_path, capsys):
     assert main(["codebook", "build", str(data), "--k", "5", "-o", str(out), "--force", "--json"]) == 0
     meta = json.loads(capsys.readouterr().out)
     assert meta["k"] == 5 and meta["size"] == len(load_records(out)[0])
+    assert meta["encoding"] == "closed-loop" and meta["candidates"] == 16
+    index = json.loads((tmp_path / "cb.programs" / "index.json").read_text())
+    assert index["encoding"] == "closed-loop" and all(len(e["nearest_fallback"]) == len(e["files"])
+                                                      for e in index["programs"])
+    assert main(["codebook", "build", str(data), "--k", "5", "-o", str(out), "--force", "--json",
+                 "--encoding", "nearest", "--candidates", "3"]) == 0
+    meta = json.loads(capsys.readouterr().out)
+    assert meta["encoding"] == "nearest" and meta["candidates"] == 3
     listed = json.loads((tmp_path / "cb.programs" / "index.json").read_text())["programs"]
     assert sorted(p.name for p in (tmp_path / "cb.programs").iterdir()) == sorted(
         ["index.json", "seed.obj"] + [f for e in listed for f in e["files"]])

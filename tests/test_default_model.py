@@ -11,7 +11,7 @@ pytest.importorskip("transformers")
 
 from teemesh.cli import main  # noqa: E402
 from teemesh.learn.constrain import TeeConstraint, TokenPieces, first_forbidden  # noqa: E402
-from teemesh.learn.model import default_model, load_model, model_codebook, model_seed  # noqa: E402
+from teemesh.learn.model import DEFAULT_MODEL_SAMPLING, default_model, load_model, model_codebook, model_seed  # noqa: E402
 from teemesh.learn.tokenizer import encode_sample  # noqa: E402
 
 MODEL = default_model()
@@ -34,7 +34,7 @@ def test_the_shipped_model_is_small_and_carries_its_codebook_and_seed(shipped):
 def test_the_constraint_allows_every_training_program_of_the_shipped_model(shipped):
     _, tokenizer, meta = shipped
     bodies = (MODEL / "programs.txt").read_text().splitlines()
-    assert len(bodies) == 78          # the programs of the 23 training and 3 validation hands that are valid, 3 orders
+    assert len(bodies) == 264         # the valid programs (3 orders) of the 192 training and 24 validation hands
     pieces = TokenPieces.from_tokenizer(tokenizer, [meta["eos_token_id"]])
     for body in bodies:
         ids = encode_sample(tokenizer, body)
@@ -52,6 +52,13 @@ def test_sample_without_a_model_flag_uses_the_shipped_model(tmp_path, capsys):
     assert got["built_feq"] == len(got["faces"]) == 4
     saved = json.loads((out / "samples.json").read_text())
     assert all(s["geometric_ok"] is not None for s in saved["samples"])
+    # the settings the model carries, where no flag says otherwise
+    assert load_model(MODEL)[2]["sampling"] == DEFAULT_MODEL_SAMPLING
+    assert {k: got[k] for k in DEFAULT_MODEL_SAMPLING} == DEFAULT_MODEL_SAMPLING
+    assert main(["sample", "--n", "2", "--out", str(tmp_path / "t"), "--json", "--temperature", "0.7",
+                 "--retries", "0"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert (got["temperature"], got["retries"], got["top_p"]) == (0.7, 0, DEFAULT_MODEL_SAMPLING["top_p"])
 
 
 def test_the_generator_guide_python_block_runs():

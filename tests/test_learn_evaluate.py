@@ -50,6 +50,27 @@ def test_normalise_and_small_matrices():
     assert d.tolist() == [0.0, 1.0, 0.5] and i.tolist() == [0, 0, 0]
     # two far clusters, one per set: each shape's neighbour is in its own set
     assert one_nna(np.array([[0, 1.0], [1, 0]]), np.array([[0, 1.0], [1, 0]]), np.full((2, 2), 9.0)) == 1.0
+
+
+def test_one_nna_is_balanced_between_sets_of_unequal_size():
+    """32 and 6 shapes from one distribution score near 0.5 (the plain accuracy is near 0.73);
+    6 copies of the reference among 26 far shapes are told apart only where they are far."""
+    from teemesh.geometry.distance import chamfer_matrix
+
+    rng = np.random.default_rng(0)
+    scores = []
+    for _ in range(200):
+        X = rng.normal(size=(38, 2))
+        D = np.linalg.norm(X[:, None] - X[None], axis=2)
+        scores.append(one_nna(D[:32, :32], D[32:, 32:], D[:32, 32:]))
+    assert abs(np.mean(scores) - 0.5) < 0.03
+    # each reference shape copied once among the samples: the copies and the references pair up (0),
+    # the other samples find each other (1)
+    P = [rng.normal(size=(50, 3)) for _ in range(6)]
+    far = [rng.normal(size=(50, 3)) + 10 for _ in range(26)]
+    S = P + far
+    acc = one_nna(chamfer_matrix(S, S), chamfer_matrix(P, P), chamfer_matrix(S, P))
+    assert acc == pytest.approx(0.5 * (26 / 32))
     with pytest.raises(ValueError):
         mmd_coverage(np.zeros((0, 3)))
     f = face_stats([6, 10], [6, 6, 10])

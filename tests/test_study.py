@@ -6,7 +6,7 @@ import json
 import pytest
 
 from teemesh.cli import main
-from teemesh.codebook import decompose_dataset
+from teemesh.codebook import CodebookError, decompose_dataset
 from teemesh.codebook.study import MESH_FIELDS, SUMMARY_FIELDS, parse_ks, reconstruction_study
 from teemesh.datasets.manifest import make_manifest, write_manifest
 from test_codebook import make_dataset
@@ -45,6 +45,19 @@ def test_small_codebooks_count_failures_and_errors(data):
             assert not m["connectivity_exact"] or m["built"]
     one = [m for m in res.meshes if m["k"] == 1 and m["built"]]
     assert all(m["chamfer"] > 1e-6 for m in one)      # one record for every extrusion: not the same shape
+
+
+def test_encodings_keep_the_faces_and_closed_loop_with_no_candidates_is_nearest(data):
+    runs = {(enc, c): reconstruction_study(data, [2, 4], samples=1000, encoding=enc, candidates=c)
+            for enc, c in (("nearest", 16), ("closed-loop", 0), ("closed-loop", 16))}
+    for res in runs.values():
+        assert all(m["built"] and m["connectivity_exact"] for m in res.meshes)
+    # with no candidate beside the nearest centroid's representative, closed-loop takes it at every step
+    assert [m["chamfer"] for m in runs["closed-loop", 0].meshes] == [m["chamfer"] for m in runs["nearest", 16].meshes]
+    with pytest.raises(CodebookError, match="encoding"):
+        reconstruction_study(data, [2], encoding="greedy")
+    with pytest.raises(CodebookError, match="candidates"):
+        reconstruction_study(data, [2], candidates=-1)
 
 
 def test_outputs_and_command_line(data, tmp_path, capsys):
@@ -89,6 +102,9 @@ def test_bad_usage(data, tmp_path, capsys):
     assert main(["study", "reconstruction", str(tmp_path), "--k", "3"]) == 2
     assert "decompose" in capsys.readouterr().err                   # the hint: decompose first
     assert main(["study"]) == 2
+    with pytest.raises(SystemExit) as exit_:
+        main(["study", "reconstruction", str(data), "--k", "3", "--encoding", "greedy"])
+    assert exit_.value.code == 2 and "invalid choice" in capsys.readouterr().err
 
 
 def test_parse_ks():

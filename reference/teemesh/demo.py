@@ -69,6 +69,9 @@ class DemoConfig:
     orders: int = 3
     workers: int = 2
     k: int = 96
+    #: How the codebook programs take their records (teemesh.codebook.assign): ``nearest``, with which the
+    #: shipped model's samples measured better than with ``closed-loop`` (docs/generator.md).
+    encoding: str = "nearest"
     study_ks: tuple = (8, 24, 96, "all")
     study_meshes: int | None = 12
     study_samples: int = 4000
@@ -197,7 +200,7 @@ def _stage_study(run: _Run) -> None:
     study = _need("codebook.study", "study")
     result = study.reconstruction_study(run.data, list(run.cfg.study_ks), split="test", out=run.out / "study",
                                         seed=run.cfg.seed, samples=run.cfg.study_samples,
-                                        max_meshes=run.cfg.study_meshes)
+                                        max_meshes=run.cfg.study_meshes, encoding=run.cfg.encoding)
     run.report["study"] = {"split": "test", "curve": result.summary,
                            "files": [f"study/{Path(f).name}" for f in result.files]}
 
@@ -205,7 +208,7 @@ def _stage_study(run: _Run) -> None:
 def _stage_codebook(run: _Run) -> None:
     codebook = _need("codebook", "codebook")
     res = _attr(codebook, "build_codebook", "codebook")(run.data, run.cfg.k, run.out / "codebook.npz",
-                                                        seed=run.cfg.seed)
+                                                        seed=run.cfg.seed, encoding=run.cfg.encoding)
     at_k = [r for r in run.report.get("study", {}).get("curve", []) if r["k"] == run.cfg.k and r["split"] == "test"]
     run.report["codebook"] = {"k": int(run.cfg.k), "size": int(res.meta["size"]), "checksum": res.meta["checksum"],
                               "method": res.meta.get("method"), "programs": len(res.index["programs"]),

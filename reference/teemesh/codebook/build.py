@@ -2,19 +2,22 @@
 
 The training split's records are clustered (:mod:`teemesh.codebook.cluster`);
 the representatives, in the order of the meshes and their records, are the
-codebook. Every program of every split is rewritten with representative
-indices (:mod:`teemesh.codebook.rewrite`); a held-out record takes the
-representative of its nearest centroid.
+codebook. Every program of every split is rewritten with codebook indices
+(:mod:`teemesh.codebook.rewrite`), each step's chosen by building the program
+with the codebook beside its own records (:mod:`teemesh.codebook.assign`,
+``closed-loop``) or, with ``encoding="nearest"``, a training record's
+representative and a held-out record's nearest centroid's.
 
 ``CB.npz`` is :func:`teemesh.geometry.records.save_records` output whose meta
 holds the provenance: ``format`` (``teemesh.codebook/1``), ``manifest_sha256``,
 ``k`` (asked), ``size``, ``seed``, ``method``, ``checksum`` (the records
 checksum TEE headers reference), ``records`` (training records clustered),
-``base_patch``, ``row_weights`` (:data:`teemesh.codebook.cluster.ROW_WEIGHTS`)
-and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``),
+``base_patch``, ``row_weights`` (:data:`teemesh.codebook.cluster.ROW_WEIGHTS`),
+``encoding``, ``candidates`` and ``sources`` (``[mesh name, own record index]`` of each representative). ``CB.programs/`` holds ``<name>.tee`` (``<name>.order<k>.tee``),
 ``index.json`` (each program entry also lists ``geometric_ok``: whether each file builds with
 the codebook on the family seed into a mesh that passes
-:func:`teemesh.geometry.geometric_check`) and ``seed.obj``, the *family seed*: every program starts on
+:func:`teemesh.geometry.geometric_check`, and ``nearest_fallback``: whether ``nearest`` chose its
+records because the ``closed-loop`` build failed or was not valid where ``nearest``'s is) and ``seed.obj``, the *family seed*: every program starts on
 it (``%seed mesh sha256:... faces 0 ref 0``). It is the medoid of the
 training meshes' seed pillows (the pillow whose corners are nearest, in sum
 of squares, to the other pillows' corners), since records are displacements
@@ -43,11 +46,12 @@ from ..progress import progress
 from ..tee.execute import BuildError, Seed, build, mesh_checksum
 from ..tee.writer import write
 from .cluster import GENERIC_PATCH_N, ROW_WEIGHTS, cluster_features, clustering_rows, record_features
-from .rewrite import parse_program, rewrite_program
-from .store import CodebookError, decomposed_dir, load_decomposed, read_manifest
+from .assign import DEFAULT_CANDIDATES, ENCODINGS, candidate_records, closed_loop_extrusions
+from .rewrite import parse_program, rewrite_steps
+from .store import CodebookError, decomposed_dir, load_decomposed, own_seed, read_manifest
 
 __all__ = ["CODEBOOK_FORMAT", "ClusteredCodebook", "mesh_features", "cluster_dataset", "CodebookResult",
-           "build_codebook", "programs_dir", "family_seed", "SEED_FILE"]
+           "build_codebook", "check_encoding", "encode_program", "programs_dir", "family_seed", "SEED_FILE"]
 
 CODEBOOK_FORMAT = "teemesh.codebook/1"
 #: The family seed's file name in ``CB.programs/``.
@@ -73,7 +77,10 @@ class ClusteredCodebook:
     sources : list of (str, int)
         Mesh name and own record index of each codebook record.
     mappings : dict of str to (K_own,) int64
-        For each mesh, the codebook index of each of its own records.
+        For each mesh, the codebook index of each of its own records (the ``nearest`` encoding:
+        a training record's representative, a held-out record's nearest centroid's).
+    features : (size, d) float64
+        The feature rows of the codebook records.
     """
 
     records: list
@@ -83,6 +90,7 @@ class ClusteredCodebook:
     fitted: int
     sources: list
     mappings: dict
+    features: np.ndarray
 
     @property
     def size(self) -> int:
@@ -132,7 +140,7 @@ def cluster_dataset(meshes, features: dict, k: int, *, seed: int = 0) -> Cluster
             rep = cl.assign(features[m.name])
         mappings[m.name] = np.searchsorted(reps, rep).astype(np.int64)
     return ClusteredCodebook(records, records_checksum(records), int(k), cl.method, len(X),
-                             [owner[r] for r in reps], mappings)
+                             [owner[r] for r in reps], mappings, X[reps])
 
 
 @dataclass(frozen=True)
@@ -211,7 +219,8 @@ def family_seed(data_dir, meshes) -> tuple[str, bytes, str, QuadMesh]:
     return train[best].name, read_regular(folder / train[best].seed_path, "mesh"), mesh_checksum(mesh), mesh
 
 
-def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False) -> CodebookResult:
+def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False, encoding: str = "closed-loop",
+                   candidates: int = DEFAULT_CANDIDATES) -> CodebookResult:
     """Cluster a decomposed dataset into ``k`` records and rewrite its programs.
 
     Parameters
@@ -226,6 +235,13 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
         K-means seed.
     force : bool
         Replace an existing codebook and programs folder.
+    encoding : {"closed-loop", "nearest"}
+        How each step's record is chosen (:mod:`teemesh.codebook.assign`); a
+        program that fails to build closed-loop, or builds into a mesh that
+        fails :func:`teemesh.geometry.geometric_check` where ``nearest``'s passes,
+        falls back to ``nearest``.
+    candidates : int
+        Records tried per step by ``closed-loop``.
 
     Raises
     ------
@@ -239,34 +255,76 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False)
                 raise CodebookError(f"{p} exists", hint="pass --force to overwrite it")
     if k < 1:
         raise CodebookError(f"--k must be positive, got {k}")
+    check_encoding(encoding, candidates)
     if not out.parent.is_dir():
         raise CodebookError(f"{out.parent} is not a folder")
     manifest = read_manifest(data_dir)
     meshes = load_decomposed(data_dir, manifest)
-    cb = cluster_dataset(meshes, mesh_features(meshes), k, seed=seed)
+    features = mesh_features(meshes)
+    cb = cluster_dataset(meshes, features, k, seed=seed)
     seed_name, seed_data, seed_sha, seed_mesh = family_seed(data_dir, meshes)
     meta = {"format": CODEBOOK_FORMAT, "manifest_sha256": manifest.get("sha256"), "k": int(k), "size": cb.size,
             "seed": int(seed), "method": cb.method, "checksum": cb.checksum, "records": cb.fitted,
             "base_patch": f"top {GENERIC_PATCH_N}x{GENERIC_PATCH_N} side of grid_box({GENERIC_PATCH_N})",
-            "row_weights": dict(ROW_WEIGHTS),
+            "row_weights": dict(ROW_WEIGHTS), "encoding": encoding, "candidates": int(candidates),
             "sources": [[name, int(i)] for name, i in cb.sources]}
     entries, texts = [], {}
     start = Seed(seed_mesh, (0,), 0)
     for m in progress(meshes, desc="rewrite", unit="mesh"):
-        files, valid = [], []
+        files, valid, fallback = [], [], []
         for fname, text in m.programs:
-            prog = rewrite_program(parse_program(text, path=fname), cb.mappings[m.name], cb.checksum, cb.size,
-                                   seed_sha)
-            texts[fname] = write(prog)
+            prog = parse_program(text, path=fname)
+            ext, mesh = encode_program(m, prog, own_seed(data_dir, m, prog), cb, features, encoding, candidates,
+                                       start=start)
+            new = rewrite_steps(prog, ext, cb.checksum, cb.size, seed_sha)
+            ok = _builds_valid(new, cb.records, start) if mesh is None else bool(geometric_check(mesh.V, mesh.F)["ok"])
+            swapped = False
+            if encoding == "closed-loop" and mesh is not None and not ok:     # nearest, if that one is valid
+                near = rewrite_steps(prog, cb.mappings[m.name][[st.extrusion for st in prog.steps]], cb.checksum,
+                                     cb.size, seed_sha)
+                swapped = _builds_valid(near, cb.records, start)
+                new, ok = (near, True) if swapped else (new, ok)
+            texts[fname] = write(new)
             files.append(fname)
-            valid.append(_builds_valid(prog, cb.records, start))
-        entries.append({"name": m.name, "split": m.split, "files": files, "geometric_ok": valid})
+            fallback.append(encoding == "closed-loop" and (mesh is None or swapped))
+            valid.append(ok)
+        entries.append({"name": m.name, "split": m.split, "files": files, "geometric_ok": valid,
+                        "nearest_fallback": fallback})
     index = {"codebook": cb.checksum, "k": cb.size, "k_requested": int(k), "seed": int(seed),
+             "encoding": encoding, "candidates": int(candidates),
              "manifest_sha256": manifest.get("sha256"), "programs": entries,
              "seed_mesh": {"file": SEED_FILE, "sha256": seed_sha, "source": seed_name}}
     _write_folder(progdir, {**texts, SEED_FILE: seed_data}, index)
     save_records(out, cb.records, meta=meta)
     return CodebookResult(out, progdir, cb, meta, index)
+
+
+def check_encoding(encoding: str, candidates: int) -> None:
+    """:class:`CodebookError` unless ``encoding`` is one of :data:`ENCODINGS` and ``candidates >= 0``."""
+    if encoding not in ENCODINGS:
+        raise CodebookError(f"unknown encoding {encoding!r}", hint=f"use one of {', '.join(ENCODINGS)}")
+    if candidates < 0:
+        raise CodebookError(f"--candidates must be at least 0, got {candidates}")
+
+
+def encode_program(mesh, program, seed: Seed, cb: ClusteredCodebook, features: dict, encoding: str,
+                   candidates: int, *, start: Seed | None = None):
+    """The codebook index of each step of ``program`` (one of ``mesh``'s, starting on ``seed``,
+    :func:`~teemesh.codebook.store.own_seed`) under ``encoding``.
+
+    Returns ``(extrusions (n_steps,) int64, built)``: ``built`` is the program built with them on
+    ``start`` (default ``seed``) when ``closed-loop`` built it, else ``None`` (``nearest``, or a
+    ``closed-loop`` build that failed, which falls back to ``nearest``).
+    """
+    nearest = cb.mappings[mesh.name]
+    open_loop = nearest[[st.extrusion for st in program.steps]]
+    if encoding == "nearest":
+        return open_loop, None
+    cand = candidate_records(features[mesh.name], cb.features, nearest, candidates)
+    try:
+        return closed_loop_extrusions(program, mesh.records, seed, cb.records, cand, start=start)
+    except BuildError:
+        return open_loop, None
 
 
 def _builds_valid(program, records, start) -> bool:

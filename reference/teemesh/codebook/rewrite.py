@@ -13,7 +13,7 @@ from ..tee import check
 from ..tee.nodes import Codebook, Header, Program, Seed
 from .store import CodebookError
 
-__all__ = ["parse_program", "rewrite_program"]
+__all__ = ["parse_program", "rewrite_program", "rewrite_steps"]
 
 
 def parse_program(text: str, *, path: str | None = None) -> Program:
@@ -46,17 +46,28 @@ def rewrite_program(program: Program, mapping: np.ndarray, codebook_sha256: str,
     seed_sha256 : str, optional
         64 hex digits (or ``sha256:<hex>``) of the seed pillow every rewritten program starts on.
     """
+    mapping = np.asarray(mapping, dtype=np.int64)
+    for st in program.steps:
+        if not 0 <= st.extrusion < len(mapping):
+            raise CodebookError(f"E{st.extrusion} is outside the program's own codebook of {len(mapping)} records")
+    return rewrite_steps(program, mapping[[st.extrusion for st in program.steps]], codebook_sha256, size,
+                         seed_sha256)
+
+
+def rewrite_steps(program: Program, extrusions: np.ndarray, codebook_sha256: str, size: int,
+                  seed_sha256: str | None = None) -> Program:
+    """:func:`rewrite_program` with the new codebook index of each step given, ``extrusions :
+    (len(program.steps),) int64`` (as :func:`teemesh.codebook.assign.closed_loop_extrusions` chooses)."""
     seed = program.header.seed
     if seed.kind == "mesh" and (tuple(seed.faces) != (0,) or seed.ref != 0):
         raise CodebookError(f"the program starts on faces {list(seed.faces)}, reference {seed.ref} of its seed "
                             "mesh, not on the pillow's face 0 and vertex 0")
-    mapping = np.asarray(mapping, dtype=np.int64)
-    steps = []
-    for st in program.steps:
-        if not 0 <= st.extrusion < len(mapping):
-            raise CodebookError(f"E{st.extrusion} is outside the program's own codebook of {len(mapping)} records")
-        steps.append(replace(st, extrusion=int(mapping[st.extrusion])))
+    extrusions = np.asarray(extrusions, dtype=np.int64)
+    if extrusions.shape != (len(program.steps),) or (len(extrusions) and not
+                                                      (0 <= extrusions.min() and extrusions.max() < size)):
+        raise CodebookError(f"need one codebook index below {size} for each of the {len(program.steps)} steps")
+    steps = tuple(replace(st, extrusion=int(k)) for st, k in zip(program.steps, extrusions))
     start = Seed("pillow") if seed_sha256 is None else Seed("mesh", sha256_hex(seed_sha256), (0,), 0)
     head = Header(program.header.version, start,
                   Codebook(sha256_hex(codebook_sha256), int(size)))
-    return Program(head, tuple(steps))
+    return Program(head, steps)

@@ -18,7 +18,7 @@ from ..errors import TeemeshError
 from ..inputs import InputFileError, contained, read_json, read_regular
 
 __all__ = ["CodebookError", "DECOMPOSED", "SPLITS", "read_manifest", "decomposed_dir", "read_status",
-           "DecomposedMesh", "load_decomposed"]
+           "DecomposedMesh", "load_decomposed", "own_seed"]
 
 DECOMPOSED = "decomposed"
 SPLITS = ("train", "val", "test")
@@ -115,3 +115,25 @@ def load_decomposed(data_dir, manifest: dict, *, splits=SPLITS) -> list[Decompos
         raise CodebookError(f"{folder}: no decomposed mesh in the splits {', '.join(splits)}",
                             hint="run `teemesh codebook decompose DATA` first")
     return out
+
+
+def own_seed(data_dir, mesh: DecomposedMesh, program):
+    """The :class:`teemesh.tee.execute.Seed` that ``program`` (one of ``mesh``'s, parsed) starts on:
+    its seed pillow, with the program's start face and reference vertex (``%seed pillow``: 0 and 0).
+
+    Raises :class:`CodebookError` when the seed file cannot be read.
+    """
+    from ..errors import MeshIOError
+    from ..mesh.halfedge import QuadMesh
+    from ..mesh.io import read_mesh
+    from ..tee.execute import Seed
+
+    path = decomposed_dir(data_dir) / mesh.seed_path
+    try:
+        V, F = read_mesh(path)
+    except MeshIOError as e:
+        raise CodebookError(f"{path}: {e}", hint=f"delete {mesh.name}.json and decompose again") from None
+    head = program.header.seed
+    if head.kind == "mesh":
+        return Seed(QuadMesh(V, F), tuple(head.faces), int(head.ref))
+    return Seed(QuadMesh(V, F), (0,), 0)

@@ -2,9 +2,10 @@
 size K (the paper's figure of reconstructions against K).
 
 For each K the training records are clustered (:func:`cluster_dataset`), each
-studied mesh's default program is rewritten with representatives and built on
-the mesh's own seed mesh (``DATA/decomposed/<name>.seed.obj``), and the result
-is compared with the dataset mesh:
+studied mesh's default program is rewritten with codebook records (by default
+chosen closed-loop, :mod:`teemesh.codebook.assign`) and built on the mesh's own
+seed mesh (``DATA/decomposed/<name>.seed.obj``), and the result is compared
+with the dataset mesh:
 
 - the reference is the dataset mesh in the numbering of the rebuild with the
   mesh's own records (vertices matched by position), so with K = all training
@@ -36,9 +37,10 @@ from ..mesh.halfedge import QuadMesh
 from ..mesh.io import read_mesh
 from ..progress import progress
 from ..tee.execute import Seed, build
-from .build import cluster_dataset, mesh_features
-from .rewrite import parse_program, rewrite_program
-from .store import SPLITS, CodebookError, decomposed_dir, load_decomposed, read_manifest
+from .assign import DEFAULT_CANDIDATES
+from .build import check_encoding, cluster_dataset, encode_program, mesh_features
+from .rewrite import parse_program, rewrite_steps
+from .store import SPLITS, CodebookError, decomposed_dir, load_decomposed, own_seed, read_manifest
 
 __all__ = ["SUMMARY_FIELDS", "MESH_FIELDS", "Reference", "reference_for", "StudyResult", "reconstruction_study",
            "parse_ks"]
@@ -106,12 +108,9 @@ def reference_for(data_dir, mesh, *, samples: int, seed: int) -> Reference:
     folder = decomposed_dir(data_dir)
     fname, text = mesh.programs[0]
     program = parse_program(text, path=fname)
+    sd = own_seed(data_dir, mesh, program)
     try:
-        sV, sF = read_mesh(folder / mesh.seed_path)
         oV, oF = read_mesh(Path(data_dir) / mesh.file)
-        head = program.header.seed
-        sd = Seed(QuadMesh(sV, sF), tuple(head.faces) if head.kind == "mesh" else (0,),
-                  int(head.ref) if head.kind == "mesh" else 0)
         own = build(program, mesh.records, sd).mesh
     except TeemeshError as e:
         raise CodebookError(f"{mesh.name}: cannot rebuild it from its own records: {e.message}",
@@ -165,7 +164,8 @@ def _summarise(k, size, split, rows) -> dict:
 
 
 def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: int = 0, samples: int = 10_000,
-                         max_meshes: int | None = None, force: bool = False) -> StudyResult:
+                         max_meshes: int | None = None, force: bool = False, encoding: str = "closed-loop",
+                         candidates: int = DEFAULT_CANDIDATES) -> StudyResult:
     """Rebuild training and ``split`` meshes with a clustered codebook for each K.
 
     Parameters
@@ -192,9 +192,14 @@ def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: i
         are still clustered).
     force : bool
         Replace existing output files.
+    encoding : {"closed-loop", "nearest"}
+        How each step's record is chosen, as :func:`teemesh.codebook.build_codebook` does.
+    candidates : int
+        Records tried per step by ``closed-loop``.
     """
     if split not in SPLITS:
         raise CodebookError(f"unknown split {split!r}", hint=f"use one of {', '.join(SPLITS)}")
+    check_encoding(encoding, candidates)
     files = {name: Path(out) / name for name in ("reconstruction.csv", "reconstruction_meshes.csv",
                                                  "reconstruction.png", "strip.png")} if out is not None else {}
     if not force:
@@ -212,9 +217,9 @@ def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: i
     refs = {m.name: reference_for(data_dir, m, samples=samples, seed=seed)
             for ms in studied.values() for m in ms}
     summary, per_mesh = [], []
-    candidates = list({m.name: m for m in studied[split][:STRIP_CANDIDATES]
+    strip_meshes = list({m.name: m for m in studied[split][:STRIP_CANDIDATES]
                        + studied["train"][:STRIP_CANDIDATES]}.values())
-    strips = {m.name: [] for m in candidates}
+    strips = {m.name: [] for m in strip_meshes}
     bar = progress(total=len(ks) * len(refs), desc="study", unit="build")
     for k in ks:
         cb = cluster_dataset(meshes, features, k, seed=seed)
@@ -224,12 +229,12 @@ def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: i
                 ref = refs[m.name]
                 row = {"k": k, "codebook_size": cb.size, "split": s, "name": m.name, "built": False,
                        "connectivity_exact": False, "chamfer": None, "hausdorff": None, "error": None}
-                prog = rewrite_program(ref.program, cb.mappings[m.name], cb.checksum, cb.size)
-                try:
-                    got = build(prog, cb.records, ref.seed).mesh
-                except TeemeshError as e:
-                    row["error"] = e.message
-                    got = None
+                ext, got = encode_program(m, ref.program, ref.seed, cb, features, encoding, candidates)
+                if got is None:
+                    try:
+                        got = build(rewrite_steps(ref.program, ext, cb.checksum, cb.size), cb.records, ref.seed).mesh
+                    except TeemeshError as e:
+                        row["error"] = e.message
                 if got is not None:
                     P = sample_surface(got.V, got.F, samples, seed=seed)
                     row.update(built=True, connectivity_exact=bool(got.F.shape == ref.F.shape
@@ -250,8 +255,8 @@ def reconstruction_study(data_dir, ks, *, split: str = "test", out=None, seed: i
         atomic_write(files["reconstruction_meshes.csv"], result.meshes_csv().encode(), overwrite=force)
         _plot(summary, files["reconstruction.png"], force)
         result.files = [files["reconstruction.csv"], files["reconstruction_meshes.csv"], files["reconstruction.png"]]
-        if candidates:                      # the shape that builds at the most K (held-out first on ties)
-            shown = max(candidates, key=lambda m: sum(g is not None for _, g in strips[m.name]))
+        if strip_meshes:                      # the shape that builds at the most K (held-out first on ties)
+            shown = max(strip_meshes, key=lambda m: sum(g is not None for _, g in strips[m.name]))
             _strip(refs[shown.name], shown.name, strips[shown.name], files["strip.png"], force)
             result.files.append(files["strip.png"])
     return result

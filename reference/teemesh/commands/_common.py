@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["fail", "no_action", "usage", "writable_target", "writable_folder", "refuse_existing", "read_feq",
+__all__ = ["encoding_options", "fail", "no_action", "usage", "writable_target", "writable_folder", "refuse_existing", "read_feq",
            "write_text"]
 
 
@@ -105,3 +105,15 @@ def write_text(path, text: str, overwrite: bool) -> None:
     from .._files import atomic_write
 
     atomic_write(path, text.encode("utf-8"), overwrite=overwrite)
+
+
+def encoding_options(parser) -> None:
+    """``--encoding`` and ``--candidates`` (:mod:`teemesh.codebook.assign`)."""
+    from ..codebook.assign import DEFAULT_CANDIDATES, ENCODINGS
+    from ..entry import count
+
+    parser.add_argument("--encoding", choices=ENCODINGS, default=ENCODINGS[0],
+                        help="choose each step's record by building beside the mesh's own records "
+                             "(closed-loop, default) or by the nearest centroid alone (nearest)")
+    parser.add_argument("--candidates", type=count, default=DEFAULT_CANDIDATES, metavar="M",
+                        help="records tried per step by closed-loop (default %(default)s)")

@@ -1,7 +1,8 @@
 """``teemesh codebook``: decompose a dataset in parallel, cluster its extrusions into a codebook.
 
     teemesh codebook decompose DATA [--workers N | --dask ADDRESS] [--orders N] [--seed S] [--json]
-    teemesh codebook build DATA --k K -o CB.npz [--seed S] [--force] [--json]
+    teemesh codebook build DATA --k K -o CB.npz [--seed S] [--force] [--encoding closed-loop|nearest]
+                           [--candidates M] [--json]
 
 ``decompose`` fills ``DATA/decomposed/`` (resumable: done meshes are
 skipped); exit 0 every mesh decomposed, 1 some could not be (their status
@@ -15,7 +16,7 @@ from __future__ import annotations
 import json
 
 from ..entry import MAX_ORDERS, at_most, count, integer, positive
-from ._common import fail, no_action
+from ._common import encoding_options, fail, no_action
 
 __all__ = ["register"]
 
@@ -50,6 +51,7 @@ def register(subparsers) -> None:
     b.add_argument("-o", "--output", required=True, metavar="CB.npz")
     b.add_argument("--seed", type=count, default=0, metavar="S", help="K-means seed")
     b.add_argument("--force", action="store_true", help="overwrite CB.npz and CB.programs/")
+    encoding_options(b)
     b.add_argument("--json", action="store_true", help="print the codebook's meta as one JSON object")
     b.set_defaults(func=_cmd_build)
 
@@ -117,7 +119,8 @@ def _cmd_build(args) -> int:
     from ..errors import TeemeshError
 
     try:
-        res = build_codebook(args.data, args.k, args.output, seed=args.seed, force=args.force)
+        res = build_codebook(args.data, args.k, args.output, seed=args.seed, force=args.force,
+                             encoding=args.encoding, candidates=args.candidates)
     except TeemeshError as e:
         return fail(e)
     meta = {k: v for k, v in res.meta.items() if k != "sources"}

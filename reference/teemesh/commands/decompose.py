@@ -70,7 +70,9 @@ def _cmd_decompose(args) -> int:
     except DecompositionError as e:
         print(f"{args.mesh}: {e}", file=sys.stderr)
         return 1
-    programs = [p for p in dec.programs if p is not None]
+    # an order with another seed has its own codebook (Variant.shared): it cannot use OUT.npz and OUT.seed.obj
+    programs = [v.program for v in dec.variants if v.program is not None and v.shared]
+    unshared = sum(v.program is not None and not v.shared for v in dec.variants)
     texts = [write(portable_program(p, dec.codebook, dec.seed)) for p in programs]
     if codebook_path.suffix == ".json":
         write_text(codebook_path, records_to_json(dec.codebook), args.force)
@@ -85,7 +87,7 @@ def _cmd_decompose(args) -> int:
         _remove_stale_orders(out, texts[0], len(texts))
     print(f"{args.mesh}: {len(dec.codebook)} extrusions, {count_tokens(texts[0])} tokens -> {out} "
           f"(codebook {codebook_path}, seed {seed_path}" + (f", {len(texts) - 1} more orders" if len(texts) > 1 else "")
-          + ")")
+          + ")" + (f"; {unshared} order(s) ending on another seed not written" if unshared else ""))
     return 0
 
 

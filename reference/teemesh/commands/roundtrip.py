@@ -38,7 +38,6 @@ def _cmd_roundtrip(args) -> int:
 
     from ..decomposition import DecompositionError, compare_meshes, decompose
     from ..mesh.scale import check_scale
-    from ..tee.execute import build
     from ..tee.writer import count_tokens, write
 
     mesh, status = read_feq(args.mesh)
@@ -55,13 +54,14 @@ def _cmd_roundtrip(args) -> int:
         check_scale(mesh.V, what=args.mesh)
         dec = decompose(mesh, seed=args.seed, orders=args.orders, collapse_order=args.collapse_order,
                         root_face=args.root_face)
-        programs, maps = list(dec.programs), list(dec.vertex_maps)
+        programs = dec.programs
         exact, worst, means = True, 0.0, []
         diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
-        for program, vmap in zip(programs, maps):
-            if program is None:
+        for v in dec.variants:
+            if v.program is None:
                 raise TeemeshError("an order could not be encoded")
-            built = build(program, dec.codebook, dec.seed).mesh
+            built = v.build().mesh                  # with its own codebook and seed where they are not shared
+            vmap = v.vertex_map
             cmp = compare_meshes(mesh, built, vmap)
             exact &= cmp["same_connectivity"] and cmp["max_error"] <= 1e-6
             worst = max(worst, cmp["max_error"])

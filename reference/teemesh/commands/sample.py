@@ -1,14 +1,17 @@
 """``teemesh sample``, ``teemesh complete`` and ``teemesh evaluate``: using a trained TEE model.
 
     teemesh sample --out DIR [--model M] [--n N] [--json] [--codebook CB] [--temperature T] [--top-k K]
-                   [--top-p P] [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B] [--force]
+                   [--top-p P] [--retries N] [--seed S] [--unconstrained] [--max-new-tokens N] [--batch-size B]
+                   [--force]
     teemesh complete MESH.obj --faces 10,11,12 [--ref-vertex 7] [--model M] -o OUT.obj [--codebook CB]
                    [--seed S] [--attempts N] [--prefix TEXT] [--json] [--force]
     teemesh evaluate DIR --data DATA [--split test] [--codebook CB [--programs DIR]] [--points N] [--seed S]
                    [--gallery PNG] [--json] [--force]
 
 Without ``--model`` the hands model shipped in the package is used; without
-``--codebook``, the codebook the model folder carries.
+``--codebook``, the codebook the model folder carries. Sampling settings not
+given are the model's (``teemesh.json`` ``sampling``: those measured best for
+it), else :data:`teemesh.learn.sample.DEFAULTS`.
 
 ``sample`` writes ``DIR/sample_XXX.tee`` for every sample (failures keep
 their text), ``DIR/sample_XXX.obj`` for those built into FEQ meshes,
@@ -48,12 +51,12 @@ def _sampling_flags(p, *, n: bool) -> None:
                                                     "(default: the one the model folder carries)")
     if n:
         p.add_argument("--n", type=positive, default=16, help="number of samples (default 16)")
-    p.add_argument("--temperature", type=positive_finite, default=DEFAULTS["temperature"],
-                   help="softmax temperature, any number > 0 (default %(default)s)")
-    p.add_argument("--top-k", type=count, default=DEFAULTS["top_k"],
-                   help="sample from the k likeliest tokens; 0: all (default %(default)s)")
-    p.add_argument("--top-p", type=positive_finite, default=DEFAULTS["top_p"],
-                   help="nucleus sampling, 0 < p <= 1; 1: all (default %(default)s)")
+    p.add_argument("--temperature", type=positive_finite,
+                   help=f"softmax temperature, any number > 0 (default: the model's, else {DEFAULTS['temperature']})")
+    p.add_argument("--top-k", type=count,
+                   help=f"sample from the k likeliest tokens; 0: all (default: the model's, else {DEFAULTS['top_k']})")
+    p.add_argument("--top-p", type=positive_finite,
+                   help=f"nucleus sampling, 0 < p <= 1; 1: all (default: the model's, else {DEFAULTS['top_p']})")
     p.add_argument("--seed", type=count, default=0)
     p.add_argument("--max-new-tokens", type=positive, metavar="N", help="default: the model's context length")
     p.add_argument("--max-loop-ids", type=positive, default=SPEC_LIMITS.max_loop_ids, metavar="N",
@@ -74,8 +77,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--unconstrained", action="store_true", help="sample without the constraint (for comparison)")
     p.add_argument("--batch-size", type=positive, default=16, help="sequences generated together (default 16)")
-    p.add_argument("--retries", type=count, default=0, metavar="N",
-                   help="redraw a sample that does not build into a valid mesh up to N times (default 0)")
+    p.add_argument("--retries", type=count, metavar="N",
+                   help="redraw a sample that does not build into a valid mesh up to N times (default: the "
+                        "model's, else 0)")
     p.set_defaults(func=_cmd_sample)
 
     c = subparsers.add_parser("complete", help="grow a feature from a base patch of a mesh with a trained model",
@@ -160,6 +164,17 @@ def _gallery(meshes, labels, path: Path, force: bool) -> bool:
     return True
 
 
+def _settle_sampling(args, meta: dict) -> None:
+    """Fill the sampling flags not given: the model's own settings (``teemesh.json`` ``sampling``,
+    measured for it), else :data:`teemesh.learn.sample.DEFAULTS` (``retries`` 0)."""
+    from ..learn.sample import DEFAULTS
+
+    own = meta.get("sampling") or {}
+    for key, fallback in (*DEFAULTS.items(), ("retries", 0)):
+        if getattr(args, key, False) is None:
+            setattr(args, key, own.get(key, fallback))
+
+
 def _cmd_sample(args) -> int:
     from ..learn.model import default_model
     from ..learn.sample import sample_programs
@@ -174,6 +189,7 @@ def _cmd_sample(args) -> int:
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, start = _load(args)
+        _settle_sampling(args, meta)
         timing: dict = {}
         results = sample_programs(model, tokenizer, meta, codebook, args.n, temperature=args.temperature,
                                   top_k=args.top_k, top_p=args.top_p, seed=args.seed, constrained=not args.unconstrained,
@@ -247,6 +263,7 @@ def _cmd_complete(args) -> int:
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, _ = _load(args)
+        _settle_sampling(args, meta)
         if codebook is None:
             raise TeemeshError("completion needs the model's codebook, and the model carries none",
                                hint="pass --codebook CB (.npz or .json)")

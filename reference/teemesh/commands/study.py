@@ -1,7 +1,8 @@
 """``teemesh study``: studies run on a decomposed dataset.
 
     teemesh study reconstruction DATA --k 100,500,1000,all [--split test] [--out DIR]
-                                 [--seed S] [--samples N] [--max-meshes N] [--force] [--json]
+                                 [--seed S] [--samples N] [--max-meshes N] [--force]
+                                 [--encoding closed-loop|nearest] [--candidates M] [--json]
 
 Rebuilds training and held-out meshes with a clustered codebook per K and
 writes ``DIR/reconstruction.csv`` (per K and split), ``reconstruction_meshes.csv``
@@ -17,7 +18,7 @@ import sys
 from pathlib import Path
 
 from ..entry import count, positive
-from ._common import no_action
+from ._common import encoding_options, no_action
 
 __all__ = ["register"]
 
@@ -41,6 +42,7 @@ def register(subparsers) -> None:
                    help="points per surface (default %(default)s)")
     r.add_argument("--max-meshes", type=positive, metavar="N", help="study at most N meshes per split")
     r.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    encoding_options(r)
     r.add_argument("--json", action="store_true", help="print the summary rows as JSON")
     r.set_defaults(func=_cmd_reconstruction)
 
@@ -60,7 +62,8 @@ def _cmd_reconstruction(args) -> int:
     out = Path(args.out) if args.out else Path(args.data) / "study"
     try:
         res = reconstruction_study(args.data, ks, split=args.split, out=out, seed=args.seed, samples=args.samples,
-                                   max_meshes=args.max_meshes, force=args.force)
+                                   max_meshes=args.max_meshes, force=args.force, encoding=args.encoding,
+                                   candidates=args.candidates)
     except TeemeshError as e:
         print(str(e), file=sys.stderr)
         return 2

@@ -44,6 +44,7 @@ from .harmonic import parametrize_patch
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
+           "Placement", "prepare_placement", "place_record", "placed_result",
            "locate", "records_checksum", "save_records", "load_records", "records_to_json", "records_from_json"]
 
 RECORD_FORMAT = "teemesh.extrusion-record/1"
@@ -287,6 +288,73 @@ def _blend_frames(record: ExtrusionRecord, theta: np.ndarray) -> np.ndarray:
     return (1 - t)[:, None, None] * R[j] + t[:, None, None] * R[(j + 1) % len(R)]
 
 
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """A base patch prepared for records (:func:`prepare_placement`): what :func:`apply_extrusion`
+    computes once, whichever record it applies.
+
+    Attributes
+    ----------
+    extruded : ExtrusionResult
+        The patch extruded with the cap where the patch was.
+    target : (k,) int64
+        Vertex of ``extruded.mesh`` each placed position goes to (patch vertices in ascending id
+        order, boundary ones replaced by their cap-rail copy).
+    smoothed : (k, 3) float64
+        The smoothed base patch.
+    uv : (k, 2) float64
+        Its harmonic map, the reference vertex at ``(1, 0)``.
+    frames : (B, 3, 3) float64
+        Its boundary frames.
+    theta : (B,) float64
+        Their angles in the disk.
+    scale : float
+        Its patch scale.
+    """
+
+    extruded: ExtrusionResult
+    target: np.ndarray
+    smoothed: np.ndarray
+    uv: np.ndarray
+    frames: np.ndarray
+    theta: np.ndarray
+    scale: float
+
+
+def prepare_placement(mesh: QuadMesh, faces, ref_vertex: int) -> Placement:
+    """Smooth, map and extrude the base patch ``faces`` of ``mesh`` (closed) with reference
+    ``ref_vertex`` (a boundary vertex, mapped to ``(1, 0)``), ready for :func:`place_record`."""
+    faces, Vp, Fp, ids, bnd, ref_local = _local_patch(mesh, faces, ref_vertex)
+    Vs = smooth_interior(Vp, Fp, bnd)
+    pm = parametrize_patch(Vs, Fp, ref=ref_local)
+    res = extrude(mesh, faces)
+    target = ids.copy()
+    copy_of = np.full(res.mesh.n_vertices, -1, dtype=np.int64)
+    copy_of[res.outer_rail] = res.cap_rail
+    on_rail = copy_of[ids] >= 0
+    target[on_rail] = copy_of[ids[on_rail]]
+    return Placement(res, target, Vs, pm.uv, boundary_frames(Vs, Fp, pm.boundary),
+                     _boundary_angles(pm.uv, pm.boundary), patch_scale(Vs, pm.boundary))
+
+
+def place_record(placement: Placement, record: ExtrusionRecord) -> np.ndarray:
+    """Positions ``(k, 3) float64`` of ``placement.target`` when ``record`` is applied there."""
+    M = np.einsum("qij,qkj->ik", placement.frames, _blend_frames(record, placement.theta)) / len(placement.theta)
+    tri, lam = locate(record.uv, record.triangles, placement.uv)
+    d = np.einsum("qk,qkc->qc", lam, record.displacement[record.triangles[tri]])
+    return placement.smoothed + placement.scale * (d @ M.T)
+
+
+def placed_result(placement: Placement, positions: np.ndarray) -> ExtrusionResult:
+    """The extrusion of ``placement`` with its targets at ``positions : (k, 3) float64``."""
+    res = placement.extruded
+    V = res.mesh.V.copy()
+    V[placement.target] = positions
+    if not np.isfinite(V).all():
+        raise InvalidMeshError("bad_array", "applying the record produced non-finite positions")
+    return ExtrusionResult(res.mesh.copy_with(V), res.loop, res.cap_faces)
+
+
 def apply_extrusion(mesh: QuadMesh, faces, record: ExtrusionRecord, ref_vertex: int) -> ExtrusionResult:
     """Apply a record to the base patch ``faces`` of ``mesh`` (the paper's reverse procedure).
 
@@ -303,27 +371,8 @@ def apply_extrusion(mesh: QuadMesh, faces, record: ExtrusionRecord, ref_vertex: 
     ExtrusionResult
         As :func:`teemesh.mesh.extrude`, with the cap placed by the record.
     """
-    faces, Vp, Fp, ids, bnd, ref_local = _local_patch(mesh, faces, ref_vertex)
-    Vs = smooth_interior(Vp, Fp, bnd)
-    pm = parametrize_patch(Vs, Fp, ref=ref_local)
-    frames = boundary_frames(Vs, Fp, pm.boundary)
-    theta = _boundary_angles(pm.uv, pm.boundary)
-    M = np.einsum("qij,qkj->ik", frames, _blend_frames(record, theta)) / len(theta)
-    tri, lam = locate(record.uv, record.triangles, pm.uv)
-    d = np.einsum("qk,qkc->qc", lam, record.displacement[record.triangles[tri]])
-    placed = Vs + patch_scale(Vs, pm.boundary) * (d @ M.T)
-
-    res = extrude(mesh, faces)
-    target = ids.copy()
-    copy_of = np.full(res.mesh.n_vertices, -1, dtype=np.int64)
-    copy_of[res.outer_rail] = res.cap_rail
-    on_rail = copy_of[ids] >= 0
-    target[on_rail] = copy_of[ids[on_rail]]
-    V = res.mesh.V.copy()
-    V[target] = placed
-    if not np.isfinite(V).all():
-        raise InvalidMeshError("bad_array", "applying the record produced non-finite positions")
-    return ExtrusionResult(res.mesh.copy_with(V), res.loop, res.cap_faces)
+    placement = prepare_placement(mesh, faces, ref_vertex)
+    return placed_result(placement, place_record(placement, record))
 
 
 # -- on-disk form -------------------------------------------------------------------

@@ -12,8 +12,10 @@ their bounding-box centre and unit bounding-box diagonal:
 - **COV** (coverage): the fraction of reference shapes that are the nearest
   reference of some sample (higher is better; low for mode collapse);
 - **1-NNA**: the leave-one-out accuracy of the 1-nearest-neighbour
-  classifier telling samples from reference shapes (0.5 is ideal; near 1
-  when the sets are told apart);
+  classifier telling samples from reference shapes, balanced (the mean of its
+  accuracy on the samples and on the reference shapes: the plain accuracy for
+  sets of equal size, the paper's case); 0.5 is ideal whatever the two sizes,
+  near 1 when the sets are told apart;
 - **novelty**: each sample's Chamfer distance to its nearest training shape
   (0 for a copy);
 - validity rates and the face-count distributions (with their 1-D
@@ -25,9 +27,11 @@ themselves (a perfect copy-the-training-set generator) and the held-out meshes
 rebuilt from their own programs through the codebook on the built-in pillow
 (:func:`rebuild_programs`: a generator that writes the test programs exactly;
 what is lost is the codebook's quantisation and the shape of the seed pillow
-that decomposition left, which sampled programs do not have either). 1-NNA is 0.5 at best only for
-sets of equal size, so the training row uses as many training shapes as
-there are samples.
+that decomposition left, which sampled programs do not have either). The
+training row uses as many training shapes as there are samples, so that it
+compares like with like. (Unbalanced, the accuracy of 32 shapes against 6 of
+the same distribution is about 0.73, not 0.5: each of the 32 mostly finds a
+neighbour among the other 31.)
 
 No render-based (FID-like) score is given: it needs image features from a
 network trained on many shapes. No pretrained weights can be downloaded here,
@@ -90,10 +94,10 @@ def one_nna(D_ss: np.ndarray, D_rr: np.ndarray, D_sr: np.ndarray) -> float:
     Returns
     -------
     float
-        In ``[0, 1]``: 0.5 when the two sets cannot be told apart, near 1
-        when they are apart, below 0.5 when samples copy reference shapes
-        (0 for exact copies). A tie between neighbours of both sets counts
-        in proportion.
+        The mean of the accuracy over the samples and over the reference shapes, in ``[0, 1]``:
+        0.5 when the two sets cannot be told apart (whatever ``n`` and ``m``), near 1 when
+        they are apart, below 0.5 when samples copy reference shapes (0 for exact copies). A
+        tie between neighbours of both sets counts in proportion.
     """
     n, m = D_sr.shape
     if n < 1 or m < 1 or n + m < 3:
@@ -104,8 +108,8 @@ def one_nna(D_ss: np.ndarray, D_rr: np.ndarray, D_sr: np.ndarray) -> float:
     label = np.r_[np.zeros(n, bool), np.ones(m, bool)]
     best = D.min(axis=1, keepdims=True)
     near = D == best
-    same = (near & (label[None, :] == label[:, None])).sum(axis=1)
-    return float((same / near.sum(axis=1)).mean())
+    right = (near & (label[None, :] == label[:, None])).sum(axis=1) / near.sum(axis=1)
+    return float(0.5 * (right[:n].mean() + right[n:].mean()))
 
 
 def nearest(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

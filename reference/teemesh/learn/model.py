@@ -23,7 +23,8 @@ from ..checksums import sha256_tag
 from ..inputs import InputFileError, open_regular, read_json
 from . import LearnError, check_keys
 
-__all__ = ["MODEL_FORMAT", "load_model", "model_codebook", "model_seed", "default_model", "load_base_model", "load_base_tokenizer",
+__all__ = ["MODEL_FORMAT", "DEFAULT_MODEL_SAMPLING", "load_model", "model_codebook", "model_seed", "default_model",
+           "load_base_model", "load_base_tokenizer",
            "gguf_to_checkpoint", "smollm2_gguf"]
 
 #: ``format`` of a model folder's ``teemesh.json``.
@@ -236,6 +237,11 @@ def model_seed(path, meta: dict):
     if seed is None:
         raise LearnError(f"{file}: not the mesh of the model's %seed line", hint=hint)
     return seed
+
+
+#: The sampling settings of the shipped hands model's recipe (docs/make_default_model.py), which its
+#: ``teemesh.json`` carries as ``sampling``: the best of the sweep in docs/generator.md.
+DEFAULT_MODEL_SAMPLING = {"temperature": 1.3, "top_k": 0, "top_p": 1.0, "retries": 2}
 
 
 def default_model() -> Path:

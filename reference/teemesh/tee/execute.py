@@ -34,7 +34,7 @@ from ..checksums import sha256_hex, sha256_tag
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
 from ..geometry.harmonic import combinatorial_map, parametrize_patch
-from ..geometry.records import ExtrusionRecord, apply_extrusion
+from ..geometry.records import ExtrusionRecord, place_record, placed_result, prepare_placement
 from ..geometry.selection import largest_filled_component, select_faces
 from ..mesh.extrude import ExtrusionRails, patch_boundary
 from ..mesh.halfedge import QuadMesh
@@ -316,12 +316,15 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
 
 
 def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
-                limits: Limits = DEFAULT_LIMITS):
+                limits: Limits = DEFAULT_LIMITS, choose=None):
     """:func:`build` one step at a time: yields ``(seed mesh, None)``, then ``(mesh, ExtrusionResult)``
-   
     after each extrusion (``mesh is result.mesh``). Arguments and errors as :func:`build`; an error is
     raised when the generator reaches the failing step. A remembered patch is dropped after the last
-    selection that reads it."""
+    selection that reads it.
+
+    ``choose(i, placement) -> int``, when given, picks the record of step ``i`` (0-based) in place
+    of the program's ``E<k>``, from the step's :class:`teemesh.geometry.records.Placement` (an
+    encoder's hook: :func:`teemesh.codebook.assign.closed_loop_extrusions`)."""
     head = program.header
     if head.version not in SELECTION_MAPS:
         raise _fail("TEE-E022", f"unsupported TEE version {head.version}", head.version_pos,
@@ -366,14 +369,18 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
         if work > limits.max_build_work:
             raise _fail("TEE-E086", f"building takes more than max_build_work = {limits.max_build_work} "
                         "face-steps", step.pos)
-        if step.extrusion >= len(codebook):
+        if choose is None and step.extrusion >= len(codebook):
             raise _fail("TEE-E060", f"E{step.extrusion}: the codebook has {len(codebook)} records", step.pos)
         if step.base == "selection":
             patch, ref = select(mesh, memory, step.selections, step.pos)
+        k = step.extrusion
         try:
-            res = apply_extrusion(mesh, patch, codebook[step.extrusion], ref)
+            placement = prepare_placement(mesh, patch, ref)
+            if choose is not None:
+                k = int(choose(i, placement))
+            res = placed_result(placement, place_record(placement, codebook[k]))
         except TeemeshError as e:
-            raise _fail("TEE-E092", f"E{step.extrusion} cannot be applied: {e.message}", step.pos) from None
+            raise _fail("TEE-E092", f"E{k} cannot be applied: {e.message}", step.pos) from None
         if res.mesh.n_faces > limits.max_output_faces:
             raise _fail("TEE-E084", f"the mesh would have {res.mesh.n_faces} faces "
                         f"(max_output_faces = {limits.max_output_faces})", step.pos)
