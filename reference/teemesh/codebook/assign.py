@@ -28,8 +28,8 @@ __all__ = ["ENCODINGS", "DEFAULT_CANDIDATES", "candidate_records", "closed_loop_
 
 ENCODINGS = ("closed-loop", "nearest")
 #: Codebook records tried per step by ``closed-loop``, besides the nearest centroid's representative.
-#: On 60 hands (3 orders each, 6 test meshes), test Chamfer at K = 96: 0.0237 with 4 candidates,
-#: 0.0217 with 16, 0.0213 with all 96 (0.0293 with ``nearest``), at 0.5 / 0.6 / 1.5 s per mesh.
+#: On 60 hands (3 orders each, 6 test meshes, docs/benchmarks.md), test Chamfer at K = 96: 0.0237 with 4
+#: candidates, 0.0217 with 16, 0.0213 with all 96 (0.0293 with none, which is ``nearest``).
 DEFAULT_CANDIDATES = 16
 
 
