@@ -274,14 +274,13 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False,
         files, valid, fallback = [], [], []
         for fname, text in m.programs:
             prog = parse_program(text, path=fname)
-            ext, mesh = encode_program(m, prog, own_seed(data_dir, m, prog), cb, features, encoding, candidates,
-                                       start=start)
+            own = own_seed(data_dir, m, prog) if encoding == "closed-loop" else None       # nearest needs none
+            ext, mesh = encode_program(m, prog, own, cb, features, encoding, candidates, start=start)
             new = rewrite_steps(prog, ext, cb.checksum, cb.size, seed_sha)
             ok = _builds_valid(new, cb.records, start) if mesh is None else bool(geometric_check(mesh.V, mesh.F)["ok"])
             swapped = False
             if encoding == "closed-loop" and mesh is not None and not ok:     # nearest, if that one is valid
-                near = rewrite_steps(prog, cb.mappings[m.name][[st.extrusion for st in prog.steps]], cb.checksum,
-                                     cb.size, seed_sha)
+                near = rewrite_steps(prog, nearest_extrusions(cb, m, prog), cb.checksum, cb.size, seed_sha)
                 swapped = _builds_valid(near, cb.records, start)
                 new, ok = (near, True) if swapped else (new, ok)
             texts[fname] = write(new)
@@ -307,20 +306,24 @@ def check_encoding(encoding: str, candidates: int) -> None:
         raise CodebookError(f"--candidates must be at least 0, got {candidates}")
 
 
-def encode_program(mesh, program, seed: Seed, cb: ClusteredCodebook, features: dict, encoding: str,
+def nearest_extrusions(cb: ClusteredCodebook, mesh, program) -> np.ndarray:
+    """The ``nearest`` encoding's codebook index ``(n_steps,) int64`` of each step of ``program`` (``mesh``'s)."""
+    return cb.mappings[mesh.name][[st.extrusion for st in program.steps]]
+
+
+def encode_program(mesh, program, seed: Seed | None, cb: ClusteredCodebook, features: dict, encoding: str,
                    candidates: int, *, start: Seed | None = None):
     """The codebook index of each step of ``program`` (one of ``mesh``'s, starting on ``seed``,
-    :func:`~teemesh.codebook.store.own_seed`) under ``encoding``.
+    :func:`~teemesh.codebook.store.own_seed`; ``nearest`` needs none) under ``encoding``.
 
     Returns ``(extrusions (n_steps,) int64, built)``: ``built`` is the program built with them on
     ``start`` (default ``seed``) when ``closed-loop`` built it, else ``None`` (``nearest``, or a
     ``closed-loop`` build that failed, which falls back to ``nearest``).
     """
-    nearest = cb.mappings[mesh.name]
-    open_loop = nearest[[st.extrusion for st in program.steps]]
+    open_loop = nearest_extrusions(cb, mesh, program)
     if encoding == "nearest":
         return open_loop, None
-    cand = candidate_records(features[mesh.name], cb.features, nearest, candidates)
+    cand = candidate_records(features[mesh.name], cb.features, cb.mappings[mesh.name], candidates)
     try:
         return closed_loop_extrusions(program, mesh.records, seed, cb.records, cand, start=start)
     except BuildError:
