@@ -1,16 +1,18 @@
 """Generation: sample quality against training time, and training and sampling throughput.
 
-**Quality** (the shipped model's recipe, docs/make_default_model.py): 240 hands (3 topological orders
-each, K = 96, whole-word tokens) are prepared once into ``--work``; then for each training budget
-(5, 10 and 30 minutes; ``--quick``: 16 hands, 1 order, K = 8, budgets of 1, 2 and 3 minutes) a
+**Quality** (the shipped model's recipe, ``teemesh.learn.model.DEFAULT_MODEL_RECIPE``: 600 hands, 24 of
+them held out for test, 3 topological orders each, K = 256, whole-word tokens, valid programs only) is
+prepared once into ``--work``; then for each training budget
+(5, 10 and 30 minutes; ``--quick``: 16 hands, 1 order, K = 8, budgets of 1, 2 and 3 minutes; a budget
+whose model and row an earlier run left in ``--work`` is kept, so an interrupted run resumes) a
 3-step calibration gives the seconds per step, ``teemesh train`` runs ``budget / seconds_per_step``
 steps of the default model, 32 constrained samples (8 with ``--quick``) are drawn with the recipe's
-sampling settings (``teemesh.learn.model.DEFAULT_MODEL_SAMPLING``, redraws included) and built, and 1-NNA, COV and the face-count distance (1-D Wasserstein) against the test
-split are measured, beside the ceiling rows (the training meshes, and the test meshes rebuilt through
+sampling settings (``teemesh.learn.model.DEFAULT_MODEL_SAMPLING``, redraws included) and built, and
+1-NNA, COV and the face-count distance (1-D Wasserstein) against the test split are measured, beside the ceiling rows (the training meshes, and the test meshes rebuilt through
 the codebook). The curve is written to ``--work``/generate_quality.png.
 
 **Throughput** of the default small Llama at the shipped model's size (whole-word vocabulary of a
-K = 96 codebook), randomly initialised (speed does not depend on the weights; an untrained model is
+K = 256 codebook), randomly initialised (speed does not depend on the weights; an untrained model is
 the constraint's worst case, its selection loops being long random polygons), or of a trained model
 folder given with ``--model``:
 
@@ -43,12 +45,13 @@ from transformers import LlamaConfig, LlamaForCausalLM, LogitsProcessorList
 
 from teemesh.learn.constrain import TeeConstraint, TokenPieces
 from teemesh.learn.loops import appendable_ids, closing_clear
+from teemesh.learn.model import DEFAULT_MODEL_RECIPE
 from teemesh.learn.tokenizer import make_tokenizer, word_vocabulary
 from teemesh.learn.train import TrainConfig
 from teemesh.tee import check
 
-K = 96          # codebook size of the random model (the shipped model's)
-BLOCK = 448     # the shipped model's context
+K = DEFAULT_MODEL_RECIPE["k"]       # codebook size of the random model (the shipped model's)
+BLOCK = 448                         # windows of the timed steps (the shipped programs: at most 386 tokens)
 
 
 def make_model(tok) -> LlamaForCausalLM:
@@ -113,18 +116,23 @@ def sample_throughput(model, tok, pieces, batch: int, max_new: int, constrained:
 
 
 def recipe_data(work: Path, quick: bool) -> Path:
-    """Dataset, decomposition, codebook and token files of the recipe in ``work`` (kept when there)."""
+    """Dataset, decomposition, codebook and token files of the recipe (``DEFAULT_MODEL_RECIPE``) in ``work``
+    (kept when there)."""
     from teemesh.codebook import build_codebook, decompose_dataset
     from teemesh.datasets import generate_dataset
+    from teemesh.learn.model import DEFAULT_MODEL_RECIPE as RECIPE
     from teemesh.learn.prepare import prepare
 
     if (work / "prep" / "meta.json").exists():
         return work
     work.mkdir(parents=True, exist_ok=True)
-    generate_dataset("hands", 16 if quick else 240, 0, work / "data", force=True)
-    decompose_dataset(work / "data", workers=2, orders=1 if quick else 3, seed=0)
-    cb = build_codebook(work / "data", 8 if quick else 96, work / "codebook.npz", seed=0, force=True, encoding="nearest")
-    prepare(cb.programs, work / "prep", tokenizer="word", force=True)
+    held = None if quick else RECIPE["held_out"]
+    generate_dataset(RECIPE["family"], 16 if quick else RECIPE["meshes"], 0, work / "data", force=True, val=held, test=held)
+    decompose_dataset(work / "data", workers=2, orders=1 if quick else RECIPE["orders"], seed=0)
+    cb = build_codebook(work / "data", 8 if quick else RECIPE["k"], work / "codebook.npz", seed=0, force=True,
+                        encoding=RECIPE["encoding"], workers=2)
+    prepare(cb.programs, work / "prep", tokenizer=RECIPE["tokenizer"], valid_only=not quick and RECIPE["valid_only"],
+            force=True)
     return work
 
 
@@ -144,8 +152,15 @@ def quality(work: Path, quick: bool) -> str:
     probe = train(TrainConfig(prep=str(work / "prep"), out=str(work / "probe"), steps=3, batch_size=8, warmup=1,
                               checkpoint_interval=0, quiet=True, force=True))
     per_step = probe["seconds"] / 3
+    done_path = work / "generate_quality.json"
+    done = {r["minutes"]: r for r in json.loads(done_path.read_text())["rows"]} if done_path.exists() else {}
     rows, fields = [], []
     for minutes in budgets:
+        if minutes in done and (work / f"model_{minutes}m" / "teemesh.json").is_file():
+            rows.append(done[minutes])                      # a budget an earlier run in ``work`` measured
+            print(f"{minutes} min: kept from {done_path}")
+            fields += _fields(done[minutes])
+            continue
         steps = max(10, int(minutes * 60 / per_step))
         out = work / f"model_{minutes}m"
         info = train(TrainConfig(prep=str(work / "prep"), out=str(out), steps=steps, batch_size=8,
@@ -163,9 +178,8 @@ def quality(work: Path, quick: bool) -> str:
         print(f"{minutes} min ({steps} steps, {info['seconds']:.0f} s): val loss {info['val_loss']:.3f}, "
               f"built {row['built']:.2f}, geometric ok {row['geo_ok']:.2f}, 1-NNA {row['nna']}, COV {row['cov']}, "
               f"faces W1 {row['faces_w']}")
-        fields += [f"nna_{minutes}m={row['nna']}", f"cov_{minutes}m={row['cov']}",
-                   f"faces_w_{minutes}m={row['faces_w']}", f"built_{minutes}m={row['built']:.2f}",
-                   f"geo_ok_{minutes}m={row['geo_ok']:.2f}"]
+        fields += _fields(row)
+        done_path.write_text(json.dumps({"rows": rows, "ceiling": None}, indent=1) + "\n")   # resumable
     from teemesh.tee.checking import load_codebook
 
     rebuilt, _ = rebuild_programs(work / "codebook.programs", load_codebook(work / "codebook.npz"), "test")
@@ -174,6 +188,12 @@ def quality(work: Path, quick: bool) -> str:
     _plot(rows, ceiling, work / "generate_quality.png")
     (work / "generate_quality.json").write_text(json.dumps({"rows": rows, "ceiling": ceiling}, indent=1) + "\n")
     return " ".join(fields)
+
+
+def _fields(row: dict) -> list[str]:
+    m = row["minutes"]
+    return [f"nna_{m}m={row['nna']}", f"cov_{m}m={row['cov']}", f"faces_w_{m}m={row['faces_w']}",
+            f"built_{m}m={row['built']:.2f}", f"geo_ok_{m}m={row['geo_ok']:.2f}"]
 
 
 def _plot(rows: list, ceiling: dict, path: Path) -> None:

@@ -377,7 +377,7 @@ def test_programs_start_on_the_family_seed(data, tmp_path):
 
 def test_small_codebook_programs_check_and_are_deterministic(data, tmp_path):
     a = build_codebook(data, 4, tmp_path / "a.npz", seed=1)
-    b = build_codebook(data, 4, tmp_path / "b.npz", seed=1)
+    b = build_codebook(data, 4, tmp_path / "b.npz", seed=1, workers=2)        # the same bytes from 2 processes
     assert a.codebook.size <= 4 and a.meta["method"] == "kmeans" and b.codebook.checksum == a.codebook.checksum
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
     assert _folder_bytes(tmp_path / "a.programs") == _folder_bytes(tmp_path / "b.programs")

@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 from teemesh.cli import main
 from teemesh.datasets import FAMILIES, DatasetError, assign_splits, generate_dataset, intake_folder, load_manifest, \
     make_mesh
-from teemesh.datasets.manifest import FORMAT, mesh_seed, meshes_sha256, obj_bytes
+from teemesh.datasets.manifest import FORMAT, held_out_fractions, mesh_seed, meshes_sha256, obj_bytes
 from teemesh.datasets.skeleton import extrude_bone, grid_block, rotation
 from teemesh.decomposition import compare_meshes, decompose
 from teemesh.errors import TeemeshError
@@ -147,6 +147,28 @@ def test_splits_are_fixed_by_seed_with_the_fractions(n, seed):
         assert abs(counts["train"] - 0.8 * n) <= 2 and abs(counts["val"] - 0.1 * n) <= 1
 
 
+@given(n=st.integers(min_value=3, max_value=300), val=st.integers(0, 40), test=st.integers(0, 40), seed=seeds)
+def test_held_out_counts_are_exact(n, val, test, seed):
+    if max(1, val) + max(1, test) >= n:         # at least one each is held out (n >= 3)
+        with pytest.raises(DatasetError, match="leaving none to train on"):
+            held_out_fractions(n, val, test)
+        return
+    f = held_out_fractions(n, val, test)
+    a = assign_splits(n, seed, f)
+    assert (a.count("val"), a.count("test")) == (max(1, val), max(1, test))
+    assert a.count("train") >= 1 and abs(sum(f.values()) - 1) < 1e-12
+    assert held_out_fractions(n) == {"train": 0.8, "val": 0.1, "test": 0.1}
+
+
+def test_a_larger_dataset_of_one_seed_holds_the_same_meshes(tmp_path):
+    small = generate_dataset("hands", 3, 5, tmp_path / "a")
+    big = generate_dataset("hands", 8, 5, tmp_path / "b", val=2, test=1)
+    assert [e["sha256"] for e in big["meshes"][:3]] == [e["sha256"] for e in small["meshes"]]
+    counts = [e["split"] for e in big["meshes"]]
+    assert (counts.count("val"), counts.count("test")) == (2, 1)
+    assert load_manifest(tmp_path / "b")["split_fractions"] == {"train": 5 / 8, "val": 2 / 8, "test": 1 / 8}
+
+
 def test_splits_depend_on_the_seed():
     assert assign_splits(100, 0) != assign_splits(100, 1)
 
@@ -269,6 +291,9 @@ def test_cli_generates_and_refuses_to_overwrite(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["n"] == 3 and summary["sha256"] == load_manifest(out)["sha256"]
     assert _files(out) != before
+    assert main(["dataset", "hands", "--n", "6", "--val", "2", "--test", "1", "--out", str(tmp_path / "h6"),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["splits"] == {"train": 3, "val": 2, "test": 1}
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -276,6 +301,8 @@ def test_cli_generates_and_refuses_to_overwrite(tmp_path, capsys):
     (["dataset", "--out", "X"], "either FAMILY or --from"),
     (["dataset", "hands", "--from", "Y", "--out", "X"], "either FAMILY or --from"),
     (["dataset", "hands", "--n", "0", "--out", "X"], "--n must be a positive integer"),
+    (["dataset", "hands", "--n", "4", "--val", "2", "--test", "2", "--out", "X"], "leaving none to train on"),
+    (["dataset", "--from", "Y", "--test", "2", "--out", "X"], "--val and --test apply to a generated family"),
     (["dataset", "--from", "NO_SUCH_DIR", "--out", "X"], "is not a folder"),
 ])
 def test_cli_bad_usage_exits_2(tmp_path, monkeypatch, capsys, argv, message):

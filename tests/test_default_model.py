@@ -34,7 +34,7 @@ def test_the_shipped_model_is_small_and_carries_its_codebook_and_seed(shipped):
 def test_the_constraint_allows_every_training_program_of_the_shipped_model(shipped):
     _, tokenizer, meta = shipped
     bodies = (MODEL / "programs.txt").read_text().splitlines()
-    assert len(bodies) == 264         # the valid programs (3 orders) of the 192 training and 24 validation hands
+    assert len(bodies) == 1110        # the valid programs (3 orders) of 357 of the 552 training and 13 of the 24 validation hands
     pieces = TokenPieces.from_tokenizer(tokenizer, [meta["eos_token_id"]])
     for body in bodies:
         ids = encode_sample(tokenizer, body)

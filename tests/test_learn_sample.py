@@ -113,6 +113,8 @@ def test_sample_command(model_dir, tmp_path, capsys):
         if s["mesh"]:
             V, F = read_mesh(out / s["mesh"])
             assert len(F) == s["faces"] and s["geometric_ok"] == geometric_check(V, F)["ok"]
+    assert got["geometric_ok"] == saved["geometric_ok"] == sum(bool(s["geometric_ok"]) for s in saved["samples"])
+    assert got["draws"] == sum(s["attempts"] for s in saved["samples"]) == 16              # no --retries
     assert main(argv) == 2 and "exists" in capsys.readouterr().err          # no overwrite without --force
 
 

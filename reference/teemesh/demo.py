@@ -208,7 +208,8 @@ def _stage_study(run: _Run) -> None:
 def _stage_codebook(run: _Run) -> None:
     codebook = _need("codebook", "codebook")
     res = _attr(codebook, "build_codebook", "codebook")(run.data, run.cfg.k, run.out / "codebook.npz",
-                                                        seed=run.cfg.seed, encoding=run.cfg.encoding)
+                                                        seed=run.cfg.seed, encoding=run.cfg.encoding,
+                                                        workers=run.cfg.workers)
     at_k = [r for r in run.report.get("study", {}).get("curve", []) if r["k"] == run.cfg.k and r["split"] == "test"]
     run.report["codebook"] = {"k": int(run.cfg.k), "size": int(res.meta["size"]), "checksum": res.meta["checksum"],
                               "method": res.meta.get("method"), "programs": len(res.index["programs"]),

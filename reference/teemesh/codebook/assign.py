@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..geometry.records import place_record
+from ..geometry.records import centroid_tree, place_record
 from ..tee import nodes
 from ..tee.execute import Seed, build_steps
 
@@ -62,7 +62,7 @@ def candidate_records(own: np.ndarray, codebook: np.ndarray, nearest: np.ndarray
 
 
 def closed_loop_extrusions(program, records: list, seed: Seed, codebook: list, candidates: np.ndarray, *,
-                           start: Seed | None = None):
+                           start: Seed | None = None, trees: dict | None = None):
     """Choose each step's codebook record by the reference it should reproduce.
 
     Parameters
@@ -79,6 +79,9 @@ def closed_loop_extrusions(program, records: list, seed: Seed, codebook: list, c
     start : Seed, optional
         What the rewritten program is built on (the family seed); ``seed`` by default.
         It must have the connectivity of ``seed``.
+    trees : dict, optional
+        Codebook index -> :func:`~teemesh.geometry.records.centroid_tree` of that record, filled as
+        records are tried (pass one dict for every program of a codebook).
 
     Returns
     -------
@@ -95,12 +98,18 @@ def closed_loop_extrusions(program, records: list, seed: Seed, codebook: list, c
     reference = build_steps(program, records, seed)
     next(reference)
     chosen = np.zeros(len(program.steps), dtype=np.int64)
+    trees = {} if trees is None else trees
+
+    def tree(c: int):
+        if c not in trees:
+            trees[c] = centroid_tree(codebook[c].uv, codebook[c].triangles)
+        return trees[c]
 
     def choose(i, placement):
         _, res = next(reference)
         goal = res.mesh.V[placement.target]
         cand = candidates[program.steps[i].extrusion]
-        err = [float(((place_record(placement, codebook[c]) - goal) ** 2).sum()) for c in cand]
+        err = [float(((place_record(placement, codebook[c], tree(int(c))) - goal) ** 2).sum()) for c in cand]
         chosen[i] = cand[int(np.argmin(err))]
         return chosen[i]
 

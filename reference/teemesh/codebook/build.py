@@ -30,7 +30,10 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
-from dataclasses import dataclass
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +84,8 @@ class ClusteredCodebook:
         a training record's representative, a held-out record's nearest centroid's).
     features : (size, d) float64
         The feature rows of the codebook records.
+    trees : dict
+        Codebook index -> the record's centroid KD-tree, filled by the closed-loop encoder.
     """
 
     records: list
@@ -91,6 +96,7 @@ class ClusteredCodebook:
     sources: list
     mappings: dict
     features: np.ndarray
+    trees: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def size(self) -> int:
@@ -220,7 +226,7 @@ def family_seed(data_dir, meshes) -> tuple[str, bytes, str, QuadMesh]:
 
 
 def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False, encoding: str = "closed-loop",
-                   candidates: int = DEFAULT_CANDIDATES) -> CodebookResult:
+                   candidates: int = DEFAULT_CANDIDATES, workers: int = 1) -> CodebookResult:
     """Cluster a decomposed dataset into ``k`` records and rewrite its programs.
 
     Parameters
@@ -242,6 +248,8 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False,
         falls back to ``nearest``.
     candidates : int
         Records tried per step by ``closed-loop``.
+    workers : int
+        Processes rewriting (and building, to check) the programs; the output does not depend on it.
 
     Raises
     ------
@@ -269,26 +277,18 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False,
             "row_weights": dict(ROW_WEIGHTS), "encoding": encoding, "candidates": int(candidates),
             "sources": [[name, int(i)] for name, i in cb.sources]}
     entries, texts = [], {}
-    start = Seed(seed_mesh, (0,), 0)
-    for m in progress(meshes, desc="rewrite", unit="mesh"):
-        files, valid, fallback = [], [], []
-        for fname, text in m.programs:
-            prog = parse_program(text, path=fname)
-            own = own_seed(data_dir, m, prog) if encoding == "closed-loop" else None       # nearest needs none
-            ext, mesh = encode_program(m, prog, own, cb, features, encoding, candidates, start=start)
-            new = rewrite_steps(prog, ext, cb.checksum, cb.size, seed_sha)
-            ok = _builds_valid(new, cb.records, start) if mesh is None else bool(geometric_check(mesh.V, mesh.F)["ok"])
-            swapped = False
-            if encoding == "closed-loop" and mesh is not None and not ok:     # nearest, if that one is valid
-                near = rewrite_steps(prog, nearest_extrusions(cb, m, prog), cb.checksum, cb.size, seed_sha)
-                swapped = _builds_valid(near, cb.records, start)
-                new, ok = (near, True) if swapped else (new, ok)
-            texts[fname] = write(new)
-            files.append(fname)
-            fallback.append(encoding == "closed-loop" and (mesh is None or swapped))
-            valid.append(ok)
-        entries.append({"name": m.name, "split": m.split, "files": files, "geometric_ok": valid,
-                        "nearest_fallback": fallback})
+    job = partial(_rewrite_mesh, data_dir=data_dir, cb=cb, features=features, encoding=encoding,
+                  candidates=candidates, start=Seed(seed_mesh, (0,), 0), seed_sha=seed_sha)
+    with ExitStack() as stack:
+        if workers > 1 and len(meshes) > 1:
+            pool = stack.enter_context(ProcessPoolExecutor(max_workers=workers, initializer=_set_job,
+                                                           initargs=(job,)))
+            done = pool.map(_run_job, meshes, chunksize=max(1, len(meshes) // (8 * workers)))
+        else:
+            done = map(job, meshes)
+        for entry, mesh_texts in progress(done, total=len(meshes), desc="rewrite", unit="mesh"):
+            entries.append(entry)
+            texts.update(mesh_texts)
     index = {"codebook": cb.checksum, "k": cb.size, "k_requested": int(k), "seed": int(seed),
              "encoding": encoding, "candidates": int(candidates),
              "manifest_sha256": manifest.get("sha256"), "programs": entries,
@@ -296,6 +296,42 @@ def build_codebook(data_dir, k: int, out, *, seed: int = 0, force: bool = False,
     _write_folder(progdir, {**texts, SEED_FILE: seed_data}, index)
     save_records(out, cb.records, meta=meta)
     return CodebookResult(out, progdir, cb, meta, index)
+
+
+def _rewrite_mesh(m, *, data_dir, cb: ClusteredCodebook, features: dict, encoding: str, candidates: int,
+                  start: Seed, seed_sha: str) -> tuple[dict, dict]:
+    """Rewrite the programs of one decomposed mesh ``m``: its ``index.json`` entry and ``{file: text}``."""
+    files, valid, fallback, texts = [], [], [], {}
+    for fname, text in m.programs:
+        prog = parse_program(text, path=fname)
+        own = own_seed(data_dir, m, prog) if encoding == "closed-loop" else None       # nearest needs none
+        ext, mesh = encode_program(m, prog, own, cb, features, encoding, candidates, start=start)
+        new = rewrite_steps(prog, ext, cb.checksum, cb.size, seed_sha)
+        ok = _builds_valid(new, cb.records, start) if mesh is None else bool(geometric_check(mesh.V, mesh.F)["ok"])
+        swapped = False
+        if encoding == "closed-loop" and mesh is not None and not ok:     # nearest, if that one is valid
+            near = rewrite_steps(prog, nearest_extrusions(cb, m, prog), cb.checksum, cb.size, seed_sha)
+            swapped = _builds_valid(near, cb.records, start)
+            new, ok = (near, True) if swapped else (new, ok)
+        texts[fname] = write(new)
+        files.append(fname)
+        fallback.append(encoding == "closed-loop" and (mesh is None or swapped))
+        valid.append(ok)
+    return {"name": m.name, "split": m.split, "files": files, "geometric_ok": valid,
+            "nearest_fallback": fallback}, texts
+
+
+_JOB = None
+
+
+def _set_job(job) -> None:
+    """Pool initializer: the rewrite job with its codebook, sent once per worker."""
+    global _JOB
+    _JOB = job
+
+
+def _run_job(m):
+    return _JOB(m)
 
 
 def check_encoding(encoding: str, candidates: int) -> None:
@@ -325,7 +361,7 @@ def encode_program(mesh, program, seed: Seed | None, cb: ClusteredCodebook, feat
         return open_loop, None
     cand = candidate_records(features[mesh.name], cb.features, cb.mappings[mesh.name], candidates)
     try:
-        return closed_loop_extrusions(program, mesh.records, seed, cb.records, cand, start=start)
+        return closed_loop_extrusions(program, mesh.records, seed, cb.records, cand, start=start, trees=cb.trees)
     except BuildError:
         return open_loop, None
 

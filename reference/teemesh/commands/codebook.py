@@ -2,7 +2,7 @@
 
     teemesh codebook decompose DATA [--workers N | --dask ADDRESS] [--orders N] [--seed S] [--json]
     teemesh codebook build DATA --k K -o CB.npz [--seed S] [--force] [--encoding closed-loop|nearest]
-                           [--candidates M] [--json]
+                           [--candidates M] [--workers N] [--json]
 
 ``decompose`` fills ``DATA/decomposed/`` (resumable: done meshes are
 skipped); exit 0 every mesh decomposed, 1 some could not be (their status
@@ -52,6 +52,8 @@ def register(subparsers) -> None:
     b.add_argument("--seed", type=count, default=0, metavar="S", help="K-means seed")
     b.add_argument("--force", action="store_true", help="overwrite CB.npz and CB.programs/")
     encoding_options(b)
+    b.add_argument("--workers", type=positive, default=1, metavar="N",
+                   help="processes rewriting the programs (default %(default)s; the output does not depend on it)")
     b.add_argument("--json", action="store_true", help="print the codebook's meta as one JSON object")
     b.set_defaults(func=_cmd_build)
 
@@ -120,7 +122,7 @@ def _cmd_build(args) -> int:
 
     try:
         res = build_codebook(args.data, args.k, args.output, seed=args.seed, force=args.force,
-                             encoding=args.encoding, candidates=args.candidates)
+                             encoding=args.encoding, candidates=args.candidates, workers=args.workers)
     except TeemeshError as e:
         return fail(e)
     meta = {k: v for k, v in res.meta.items() if k != "sources"}

@@ -1,6 +1,6 @@
 """``teemesh dataset``: generate a parametric FEQ dataset, or take in a folder of user meshes.
 
-    teemesh dataset FAMILY --n 500 --seed 0 --out data/hands/ [--levels L] [--force] [--json]
+    teemesh dataset FAMILY --n 500 --seed 0 --out data/hands/ [--levels L] [--val N] [--test N] [--force] [--json]
     teemesh dataset --from DIR --out OUT [--seed S] [--levels L] [--force] [--json]
 
 Exit status: 0 the dataset was written; 1 (``--from``) no mesh of DIR is FEQ;
@@ -33,6 +33,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=count, default=0, help="seed of the parameters and the splits (default 0)")
     p.add_argument("--levels", type=int_range(0, MAX_LEVELS), default=0,
                    help=f"Catmull-Clark levels (x4 faces each; default 0, at most {MAX_LEVELS})")
+    p.add_argument("--val", type=count, help="meshes held out for validation (default 10%% of --n)")
+    p.add_argument("--test", type=count, help="meshes held out for test (default 10%% of --n)")
     p.add_argument("--force", action="store_true", help="write into an existing non-empty folder")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of text")
     p.set_defaults(func=_cmd_dataset)
@@ -47,12 +49,14 @@ def _cmd_dataset(args) -> int:
         return usage("dataset", "give either FAMILY or --from DIR\n  hint: teemesh dataset hands --n 500 --out data/hands/")
     if args.family is not None and args.family not in FAMILIES:
         return usage("dataset", f"unknown family {args.family!r}\n  hint: choose one of {', '.join(sorted(FAMILIES))}")
+    if args.source is not None and (args.val is not None or args.test is not None):
+        return usage("dataset", "--val and --test apply to a generated family\n  hint: drop them with --from")
     try:
         if args.source is not None:
             manifest = intake_folder(args.source, args.out, seed=args.seed, levels=args.levels, force=args.force)
         else:
             manifest = generate_dataset(args.family, args.n, args.seed, args.out, levels=args.levels,
-                                        force=args.force)
+                                        force=args.force, val=args.val, test=args.test)
     except (DatasetError, TeemeshError) as e:
         print(str(e), file=sys.stderr)
         return 2

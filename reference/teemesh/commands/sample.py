@@ -164,15 +164,16 @@ def _gallery(meshes, labels, path: Path, force: bool) -> bool:
     return True
 
 
-def _settle_sampling(args, meta: dict) -> None:
-    """Fill the sampling flags not given: the model's own settings (``teemesh.json`` ``sampling``,
-    measured for it), else :data:`teemesh.learn.sample.DEFAULTS` (``retries`` 0)."""
+def _settle_sampling(args, meta: dict, keys: tuple) -> None:
+    """Fill the sampling flags ``keys`` that were not given: the model's own settings (``teemesh.json``
+    ``sampling``, measured for it), else :data:`teemesh.learn.sample.DEFAULTS` (``retries`` 0)."""
     from ..learn.sample import DEFAULTS
 
     own = meta.get("sampling") or {}
-    for key, fallback in (*DEFAULTS.items(), ("retries", 0)):
-        if getattr(args, key, False) is None:
-            setattr(args, key, own.get(key, fallback))
+    fallback = {**DEFAULTS, "retries": 0}
+    for key in keys:
+        if getattr(args, key) is None:
+            setattr(args, key, own.get(key, fallback[key]))
 
 
 def _cmd_sample(args) -> int:
@@ -189,7 +190,7 @@ def _cmd_sample(args) -> int:
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, start = _load(args)
-        _settle_sampling(args, meta)
+        _settle_sampling(args, meta, ("temperature", "top_k", "top_p", "retries"))
         timing: dict = {}
         results = sample_programs(model, tokenizer, meta, codebook, args.n, temperature=args.temperature,
                                   top_k=args.top_k, top_p=args.top_p, seed=args.seed, constrained=not args.unconstrained,
@@ -216,6 +217,8 @@ def _cmd_sample(args) -> int:
                "n": len(results),
                "parsed": sum(r.parsed for r in results), "validated": sum(r.validated for r in results),
                "built_feq": sum(r.built_feq for r in results) if codebook is not None else None,
+               "geometric_ok": sum(bool(r.geometric_ok) for r in results) if codebook is not None else None,
+               "draws": sum(r.attempts for r in results),
                "faces": [int(r.mesh.n_faces) for r in results if r.mesh is not None]}
     has_gallery = _gallery(built[:16], labels[:16], out / "gallery.png", args.force)
     write_text(out / "samples.json", json.dumps({**summary, "samples": records}, indent=1, sort_keys=True) + "\n",
@@ -231,7 +234,8 @@ def _cmd_sample(args) -> int:
         faces = summary["faces"]
         built_text = ("not built (no --codebook)" if codebook is None else
                       f"{summary['built_feq']} built into FEQ meshes"
-                      + (f" ({min(faces)}..{max(faces)} faces)" if faces else ""))
+                      + (f" ({min(faces)}..{max(faces)} faces)" if faces else "")
+                      + f", {summary['geometric_ok']} geometrically valid ({summary['draws']} draws)")
         print(f"{summary['n']} samples ({'constrained' if summary['constrained'] else 'unconstrained'}): "
               f"{summary['parsed']} parse, {summary['validated']} valid, {built_text} -> {out}")
         if codebook is None:
@@ -263,7 +267,7 @@ def _cmd_complete(args) -> int:
     try:
         options = _options(args)
         model, tokenizer, meta, codebook, _ = _load(args)
-        _settle_sampling(args, meta)
+        _settle_sampling(args, meta, ("temperature", "top_k", "top_p"))     # complete has --attempts instead
         if codebook is None:
             raise TeemeshError("completion needs the model's codebook, and the model carries none",
                                hint="pass --codebook CB (.npz or .json)")

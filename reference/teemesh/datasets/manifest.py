@@ -18,9 +18,9 @@ from .._files import atomic_write
 from ..errors import TeemeshError
 from ..inputs import InputFileError, read_json
 
-__all__ = ["FORMAT", "MANIFEST", "SPLITS", "SPLIT_FRACTIONS", "DatasetError", "assign_splits", "mesh_seed",
-           "canonical_json", "meshes_sha256", "obj_bytes", "make_manifest", "write_manifest", "load_manifest",
-           "prepare_out"]
+__all__ = ["FORMAT", "MANIFEST", "SPLITS", "SPLIT_FRACTIONS", "DatasetError", "assign_splits", "held_out_fractions",
+           "mesh_seed", "canonical_json", "meshes_sha256", "obj_bytes", "make_manifest", "write_manifest",
+           "load_manifest", "prepare_out"]
 
 FORMAT = "teemesh.dataset/1"
 MANIFEST = "manifest.json"
@@ -42,6 +42,40 @@ def mesh_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
 
 
+def held_out_fractions(n: int, val: int | None = None, test: int | None = None) -> dict:
+    """Split fractions of ``n`` meshes that hold out exactly ``val`` and ``test`` of them (each ``None``: its
+    default fraction; both ``None``: :data:`SPLIT_FRACTIONS`). With a count given, the fractions are
+    those of the counts :func:`assign_splits` then draws (at least one each once ``n >= 3``).
+
+    Raises
+    ------
+    DatasetError
+        A count below 0, or counts that leave no training mesh.
+    """
+    f = dict(SPLIT_FRACTIONS)
+    if val is None and test is None:
+        return f
+    for split, count in (("val", val), ("test", test)):
+        if count is None:
+            continue
+        if int(count) != count or count < 0:
+            raise DatasetError(f"--{split} must be a non-negative integer, got {count}")
+        f[split] = int(count) / n
+    n_val, n_test = _held_out(n, f)
+    if n_val + n_test >= n:
+        raise DatasetError(f"--val and --test hold out {n_val + n_test} of {n} meshes, leaving none to train on",
+                           hint="lower --val / --test or raise --n")
+    return {"train": (n - n_val - n_test) / n, "val": n_val / n, "test": n_test / n}
+
+
+def _held_out(n: int, f: dict) -> tuple[int, int]:
+    """(val, test) counts of ``n`` meshes for the fractions ``f``."""
+    n_val, n_test = (int(math.floor(f[s] * n + 0.5)) for s in ("val", "test"))
+    if n >= 3:
+        n_val, n_test = max(1, n_val), max(1, n_test)
+    return min(n_val, n), min(n_test, max(0, n - n_val))
+
+
 def assign_splits(n: int, seed: int, fractions: dict | None = None) -> list[str]:
     """Split labels for ``n`` meshes, fixed by ``seed``.
 
@@ -53,11 +87,7 @@ def assign_splits(n: int, seed: int, fractions: dict | None = None) -> list[str]
     -------
     list of str, length ``n``
     """
-    f = SPLIT_FRACTIONS if fractions is None else fractions
-    n_val, n_test = (int(math.floor(f[s] * n + 0.5)) for s in ("val", "test"))
-    if n >= 3:
-        n_val, n_test = max(1, n_val), max(1, n_test)
-    n_val, n_test = min(n_val, n), min(n_test, max(0, n - n_val))
+    n_val, n_test = _held_out(n, SPLIT_FRACTIONS if fractions is None else fractions)
     labels = np.array(["train"] * (n - n_val - n_test) + ["val"] * n_val + ["test"] * n_test, dtype=object)
     order = np.random.default_rng(int(seed)).permutation(n)
     out = np.empty(n, dtype=object)
@@ -85,10 +115,12 @@ def obj_bytes(V: np.ndarray, F: np.ndarray, comment: str = "teemesh") -> bytes:
     return (head + verts + faces).encode("ascii")
 
 
-def make_manifest(family: str, seed: int, n: int, levels: int, meshes: list, rejected: list | None = None) -> dict:
-    """The manifest dict (``rejected`` only for folder intake)."""
+def make_manifest(family: str, seed: int, n: int, levels: int, meshes: list, rejected: list | None = None,
+                  fractions: dict | None = None) -> dict:
+    """The manifest dict (``rejected`` only for folder intake; ``fractions`` default ``SPLIT_FRACTIONS``)."""
     out = {"format": FORMAT, "family": family, "seed": int(seed), "n": int(n), "levels": int(levels),
-           "split_fractions": dict(SPLIT_FRACTIONS), "sha256": meshes_sha256(meshes), "meshes": meshes}
+           "split_fractions": dict(SPLIT_FRACTIONS if fractions is None else fractions),
+           "sha256": meshes_sha256(meshes), "meshes": meshes}
     if rejected is not None:
         out["rejected"] = rejected
     return out

@@ -12,7 +12,8 @@ from ..mesh.halfedge import QuadMesh
 from ..mesh.subdivide import catmull_clark
 from ..progress import progress
 from .families import FAMILIES, make_mesh
-from .manifest import DatasetError, assign_splits, make_manifest, mesh_seed, obj_bytes, prepare_out, write_manifest
+from .manifest import (DatasetError, assign_splits, held_out_fractions, make_manifest, mesh_seed, obj_bytes,
+                       prepare_out, write_manifest)
 
 __all__ = ["DECIMALS", "finish_mesh", "generate_dataset"]
 
@@ -38,7 +39,8 @@ def finish_mesh(mesh: QuadMesh, levels: int, what: str) -> QuadMesh:
     return mesh.copy_with(np.round(mesh.V, DECIMALS) + 0.0)
 
 
-def generate_dataset(family: str, n: int, seed: int, out, *, levels: int = 0, force: bool = False) -> dict:
+def generate_dataset(family: str, n: int, seed: int, out, *, levels: int = 0, force: bool = False,
+                     val: int | None = None, test: int | None = None) -> dict:
     """Generate ``n`` meshes of ``family`` into the folder ``out``.
 
     Mesh ``i`` is ``make_mesh(family, mesh_seed(seed, i))``, checked FEQ,
@@ -58,6 +60,9 @@ def generate_dataset(family: str, n: int, seed: int, out, *, levels: int = 0, fo
         Catmull–Clark levels (each multiplies the face count by 4).
     force : bool
         Write into a non-empty folder, replacing files of the same names.
+    val, test : int, optional
+        Meshes held out for validation and test (default: 10% of ``n`` each). Mesh ``i`` does not
+        depend on them (nor on ``n``), so a larger dataset of the same seed holds the same files.
 
     Returns
     -------
@@ -76,8 +81,9 @@ def generate_dataset(family: str, n: int, seed: int, out, *, levels: int = 0, fo
         raise DatasetError(f"--seed must be a non-negative integer, got {seed}")
     if int(levels) != levels or not 0 <= levels <= 6:
         raise DatasetError(f"--levels must be an integer in 0..6, got {levels}")
+    fractions = held_out_fractions(n, val, test)
     out = prepare_out(out, force)
-    splits = assign_splits(n, seed)
+    splits = assign_splits(n, seed, fractions)
     width = max(4, len(str(n - 1)))
     meshes = []
     for i in progress(range(n), desc=f"dataset {family}", unit="mesh"):
@@ -90,6 +96,6 @@ def generate_dataset(family: str, n: int, seed: int, out, *, levels: int = 0, fo
         meshes.append({"name": name, "file": f"{name}.obj", "family": family, "seed": s, "params": params,
                        "split": splits[i], "faces": int(mesh.n_faces), "vertices": int(mesh.n_vertices),
                        "sha256": hashlib.sha256(data).hexdigest()})
-    manifest = make_manifest(family, seed, n, levels, meshes)
+    manifest = make_manifest(family, seed, n, levels, meshes, fractions=fractions)
     write_manifest(out, manifest, force)
     return manifest

@@ -45,7 +45,7 @@ from .patches import boundary_frames, patch_scale, smooth_interior, submesh
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
            "Placement", "prepare_placement", "place_record", "placed_result",
-           "locate", "records_checksum", "save_records", "load_records", "records_to_json", "records_from_json"]
+           "locate", "centroid_tree", "records_checksum", "save_records", "load_records", "records_to_json", "records_from_json"]
 
 RECORD_FORMAT = "teemesh.extrusion-record/1"
 
@@ -223,7 +223,14 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     return rec, col, base_faces, ref_new
 
 
-def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def centroid_tree(uv: np.ndarray, triangles: np.ndarray) -> cKDTree:
+    """The KD-tree of the triangle centroids that :func:`locate` searches (build it once per record)."""
+    A, B, C = (uv[triangles[:, i]] for i in range(3))
+    return cKDTree((A + B + C) / 3.0)
+
+
+def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDTree | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
     """Barycentric coordinates of ``points`` in a triangulation.
 
     A point inside several triangles (on an edge; all coordinates
@@ -237,6 +244,8 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[n
     uv : (n, 2) float64
     triangles : (t, 3) int64
     points : (q, 2) float64
+    tree : cKDTree, optional
+        :func:`centroid_tree` ``(uv, triangles)``, when the caller keeps it.
 
     Returns
     -------
@@ -254,7 +263,7 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[n
         return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
 
     k = min(16, len(triangles))
-    _, cand = cKDTree((A + B + C) / 3.0).query(points, k=k)
+    _, cand = (tree or centroid_tree(uv, triangles)).query(points, k=k)
     cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
     lam = bary(cand, points[:, None, :])
     score = lam.min(axis=2)
@@ -337,10 +346,11 @@ def prepare_placement(mesh: QuadMesh, faces, ref_vertex: int) -> Placement:
                      _boundary_angles(pm.uv, pm.boundary), patch_scale(Vs, pm.boundary))
 
 
-def place_record(placement: Placement, record: ExtrusionRecord) -> np.ndarray:
-    """Positions ``(k, 3) float64`` of ``placement.target`` when ``record`` is applied there."""
+def place_record(placement: Placement, record: ExtrusionRecord, tree: cKDTree | None = None) -> np.ndarray:
+    """Positions ``(k, 3) float64`` of ``placement.target`` when ``record`` is applied there (``tree``:
+    the record's :func:`centroid_tree`, when the caller keeps it)."""
     M = np.einsum("qij,qkj->ik", placement.frames, _blend_frames(record, placement.theta)) / len(placement.theta)
-    tri, lam = locate(record.uv, record.triangles, placement.uv)
+    tri, lam = locate(record.uv, record.triangles, placement.uv, tree)
     d = np.einsum("qk,qkc->qc", lam, record.displacement[record.triangles[tri]])
     return placement.smoothed + placement.scale * (d @ M.T)
 
