@@ -8,8 +8,8 @@ whose model and row an earlier run left in ``--work`` is kept, so an interrupted
 3-step calibration gives the seconds per step, ``teemesh train`` runs ``budget / seconds_per_step``
 steps of the default model, 32 constrained samples (8 with ``--quick``) are drawn with the recipe's
 sampling settings (``teemesh.learn.model.DEFAULT_MODEL_SAMPLING``, redraws included) and built, and
-1-NNA, COV and the face-count distance (1-D Wasserstein) against the test split are measured, beside the ceiling rows (the training meshes, and the test meshes rebuilt through
-the codebook). The curve is written to ``--work``/generate_quality.png.
+1-NNA, COV and the face-count distance (1-D Wasserstein) against the test split are measured,
+beside the ceiling rows (the training meshes, and the test meshes rebuilt through the codebook). The curve is written to ``--work``/generate_quality.png.
 
 **Throughput** of the default small Llama at the shipped model's size (whole-word vocabulary of a
 K = 256 codebook), randomly initialised (speed does not depend on the weights; an untrained model is
@@ -45,12 +45,12 @@ from transformers import LlamaConfig, LlamaForCausalLM, LogitsProcessorList
 
 from teemesh.learn.constrain import TeeConstraint, TokenPieces
 from teemesh.learn.loops import appendable_ids, closing_clear
-from teemesh.learn.model import DEFAULT_MODEL_RECIPE
+from teemesh.learn.model import DEFAULT_MODEL_RECIPE as RECIPE
 from teemesh.learn.tokenizer import make_tokenizer, word_vocabulary
 from teemesh.learn.train import TrainConfig
 from teemesh.tee import check
 
-K = DEFAULT_MODEL_RECIPE["k"]       # codebook size of the random model (the shipped model's)
+K = RECIPE["k"]                     # codebook size of the random model (the shipped model's)
 BLOCK = 448                         # windows of the timed steps (the shipped programs: at most 386 tokens)
 
 
@@ -120,14 +120,14 @@ def recipe_data(work: Path, quick: bool) -> Path:
     (kept when there)."""
     from teemesh.codebook import build_codebook, decompose_dataset
     from teemesh.datasets import generate_dataset
-    from teemesh.learn.model import DEFAULT_MODEL_RECIPE as RECIPE
     from teemesh.learn.prepare import prepare
 
     if (work / "prep" / "meta.json").exists():
         return work
     work.mkdir(parents=True, exist_ok=True)
     held = None if quick else RECIPE["held_out"]
-    generate_dataset(RECIPE["family"], 16 if quick else RECIPE["meshes"], 0, work / "data", force=True, val=held, test=held)
+    generate_dataset(RECIPE["family"], 16 if quick else RECIPE["meshes"], 0, work / "data", force=True, val=held,
+                     test=held)
     decompose_dataset(work / "data", workers=2, orders=1 if quick else RECIPE["orders"], seed=0)
     cb = build_codebook(work / "data", 8 if quick else RECIPE["k"], work / "codebook.npz", seed=0, force=True,
                         encoding=RECIPE["encoding"], workers=2)
@@ -149,7 +149,8 @@ def quality(work: Path, quick: bool) -> str:
     manifest = json.loads((work / "data" / "manifest.json").read_text())
     split = {s: [read_mesh(work / "data" / m["file"]) for m in manifest["meshes"] if m["split"] == s]
              for s in ("train", "test")}
-    probe = train(TrainConfig(prep=str(work / "prep"), out=str(work / "probe"), steps=3, batch_size=8, warmup=1,
+    probe = train(TrainConfig(prep=str(work / "prep"), out=str(work / "probe"), steps=3,
+                              batch_size=RECIPE["batch_size"], warmup=1,
                               checkpoint_interval=0, quiet=True, force=True))
     per_step = probe["seconds"] / 3
     done_path = work / "generate_quality.json"
@@ -163,7 +164,7 @@ def quality(work: Path, quick: bool) -> str:
             continue
         steps = max(10, int(minutes * 60 / per_step))
         out = work / f"model_{minutes}m"
-        info = train(TrainConfig(prep=str(work / "prep"), out=str(out), steps=steps, batch_size=8,
+        info = train(TrainConfig(prep=str(work / "prep"), out=str(out), steps=steps, batch_size=RECIPE["batch_size"],
                                  warmup=max(1, steps // 20), eval_interval=max(1, steps // 4),
                                  checkpoint_interval=0, quiet=True, force=True))
         model, tok, meta = load_model(out)
@@ -238,7 +239,7 @@ def main(argv=None) -> None:
         model = make_model(tok)
     pieces = TokenPieces.from_tokenizer(tok)
     n_params = sum(p.numel() for p in model.parameters())
-    cfg = TrainConfig(batch_size=8)
+    cfg = TrainConfig(batch_size=RECIPE["batch_size"])
     steps = 3 if args.quick else 10
     block = model.config.max_position_embeddings
     train = train_throughput(copy.deepcopy(model), len(tok), cfg.batch_size, block, steps)

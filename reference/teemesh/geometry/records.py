@@ -45,7 +45,8 @@ from .patches import boundary_frames, patch_scale, smooth_interior, submesh
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
            "Placement", "prepare_placement", "place_record", "placed_result",
-           "locate", "centroid_tree", "records_checksum", "save_records", "load_records", "records_to_json", "records_from_json"]
+           "locate", "centroid_tree", "records_checksum", "save_records", "load_records", "records_to_json",
+           "records_from_json"]
 
 RECORD_FORMAT = "teemesh.extrusion-record/1"
 
@@ -263,7 +264,7 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
 
     k = min(16, len(triangles))
-    _, cand = (tree or centroid_tree(uv, triangles)).query(points, k=k)
+    _, cand = (centroid_tree(uv, triangles) if tree is None else tree).query(points, k=k)
     cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
     lam = bary(cand, points[:, None, :])
     score = lam.min(axis=2)

@@ -23,7 +23,8 @@ from ..checksums import sha256_tag
 from ..inputs import InputFileError, open_regular, read_json
 from . import LearnError, check_keys
 
-__all__ = ["MODEL_FORMAT", "DEFAULT_MODEL_SAMPLING", "DEFAULT_MODEL_RECIPE", "load_model", "model_codebook", "model_seed", "default_model",
+__all__ = ["MODEL_FORMAT", "DEFAULT_MODEL_SAMPLING", "DEFAULT_MODEL_RECIPE", "load_model", "model_codebook", "model_seed",
+           "default_model",
            "load_base_model", "load_base_tokenizer",
            "gguf_to_checkpoint", "smollm2_gguf"]
 
@@ -247,8 +248,8 @@ DEFAULT_MODEL_SAMPLING = {"temperature": 1.1, "top_k": 0, "top_p": 1.0, "retries
 #: for fixed times): ``meshes`` generated hands of seed 0 with ``held_out`` each for validation and
 #: test, ``orders`` topological orders per mesh, a K = ``k`` codebook with ``encoding``, the
 #: ``tokenizer``, ``valid_only`` programs, ``steps`` AdamW steps of ``batch_size``.
-DEFAULT_MODEL_RECIPE = {"family": "hands", "meshes": 600, "held_out": 24, "orders": 3, "k": 256, "encoding": "nearest",
-                        "tokenizer": "word", "valid_only": True, "steps": 1500, "batch_size": 8}
+DEFAULT_MODEL_RECIPE = {"family": "hands", "meshes": 600, "held_out": 24, "orders": 3, "k": 256,
+                        "encoding": "nearest", "tokenizer": "word", "valid_only": True, "steps": 1500, "batch_size": 8}
 
 
 def default_model() -> Path:
