@@ -45,7 +45,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
 from ..geometry.polygon import check_loop, removal_keeps_simple
-from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop
+from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..tee.execute import Remembered
@@ -92,6 +92,10 @@ class PatchIndex:
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
         return loop_clearance(self.rem.uv_centres, self.sizes, pts, by_x=self._by_x)
+
+    def segment_clearances(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """:func:`teemesh.geometry.selection.segment_clearances` of the segments ``A B`` (``(k, 2)``)."""
+        return segment_clearances(self.rem.uv_centres, self.sizes, A, B, by_x=self._by_x)
 
     def local(self, faces: np.ndarray) -> np.ndarray:
         """Global face ids -> local rows; raises :class:`SelectionError` for faces outside the patch."""
@@ -188,9 +192,14 @@ def _try(pi: PatchIndex, prefix: list, ids: tuple, need: np.ndarray, allowed: np
 def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.ndarray, allowed: np.ndarray,
           floor: float = 0.0):
     """Fewer ids for the same job: drop every other id while the loop still works, then single ids
-    (first to last, one pass) whose corner triangle holds no face centre (so the selection cannot
-    change; it is checked again all the same), each time keeping a clearance of at least ``floor``;
-    returns ``(loops, faces)``."""
+    (first to last, one pass) whose corner triangle holds no face centre, each time keeping a
+    clearance of at least ``floor``; returns ``(loops, faces)``.
+
+    Dropping id ``t`` changes the even-odd count of exactly the points inside the corner triangle
+    ``(t - 1, t, t + 1)`` (the edge test of :func:`~teemesh.geometry.selection.points_in_loop` does
+    not depend on an edge's direction), so with no centre there the selection is the same faces,
+    bit for bit; and the other points keep their placed coordinates, so only the new segment's
+    clearance is measured."""
     while len(ids) > 3:
         half = _try(pi, prefix, ids[::2], need, allowed)
         if half is None or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
@@ -198,23 +207,25 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
         ids, got = ids[::2], half
     c = pi.rem.uv_centres
     pts = zoom_points(prefix + [ids])
+    per = pi.segment_clearances(pts, np.roll(pts, -1, axis=0))      # segment t: point t -> t + 1
     t = 0
     while t < len(ids) and len(ids) > 3:
-        tri = pts[[t - 1, t, (t + 1) % len(ids)]]
+        L = len(ids)
+        tri = pts[[t - 1, t, (t + 1) % L]]
         box = pi.in_box(tri.min(axis=0), tri.max(axis=0))
-        cand = ids[:t] + ids[t + 1:]
         if box.size and points_in_loop(c[box], tri).any():
             t += 1
             continue
         if not removal_keeps_simple(ids_to_points(ids), t):
             t += 1
             continue
-        placed = zoom_points(prefix + [cand])
-        same = _selects(pi, placed, need, allowed)
-        if same is None or not np.array_equal(same, got) or pi.clearance(placed) < floor:
+        new = pi.segment_clearances(tri[:1], tri[2:])[0]           # point t - 1 -> t + 1
+        rest = np.delete(per, [(t - 1) % L, t])
+        if min(1.0, float(min(new, rest.min()))) < floor:
             t += 1
             continue
-        ids, pts = cand, placed
+        ids, pts = ids[:t] + ids[t + 1:], np.delete(pts, t, axis=0)
+        per = np.insert(rest, (t - 1) % L if t else L - 2, new)
     return tuple(prefix) + (ids,), got
 
 

@@ -195,13 +195,13 @@ class Synthesis:
         seen = set()
         loops0 = nodes[0].loops
         last = loops0[-1]
+        try:
+            check_loop(ids_to_points(last))             # a rotation of a loop is as simple as the loop
+        except SelectionError:
+            return
         for r in range(len(last)):
             turned = loops0[:-1] + (last[r:] + last[:r],)
             rot = (Selection(nodes[0].pref, turned[0], turned[1:]),) + nodes[1:]
-            try:
-                check_loop(ids_to_points(turned[-1]))
-            except SelectionError:
-                continue
             ref_r = self.rule(j, base, rot)
             if ref_r in seen:
                 continue

@@ -53,9 +53,10 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InvalidMeshError
 from ..mesh import QuadMesh
+from ..mesh.halfedge import graph_components
 from ..arrays import as_cells, as_ids, as_vertices, check_choice
 from .laplacian import (
-    boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
+    cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
 from .polygon import signed_area
@@ -343,13 +344,22 @@ def _patch_cycle(V, F, ref) -> tuple[QuadMesh, np.ndarray, np.ndarray, np.ndarra
     """Validate a disk patch; its centre split ``(Vt, T)`` and boundary cycle starting at ``ref``."""
     mesh = QuadMesh(V, F, closed=False)
     n, m = mesh.n_vertices, mesh.n_faces
-    ncomp, label = mesh.face_components()
+    h = np.flatnonzero(mesh.twin >= 0)
+    ncomp, label = graph_components(m, h // 4, mesh.twin[h] // 4)
     if ncomp != 1:
         f = int(np.flatnonzero(label != label[0])[0])
         raise InvalidMeshError("disconnected", f"the patch has {ncomp} components (face {f} is not connected to face 0)",
                                where={"faces": [0, f]}, hint="a patch must be one disk of faces")
     Vt, T = triangulate_quads(mesh.V, mesh.F)
-    boundary = boundary_loop(T, n + m)
+    # the centre split's boundary is the quads' (a centre is interior; triangle 4f + i lies on halfedge 4f + i)
+    cycles = mesh.boundary_cycles()
+    if not cycles:
+        raise InvalidMeshError("not_disk", "the mesh has no boundary (it is closed)", where={},
+                               hint="a disk-shaped patch is required")
+    if len(cycles) != 1:
+        raise InvalidMeshError("not_disk", f"the mesh has {len(cycles)} boundary cycles, expected 1",
+                               where={"cycles": len(cycles)}, hint="a disk-shaped patch has exactly one boundary")
+    boundary = cycles[0]
     chi = mesh.euler_characteristic
     if chi != 1:
         raise InvalidMeshError("not_disk", f"the patch has Euler characteristic {chi}, a disk has 1",

@@ -121,6 +121,33 @@ def _edge_geometry(V: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return sq, dbl
 
 
+def _upper_pairs(n: int, a: np.ndarray, b: np.ndarray, w: np.ndarray):
+    """The strictly upper triangular ``U`` of :func:`_assemble_pairs` as CSR arrays ``(indptr, indices,
+    data)`` and its transpose's ``(indptr, indices, data)``, with the entries and bits of SciPy's
+    ``coo_matrix(...).tocsr()`` (duplicates summed); ``None`` when some pair occurs more than twice
+    (then the order of a sum matters, and SciPy's is used)."""
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    key = lo * n + hi
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    first = np.ones(len(sk), dtype=bool)
+    np.not_equal(sk[1:], sk[:-1], out=first[1:])
+    start = np.flatnonzero(first)
+    if len(sk) and np.diff(np.r_[start, len(sk)]).max() > 2:
+        return None
+    ws = w[order]
+    data = ws[start].copy()
+    pair = np.flatnonzero(~first)                    # second of two: a + b is exact in either order
+    data[np.cumsum(first)[pair] - 1] += ws[pair]
+    rows, cols = sk[start] // n, sk[start] % n
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    t = np.argsort(cols * n + rows, kind="stable")
+    tptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cols, minlength=n), out=tptr[1:])
+    return (indptr, cols, data), (tptr, rows[t], data[t])
+
+
 def _assemble_pairs(n: int, a: np.ndarray, b: np.ndarray, w: np.ndarray) -> csr_matrix:
     """Symmetric stiffness matrix from undirected pair weights ``w[k]`` on ``(a[k], b[k])``.
 
@@ -131,24 +158,28 @@ def _assemble_pairs(n: int, a: np.ndarray, b: np.ndarray, w: np.ndarray) -> csr_
     are laid out directly, without a sort or a sparse sum. Every diagonal
     entry is stored.
     """
-    U = coo_matrix((w, (np.minimum(a, b), np.maximum(a, b))), shape=(n, n)).tocsr()
-    U.sum_duplicates()
-    Ut = U.T.tocsr()                                  # counting sort: sorted rows
-    cu, cl = np.diff(U.indptr), np.diff(Ut.indptr)
-    d = np.bincount(np.repeat(np.arange(n), cu), weights=U.data, minlength=n)
-    d += np.bincount(U.indices, weights=U.data, minlength=n)
+    arrays = _upper_pairs(n, a, b, w)
+    if arrays is None:
+        U = coo_matrix((w, (np.minimum(a, b), np.maximum(a, b))), shape=(n, n)).tocsr()
+        U.sum_duplicates()
+        Ut = U.T.tocsr()                              # counting sort: sorted rows
+        arrays = (U.indptr, U.indices, U.data), (Ut.indptr, Ut.indices, Ut.data)
+    (u_ptr, u_ind, u_dat), (t_ptr, t_ind, t_dat) = arrays
+    cu, cl = np.diff(u_ptr), np.diff(t_ptr)
+    d = np.bincount(np.repeat(np.arange(n), cu), weights=u_dat, minlength=n)
+    d += np.bincount(u_ind, weights=u_dat, minlength=n)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(cl + cu + 1, out=indptr[1:])
     start = indptr[:-1]
     nnz = int(indptr[-1])
     indices = np.empty(nnz, dtype=np.int64)
     data = np.empty(nnz)
-    lo = np.arange(Ut.nnz, dtype=np.int64) + np.repeat(start - Ut.indptr[:-1], cl)
-    hi = np.arange(U.nnz, dtype=np.int64) + np.repeat(start + cl + 1 - U.indptr[:-1], cu)
+    lo = np.arange(len(t_dat), dtype=np.int64) + np.repeat(start - t_ptr[:-1], cl)
+    hi = np.arange(len(u_dat), dtype=np.int64) + np.repeat(start + cl + 1 - u_ptr[:-1], cu)
     dg = start + cl
-    indices[lo], data[lo] = Ut.indices, -Ut.data
+    indices[lo], data[lo] = t_ind, -t_dat
     indices[dg], data[dg] = np.arange(n), d
-    indices[hi], data[hi] = U.indices, -U.data
+    indices[hi], data[hi] = u_ind, -u_dat
     L = csr_matrix((data, indices, indptr), shape=(n, n))
     L.has_sorted_indices = True
     L.has_canonical_format = True

@@ -147,14 +147,16 @@ def check_loop(loop_uv) -> np.ndarray:
     if len(P) < 3:
         raise SelectionError("bad_loop", f"the loop has {len(P)} points, at least 3 are needed",
                              where={"points": len(P)})
-    _, first, inverse, counts = np.unique(P, axis=0, return_index=True, return_inverse=True, return_counts=True)
-    if (counts > 1).any():
+    o = np.lexsort((P[:, 1], P[:, 0]))
+    Q = P[o]
+    if ((Q[1:, 0] == Q[:-1, 0]) & (Q[1:, 1] == Q[:-1, 1])).any():
+        _, first, inverse, counts = np.unique(P, axis=0, return_index=True, return_inverse=True, return_counts=True)
         again = np.flatnonzero(counts[inverse.ravel()] > 1)
         j = int(again[again != first[inverse.ravel()[again]]][0])
         i = int(first[inverse.ravel()[j]])
         raise SelectionError("bad_loop", f"loop points {i} and {j} are equal", where={"points": [i, j]},
                              hint="a loop passes through each point once")
-    pair = first_crossings(P, [len(P)])[0]
+    pair = _first_crossing(P)
     if pair is not None:
         i, j = pair
         how = "overlaps" if j == i + 1 or (i == 0 and j == len(P) - 1) else "meets"
@@ -243,6 +245,23 @@ def first_crossings(points: np.ndarray, lengths) -> list[tuple[int, int] | None]
     return out
 
 
+def _first_crossing(P: np.ndarray) -> tuple[int, int] | None:
+    """:func:`first_crossings` of the single loop ``P (L, 2)`` (``L >= 3``, distinct points)."""
+    L = len(P)
+    nxt = np.r_[1:L, 0]
+    fold = np.flatnonzero(folds(P[np.r_[L - 1, 0:L - 1]], P, P[nxt]))
+    if fold.size:
+        t = int(fold[0])
+        return (t - 1, t) if t > 0 else (0, L - 1)
+    if L == 3:
+        return None
+    if (L - 1) * (L - 2) // 2 > _BATCH:
+        return _big_loop(P, 0, L, nxt)
+    pi, pj = _pairs(L)
+    hit = np.flatnonzero(segments_meet(P[pi], P[nxt[pi]], P[pj], P[nxt[pj]]))
+    return (int(pi[hit[0]]), int(pj[hit[0]])) if hit.size else None
+
+
 def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
     """First crossing pair of one loop too big for a batch, in row blocks."""
     step = max(1, _BATCH // L)
@@ -270,7 +289,7 @@ def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
     Q = np.delete(np.asarray(P, dtype=np.float64), t, axis=0)
     n = len(Q)
     if n <= 4:
-        return first_crossings(Q, [n])[0] is None
+        return _first_crossing(Q) is None
     k = (t - 1) % n                                    # the new edge runs from Q[k] to Q[k + 1]
     idx = np.array([k - 1, k, k + 1, k + 2]) % n
     prv, mid, nxt = Q[idx[:2]], Q[idx[1:3]], Q[idx[2:]]

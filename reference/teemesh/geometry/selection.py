@@ -33,7 +33,7 @@ from .polygon import check_loop, point_segment_distance, signed_area
 
 __all__ = [
     "points_in_loop", "face_centres_uv", "select_faces", "nearest_centre", "largest_filled_component", "face_sizes_uv",
-    "loop_clearance", "selection_boundary_uv",
+    "loop_clearance", "segment_clearances", "selection_boundary_uv",
 ]
 
 
@@ -335,27 +335,45 @@ def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0, by_x=None) -> f
     -------
     clearance : float, in ``[0, cap]``.
     """
+    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    per = segment_clearances(centres, sizes, P, np.roll(P, -1, axis=0), cap=cap, by_x=by_x)
+    return min(float(cap), float(per.min())) if len(per) else float(cap)
+
+
+def segment_clearances(centres, sizes, A, B, *, cap: float = 1.0, by_x=None) -> np.ndarray:
+    """:func:`loop_clearance` per segment: ``(k,) float64``, the least ``dist(c_f, A_i B_i) / size_f``
+    over the faces within reach of segment ``i`` (``inf`` when none is), uncapped. The clearance
+    of a loop is ``min(cap, min over its segments)``, bit for bit (rounding is monotone), so
+    a caller that changes a few segments of a loop measures only those.
+
+    Parameters
+    ----------
+    centres : (m, 2) float
+    sizes : (m,) float
+    A, B : (k, 2) float
+        Segment ends.
+    cap, by_x
+        As :func:`loop_clearance` (the reach is ``cap * max(sizes)``).
+    """
     c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
     s = np.asarray(sizes, dtype=np.float64).reshape(-1)
-    P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
+    A = np.asarray(A, dtype=np.float64).reshape(-1, 2)
+    B = np.asarray(B, dtype=np.float64).reshape(-1, 2)
+    out = np.full(len(A), np.inf)
     if not len(c):
-        return float(cap)
+        return out
     reach = cap * float(s.max())
-    A, B = P, np.roll(P, -1, axis=0)
     by_x = np.argsort(c[:, 0], kind="stable") if by_x is None else np.asarray(by_x)
     xs = c[by_x, 0]
     lo = np.searchsorted(xs, np.minimum(A[:, 0], B[:, 0]) - reach, side="left")
     n = np.searchsorted(xs, np.maximum(A[:, 0], B[:, 0]) + reach, side="right") - lo
-    seg = np.repeat(np.arange(len(P)), n)
+    seg = np.repeat(np.arange(len(A)), n)
     face = by_x[np.arange(int(n.sum())) + np.repeat(lo - (np.cumsum(n) - n), n)]
     y = c[face, 1]
     near = (y >= np.minimum(A[seg, 1], B[seg, 1]) - reach) & (y <= np.maximum(A[seg, 1], B[seg, 1]) + reach)
     seg, face = seg[near], face[near]
-    if not len(face):
-        return float(cap)
-    d = np.full(len(c), np.inf)
-    np.minimum.at(d, face, point_segment_distance(c[face], A[seg], B[seg]))
-    return min(float(cap), float((d / s).min()))
+    np.minimum.at(out, seg, point_segment_distance(c[face], A[seg], B[seg]) / s[face])
+    return out
 
 
 def selection_boundary_uv(uv, F, faces, uv_centres=None, *, check: bool = True) -> np.ndarray:

@@ -62,19 +62,30 @@ def cholmod_available() -> bool:
 
 
 # -- helpers ------------------------------------------------------------------
-def _column_blocks(R: csr_matrix, cls: np.ndarray, local: np.ndarray, sizes) -> list[csr_matrix]:
-    """Split the columns of ``R`` by class: block ``c`` keeps the columns ``j`` with
-    ``cls[j] == c``, renumbered ``local[j]`` (``sizes[c]`` columns)."""
-    col_cls = cls[R.indices]
+def _blocks(L: csr_matrix, rows: np.ndarray, cls: np.ndarray, local: np.ndarray, sizes) -> list[tuple]:
+    """Rows ``rows`` of the canonical ``L`` split into column blocks by class: block ``c`` keeps the
+    columns ``j`` with ``cls[j] == c``, renumbered ``local[j]`` (``sizes[c]`` columns), as canonical
+    CSR arrays ``(data, indices, indptr, shape)`` (the entries of ``L[rows]``, in their order)."""
+    ptr = L.indptr
+    cnt = ptr[rows + 1] - ptr[rows]
+    total = int(cnt.sum())
+    at = np.arange(total, dtype=np.int64) + np.repeat(ptr[rows] - (np.cumsum(cnt) - cnt), cnt)
+    idx, dat = L.indices[at], L.data[at]
+    row = np.repeat(np.arange(len(rows)), cnt)
+    col_cls = cls[idx]
     out = []
     for c, size in enumerate(sizes):       # three blocks, not a loop over elements
-        if size == 0:
-            out.append(csr_matrix((R.shape[0], 0)))
-            continue
         keep = col_cls == c
-        ptr = np.concatenate([[0], np.cumsum(keep, dtype=np.int64)])[R.indptr]
-        out.append(csr_matrix((R.data[keep], local[R.indices[keep]], ptr), shape=(R.shape[0], size)))
+        bptr = np.zeros(len(rows) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(row[keep], minlength=len(rows)), out=bptr[1:])
+        out.append((dat[keep], local[idx[keep]], bptr, (len(rows), size)))
     return out
+
+
+def _csr(block: tuple) -> csr_matrix:
+    """A CSR matrix from :func:`_blocks` arrays."""
+    data, indices, indptr, shape = block
+    return csr_matrix((data, indices, indptr), shape=shape)
 
 
 def _is_symmetric(L: csr_matrix) -> bool:
@@ -163,9 +174,12 @@ class HarmonicSolver:
         self.n, self.boundary, self._L = n, boundary, L
         self.interior = np.flatnonzero(cls != 2)
         self._K, self._E = K, E
-        self._AKK, self._AKE, self._BK = _column_blocks(L[K], cls, local, sizes)
+        AKK, AKE, BK = _blocks(L, K, cls, local, sizes)
+        self._BK = _csr(BK)
         if len(E):
-            AEK, AEE, self._BE = _column_blocks(L[E], cls, local, sizes)
+            self._AKE = _csr(AKE)
+            AEK, AEE, BE = (_csr(b) for b in _blocks(L, E, cls, local, sizes))
+            self._BE = BE
             rows = np.repeat(np.arange(len(E)), np.diff(AEE.indptr))
             if ((AEE.indices != rows) & (AEE.data != 0)).any():
                 raise ValueError("eliminate is not an independent set of L's graph")
@@ -173,9 +187,11 @@ class HarmonicSolver:
             if not (np.isfinite(self._dE).all() and (self._dE != 0).all()):
                 self._singular()
             self._AEK = AEK
-            S = self._AKK - self._AKE @ diags(1.0 / self._dE) @ AEK
+            S = csr_matrix(_csr(AKK) - self._AKE @ diags(1.0 / self._dE) @ AEK)
+            S.sum_duplicates()
+            S = (S.data, S.indices, S.indptr, S.shape)
         else:
-            S = self._AKK
+            S = AKK                                   # canonical: the rows and columns of the canonical L
         self.symmetric = bool(symmetric)
         self.backend = "none"
         self._factor = None
@@ -184,15 +200,14 @@ class HarmonicSolver:
         chol = _cholmod()
         if solver == "cholmod" and chol is None:
             raise ImportError("solver='cholmod' needs scikit-sparse (pip install 'scikit-sparse<0.5')")
-        S = csr_matrix(S)
-        S.sum_duplicates()
+        data, indices, indptr, shape = S
         if solver in ("auto", "cholmod") and chol is not None and self.symmetric:
             cholesky, cholmod_error = chol
             # CSR arrays read as CSC are S^T; CHOLMOD reads the lower triangle only.
             # AMD ordering: CHOLMOD's default also tries METIS on large systems,
             # which costs more than it saves here (2-D meshes, one solve)
             try:
-                self._factor = cholesky(csc_matrix((S.data, S.indices, S.indptr), shape=S.shape),
+                self._factor = cholesky(csc_matrix((data, indices, indptr), shape=shape),
                                         ordering_method="amd")
             except cholmod_error:
                 self._singular()
@@ -200,7 +215,7 @@ class HarmonicSolver:
         else:
             try:
                 # S^T as CSC without a conversion; solve with trans="T"
-                self._factor = splu(csc_matrix((S.data, S.indices, S.indptr), shape=S.shape),
+                self._factor = splu(csc_matrix((data, indices, indptr), shape=shape),
                                     permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
             except RuntimeError:                # "Factor is exactly singular"
                 self._singular()

@@ -369,6 +369,32 @@ class QuadMesh:
         adj = np.where(self.twin >= 0, self.twin // 4, -1)
         return adj.reshape(-1, 4)
 
+    def boundary_cycles(self) -> list[np.ndarray]:
+        """The boundary of an open mesh as cycles of vertices, each following its boundary halfedges
+        (the faces on the left) from its lowest vertex; cycles ordered by that vertex. ``[]`` when
+        closed. ``O(b log b)`` for ``b`` boundary halfedges (edge-manifold with single vertex fans,
+        as the constructor checks, so every boundary vertex has one boundary successor).
+
+        Returns
+        -------
+        list of (k,) int64
+        """
+        h = np.flatnonzero(self.twin < 0)
+        tail = self.F.ravel()[h]
+        succ = dict(zip(tail.tolist(), self.F.ravel()[next_he(h)].tolist()))
+        out, seen = [], set()
+        for v in np.sort(tail).tolist():
+            if v in seen:
+                continue
+            cyc = [v]
+            w = succ[v]
+            while w != v:
+                cyc.append(w)
+                w = succ[w]
+            seen.update(cyc)
+            out.append(np.array(cyc, dtype=np.int64))
+        return out
+
     def copy_with(self, V=None) -> "QuadMesh":
         """Same connectivity, new positions ``V (n, 3)`` (no re-validation)."""
         other = object.__new__(QuadMesh)
