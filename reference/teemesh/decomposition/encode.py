@@ -38,6 +38,8 @@ the patch; the synthesis then runs the executor's own
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -81,6 +83,8 @@ class PatchIndex:
         self.sizes = face_sizes_uv(rem.uv, rem.F)
         self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
         self._xs = rem.uv_centres[self._by_x, 0]
+        self._xs_list = self._xs.tolist()
+        self._ys_list = rem.uv_centres[self._by_x, 1].tolist()
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
@@ -88,6 +92,31 @@ class PatchIndex:
         cand = self._by_x[a:b]
         y = self.rem.uv_centres[cand, 1]
         return np.sort(cand[(y >= lo[1]) & (y <= hi[1])])
+
+    def centre_in_triangle(self, tri: list) -> bool:
+        """Whether some face centre is inside the triangle ``tri`` (three ``(u, v)`` pairs) by the
+        rule of :func:`~teemesh.geometry.selection.points_in_loop` (the same binary64 operations, on
+        Python floats: the few centres in the triangle's box are cheaper tested one by one)."""
+        (x0, y0), (x1, y1), (x2, y2) = tri
+        lo_y, hi_y = min(y0, y1, y2), max(y0, y1, y2)
+        xs, ys = self._xs_list, self._ys_list
+        edges = []
+        for (ax, ay), (bx, by) in (((x0, y0), (x1, y1)), ((x1, y1), (x2, y2)), ((x2, y2), (x0, y0))):
+            if ay <= by:
+                edges.append((ax, ay, bx - ax, by - ay, by))
+            else:
+                edges.append((bx, by, ax - bx, ay - by, ay))
+        for k in range(bisect_left(xs, min(x0, x1, x2)), bisect_right(xs, max(x0, x1, x2))):
+            y = ys[k]
+            if not lo_y <= y <= hi_y:
+                continue
+            x, odd = xs[k], False
+            for lx, ly, dx, dy, hy in edges:
+                if ly <= y < hy and dx * (y - ly) - (x - lx) * dy > 0:
+                    odd = not odd
+            if odd:
+                return True
+        return False
 
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
@@ -205,26 +234,23 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
         if half is None or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
             break
         ids, got = ids[::2], half
-    c = pi.rem.uv_centres
     pts = zoom_points(prefix + [ids])
+    flat = pts.tolist()
+    P = ids_to_points(ids)
     per = pi.segment_clearances(pts, np.roll(pts, -1, axis=0))      # segment t: point t -> t + 1
     t = 0
     while t < len(ids) and len(ids) > 3:
         L = len(ids)
-        tri = pts[[t - 1, t, (t + 1) % L]]
-        box = pi.in_box(tri.min(axis=0), tri.max(axis=0))
-        if box.size and points_in_loop(c[box], tri).any():
+        if pi.centre_in_triangle([flat[t - 1], flat[t], flat[(t + 1) % L]]) or not removal_keeps_simple(P, t):
             t += 1
             continue
-        if not removal_keeps_simple(ids_to_points(ids), t):
-            t += 1
-            continue
-        new = pi.segment_clearances(tri[:1], tri[2:])[0]           # point t - 1 -> t + 1
-        rest = np.delete(per, [(t - 1) % L, t])
+        new = pi.segment_clearances(pts[t - 1:t if t else None], pts[(t + 1) % L:(t + 1) % L + 1])[0]
+        rest = np.delete(per, [(t - 1) % L, t])                       # the new segment: t - 1 -> t + 1
         if min(1.0, float(min(new, rest.min()))) < floor:
             t += 1
             continue
-        ids, pts = ids[:t] + ids[t + 1:], np.delete(pts, t, axis=0)
+        ids, pts, P = ids[:t] + ids[t + 1:], np.delete(pts, t, axis=0), np.delete(P, t, axis=0)
+        del flat[t]
         per = np.insert(rest, (t - 1) % L if t else L - 2, new)
     return tuple(prefix) + (ids,), got
 

@@ -44,10 +44,6 @@ def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
 
 
-def _sign(o: np.ndarray) -> np.ndarray:
-    return (o > EPS).astype(np.int8) - (o < -EPS).astype(np.int8)
-
-
 def opposite(o1: np.ndarray, o2: np.ndarray) -> np.ndarray:
     """Orientations of strictly opposite sign, both beyond :data:`EPS` (``(...,)`` bool, broadcast)."""
     return ((o1 > EPS) & (o2 < -EPS)) | ((o1 < -EPS) & (o2 > EPS))
@@ -77,13 +73,15 @@ def folds(prv: np.ndarray, p: np.ndarray, nxt: np.ndarray) -> np.ndarray:
 
 def segments_meet(a, b, c, d) -> np.ndarray:
     """Closed segments ``a b`` and ``c d`` share a point, touching included (``(..., 2)`` broadcast; ``(...,)`` bool)."""
+    a, b, c, d = np.broadcast_arrays(a, b, c, d)
     o1, o2 = orient(a, b, c), orient(a, b, d)
     o3, o4 = orient(c, d, a), orient(c, d, b)
     hit = opposite(o1, o2) & opposite(o3, o4)
-    hit |= (_sign(o1) == 0) & in_box(a, b, c)
-    hit |= (_sign(o2) == 0) & in_box(a, b, d)
-    hit |= (_sign(o3) == 0) & in_box(c, d, a)
-    hit |= (_sign(o4) == 0) & in_box(c, d, b)
+    # the collinear cases (rare) only where an orientation is zero
+    for o, (p, q, r) in ((o1, (a, b, c)), (o2, (a, b, d)), (o3, (c, d, a)), (o4, (c, d, b))):
+        zero = ~((o > EPS) | (o < -EPS))
+        if zero.any():
+            hit[zero] |= in_box(p[zero], q[zero], r[zero])
     return hit
 
 
