@@ -26,6 +26,7 @@ __all__ = [
 #: them exactly.
 EPS = 1e-13
 _BATCH = 1 << 20      # edge pairs evaluated per numpy call
+_SWEEP = 64           # longer single loops test only the edge pairs whose boxes overlap
 
 
 # -- orientation ---------------------------------------------------------------------
@@ -253,11 +254,37 @@ def _first_crossing(P: np.ndarray) -> tuple[int, int] | None:
         return (t - 1, t) if t > 0 else (0, L - 1)
     if L == 3:
         return None
-    if (L - 1) * (L - 2) // 2 > _BATCH:
+    pi, pj = _pairs(L) if L <= _SWEEP else _box_pairs(P, nxt)
+    if pi is None:
         return _big_loop(P, 0, L, nxt)
-    pi, pj = _pairs(L)
     hit = np.flatnonzero(segments_meet(P[pi], P[nxt[pi]], P[pj], P[nxt[pj]]))
     return (int(pi[hit[0]]), int(pj[hit[0]])) if hit.size else None
+
+
+def _box_pairs(P: np.ndarray, nxt: np.ndarray):
+    """The non-adjacent edge pairs ``(i, j)``, ``i < j``, of the loop ``P`` whose boxes (grown by
+    :data:`EPS`) overlap, in lexicographic order: the only pairs :func:`segments_meet` can accept
+    (a crossing lies in both boxes, a touching end point within :data:`EPS` of the other box). A
+    sweep in u: ``O(L log L + k)`` for ``k`` overlapping pairs; ``(None, None)`` above
+    :data:`_BATCH` pairs."""
+    L = len(P)
+    A, B = P, P[nxt]
+    lo, hi = np.minimum(A, B) - EPS, np.maximum(A, B) + EPS
+    order = np.argsort(lo[:, 0], kind="stable")
+    end = np.searchsorted(lo[order, 0], hi[order, 0], side="right")
+    k = np.arange(L)
+    cnt = np.maximum(end - k - 1, 0)
+    total = int(cnt.sum())
+    if total > _BATCH:
+        return None, None
+    a = order[np.repeat(k, cnt)]
+    b = order[np.arange(total) + np.repeat(k + 1 - (np.cumsum(cnt) - cnt), cnt)]
+    keep = (lo[a, 1] <= hi[b, 1]) & (lo[b, 1] <= hi[a, 1])
+    i, j = np.minimum(a[keep], b[keep]), np.maximum(a[keep], b[keep])
+    keep = (j >= i + 2) & ~((i == 0) & (j == L - 1))
+    i, j = i[keep], j[keep]
+    first = np.argsort(i * L + j, kind="stable")
+    return i[first], j[first]
 
 
 def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
