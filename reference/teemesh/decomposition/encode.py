@@ -39,6 +39,7 @@ the patch; the synthesis then runs the executor's own
 from __future__ import annotations
 
 from bisect import bisect_left, bisect_right
+from math import sqrt
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -85,6 +86,8 @@ class PatchIndex:
         self._xs = rem.uv_centres[self._by_x, 0]
         self._xs_list = self._xs.tolist()
         self._ys_list = rem.uv_centres[self._by_x, 1].tolist()
+        self._sizes_list = self.sizes[self._by_x].tolist()
+        self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
@@ -117,6 +120,31 @@ class PatchIndex:
             if odd:
                 return True
         return False
+
+    def segment_clearance(self, a: list, b: list) -> float:
+        """:meth:`segment_clearances` of one segment ``a b`` (two ``(u, v)`` pairs): the same binary64
+        operations on Python floats when few centres are within reach, else the array version."""
+        (ax, ay), (bx, by) = a, b
+        xs, reach = self._xs_list, self._reach
+        k0, k1 = bisect_left(xs, min(ax, bx) - reach), bisect_right(xs, max(ax, bx) + reach)
+        if k1 - k0 > 64:
+            return float(self.segment_clearances(np.array([a]), np.array([b]))[0])
+        ys, sizes = self._ys_list, self._sizes_list
+        y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
+        abx, aby = bx - ax, by - ay
+        den = abx * abx + aby * aby
+        den = den if den > 0 else 1.0
+        best = np.inf
+        for k in range(k0, k1):
+            y = ys[k]
+            if not y_lo <= y <= y_hi:
+                continue
+            x = xs[k]
+            px, py = x - ax, y - ay
+            t = min(max((px * abx + py * aby) / den, 0.0), 1.0)
+            qx, qy = x - (ax + t * abx), y - (ay + t * aby)
+            best = min(best, sqrt(qx * qx + qy * qy) / sizes[k])
+        return best
 
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
@@ -237,21 +265,22 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     pts = zoom_points(prefix + [ids])
     flat = pts.tolist()
     P = ids_to_points(ids)
-    per = pi.segment_clearances(pts, np.roll(pts, -1, axis=0))      # segment t: point t -> t + 1
+    per = pi.segment_clearances(pts, np.roll(pts, -1, axis=0)).tolist()   # segment t: point t -> t + 1
     t = 0
     while t < len(ids) and len(ids) > 3:
         L = len(ids)
-        if pi.centre_in_triangle([flat[t - 1], flat[t], flat[(t + 1) % L]]) or not removal_keeps_simple(P, t):
+        a, b = flat[t - 1], flat[(t + 1) % L]
+        if pi.centre_in_triangle([a, flat[t], b]) or not removal_keeps_simple(P, t):
             t += 1
             continue
-        new = pi.segment_clearances(pts[t - 1:t if t else None], pts[(t + 1) % L:(t + 1) % L + 1])[0]
-        rest = np.delete(per, [(t - 1) % L, t])                       # the new segment: t - 1 -> t + 1
-        if min(1.0, float(min(new, rest.min()))) < floor:
+        new = pi.segment_clearance(a, b)                             # the new segment: t - 1 -> t + 1
+        rest = per[1:L - 1] if t == 0 else per[:t - 1] + per[t + 1:]
+        if min(1.0, min(new, min(rest))) < floor:
             t += 1
             continue
-        ids, pts, P = ids[:t] + ids[t + 1:], np.delete(pts, t, axis=0), np.delete(P, t, axis=0)
+        ids, P = ids[:t] + ids[t + 1:], np.delete(P, t, axis=0)
         del flat[t]
-        per = np.insert(rest, (t - 1) % L if t else L - 2, new)
+        per = rest + [new] if t == 0 else per[:t - 1] + [new] + per[t + 1:]
     return tuple(prefix) + (ids,), got
 
 

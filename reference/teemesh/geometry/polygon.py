@@ -74,15 +74,14 @@ def folds(prv: np.ndarray, p: np.ndarray, nxt: np.ndarray) -> np.ndarray:
 
 def segments_meet(a, b, c, d) -> np.ndarray:
     """Closed segments ``a b`` and ``c d`` share a point, touching included (``(..., 2)`` broadcast; ``(...,)`` bool)."""
-    a, b, c, d = np.broadcast_arrays(a, b, c, d)
     o1, o2 = orient(a, b, c), orient(a, b, d)
     o3, o4 = orient(c, d, a), orient(c, d, b)
     hit = opposite(o1, o2) & opposite(o3, o4)
     # the collinear cases (rare) only where an orientation is zero
-    for o, (p, q, r) in ((o1, (a, b, c)), (o2, (a, b, d)), (o3, (c, d, a)), (o4, (c, d, b))):
+    for o, ends in ((o1, (a, b, c)), (o2, (a, b, d)), (o3, (c, d, a)), (o4, (c, d, b))):
         zero = ~((o > EPS) | (o < -EPS))
         if zero.any():
-            hit[zero] |= in_box(p[zero], q[zero], r[zero])
+            hit[zero] |= in_box(*(np.broadcast_to(e, hit.shape + (2,))[zero] for e in ends))
     return hit
 
 
@@ -93,13 +92,15 @@ def signed_area(P: np.ndarray) -> float:
 
 
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points ``p`` to segments ``a b`` (``(..., 2)`` float64, broadcast; ``(...,)`` float64)."""
+    """Distance from points ``p`` to segments ``a b`` (``(..., 2)`` float64, broadcast; ``(...,)`` float64),
+    each product and sum rounded as written (so a scalar evaluation gives the same bits)."""
     ab = b - a
-    den = np.einsum("...i,...i->...", ab, ab)
-    t = np.einsum("...i,...i->...", p - a, ab) / np.where(den > 0, den, 1.0)
+    den = ab[..., 0] * ab[..., 0] + ab[..., 1] * ab[..., 1]
+    pa = p - a
+    t = (pa[..., 0] * ab[..., 0] + pa[..., 1] * ab[..., 1]) / np.where(den > 0, den, 1.0)
     t = np.clip(t, 0.0, 1.0)
-    q = a + t[..., None] * ab
-    return np.sqrt(np.einsum("...i,...i->...", p - q, p - q))
+    pq = p - (a + t[..., None] * ab)
+    return np.sqrt(pq[..., 0] * pq[..., 0] + pq[..., 1] * pq[..., 1])
 
 
 # -- simple polygons -----------------------------------------------------------------
