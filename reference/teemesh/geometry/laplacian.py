@@ -392,16 +392,23 @@ def uniform_laplacian(T, n) -> csr_matrix:
     a = T.ravel()
     b = T[:, [1, 2, 0]].ravel()
     keep = a != b                       # a repeated corner is no edge
-    rows = np.concatenate([a[keep], b[keep]])
-    cols = np.concatenate([b[keep], a[keep]])
-    A = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr()
-    A.sum_duplicates()
-    counts = np.diff(A.indptr)
+    key = np.unique(np.concatenate([a[keep] * n + b[keep], b[keep] * n + a[keep]]))
+    rows, cols = key // n, key % n      # the directed neighbour pairs, sorted by (row, column)
+    counts = np.bincount(rows, minlength=n)
     ids = np.arange(n, dtype=np.int64)
-    L = coo_matrix((np.concatenate([np.full(A.nnz, -1.0), counts.astype(np.float64)]),
-                    (np.concatenate([np.repeat(ids, counts), ids]), np.concatenate([A.indices, ids]))),
-                   shape=(n, n)).tocsr()
-    L.sum_duplicates()
+    # canonical CSR with every entry exact (-1 and the degrees), laid out directly
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts + 1, out=indptr[1:])
+    diag = indptr[:-1] + np.searchsorted(key, ids * n + ids) - np.r_[0, np.cumsum(counts)[:-1]]
+    indices = np.empty(len(key) + n, dtype=np.int64)
+    data = np.empty(len(key) + n)
+    off = np.ones(len(indices), dtype=bool)
+    off[diag] = False
+    indices[diag], data[diag] = ids, counts
+    indices[off], data[off] = cols, -1.0
+    L = csr_matrix((data, indices, indptr), shape=(n, n))
+    L.has_sorted_indices = True
+    L.has_canonical_format = True
     return L
 
 
