@@ -121,30 +121,34 @@ class PatchIndex:
                 return True
         return False
 
-    def segment_clearance(self, a: list, b: list) -> float:
-        """:meth:`segment_clearances` of one segment ``a b`` (two ``(u, v)`` pairs): the same binary64
-        operations on Python floats when few centres are within reach, else the array version."""
+    def clears(self, a: list, b: list, floor: float) -> bool:
+        """Whether the segment ``a b`` (two ``(u, v)`` pairs) keeps at least ``floor`` (in ``[0, 1]``)
+        of each face's size from its centre: :meth:`segment_clearances` ``>= floor``. Only the
+        centres within ``floor`` times the largest size can be closer (the reach box is widened by
+        a relative ``1e-9`` for rounding); they are measured with the same binary64 operations, in
+        Python floats when few."""
+        if floor <= 0.0:
+            return True
         (ax, ay), (bx, by) = a, b
-        xs, reach = self._xs_list, self._reach
+        xs, reach = self._xs_list, floor * self._reach * (1 + 1e-9)
         k0, k1 = bisect_left(xs, min(ax, bx) - reach), bisect_right(xs, max(ax, bx) + reach)
         if k1 - k0 > 64:
-            return float(self.segment_clearances(np.array([a]), np.array([b]))[0])
+            return bool(self.segment_clearances(np.array([a]), np.array([b]))[0] >= floor)
         ys, sizes = self._ys_list, self._sizes_list
         y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0
-        best = np.inf
         for k in range(k0, k1):
             y = ys[k]
             if not y_lo <= y <= y_hi:
                 continue
             x = xs[k]
-            px, py = x - ax, y - ay
-            t = min(max((px * abx + py * aby) / den, 0.0), 1.0)
+            t = min(max(((x - ax) * abx + (y - ay) * aby) / den, 0.0), 1.0)
             qx, qy = x - (ax + t * abx), y - (ay + t * aby)
-            best = min(best, sqrt(qx * qx + qy * qy) / sizes[k])
-        return best
+            if sqrt(qx * qx + qy * qy) / sizes[k] < floor:
+                return False
+        return True
 
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
@@ -255,32 +259,26 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     Dropping id ``t`` changes the even-odd count of exactly the points inside the corner triangle
     ``(t - 1, t, t + 1)`` (the edge test of :func:`~teemesh.geometry.selection.points_in_loop` does
     not depend on an edge's direction), so with no centre there the selection is the same faces,
-    bit for bit; and the other points keep their placed coordinates, so only the new segment's
-    clearance is measured."""
+    bit for bit. The other points keep their placed coordinates and every segment of the loop
+    keeps ``floor`` (the loop's clearance is the least of its segments'), so only the new segment
+    is measured."""
     while len(ids) > 3:
         half = _try(pi, prefix, ids[::2], need, allowed)
         if half is None or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
             break
         ids, got = ids[::2], half
-    pts = zoom_points(prefix + [ids])
-    flat = pts.tolist()
-    P = ids_to_points(ids)
-    per = pi.segment_clearances(pts, np.roll(pts, -1, axis=0)).tolist()   # segment t: point t -> t + 1
+    flat = zoom_points(prefix + [ids]).tolist()
+    P = ids_to_points(ids).tolist()
     t = 0
     while t < len(ids) and len(ids) > 3:
         L = len(ids)
         a, b = flat[t - 1], flat[(t + 1) % L]
-        if pi.centre_in_triangle([a, flat[t], b]) or not removal_keeps_simple(P, t):
+        if (pi.centre_in_triangle([a, flat[t], b]) or not removal_keeps_simple(P, t)
+                or not pi.clears(a, b, floor)):
             t += 1
             continue
-        new = pi.segment_clearance(a, b)                             # the new segment: t - 1 -> t + 1
-        rest = per[1:L - 1] if t == 0 else per[:t - 1] + per[t + 1:]
-        if min(1.0, min(new, min(rest))) < floor:
-            t += 1
-            continue
-        ids, P = ids[:t] + ids[t + 1:], np.delete(P, t, axis=0)
-        del flat[t]
-        per = rest + [new] if t == 0 else per[:t - 1] + [new] + per[t + 1:]
+        ids = ids[:t] + ids[t + 1:]
+        del flat[t], P[t]
     return tuple(prefix) + (ids,), got
 
 

@@ -27,6 +27,7 @@ __all__ = [
 EPS = 1e-13
 _BATCH = 1 << 20      # edge pairs evaluated per numpy call
 _SWEEP = 64           # longer single loops test only the edge pairs whose boxes overlap
+_SCALAR = 400         # removal_keeps_simple tests up to this many edges in Python floats
 
 
 # -- orientation ---------------------------------------------------------------------
@@ -300,26 +301,61 @@ def _big_loop(P: np.ndarray, s: int, L: int, nxt: np.ndarray):
     return None
 
 
-def removal_keeps_simple(P: np.ndarray, t: int) -> bool:
-    """Whether the simple loop ``P (L, 2)`` stays simple (:func:`check_loop`'s test, :data:`EPS`)
+def removal_keeps_simple(P, t: int) -> bool:
+    """Whether the simple loop ``P`` stays simple (:func:`check_loop`'s test, :data:`EPS`)
     without its point ``t``: only the new edge ``P[t-1] -> P[t+1]`` and the angles at its two
-    ends are new, so this costs ``O(L)`` instead of ``O(L^2)``.
+    ends are new, so this costs ``O(L)`` instead of ``O(L^2)``. Up to :data:`_SCALAR` points the
+    edges are tested one by one in Python floats (the same binary64 operations; an edge whose box,
+    grown by :data:`EPS`, misses the new edge's cannot meet it).
 
     Parameters
     ----------
-    P : (L, 2) float64
+    P : (L, 2) float64, or a list of ``L`` ``(u, v)`` pairs
         A simple loop (as :func:`check_loop` accepts it), ``L >= 4``.
     t : int
         The point to drop, ``0 <= t < L``.
     """
-    Q = np.delete(np.asarray(P, dtype=np.float64), t, axis=0)
+    Q = P.tolist() if isinstance(P, np.ndarray) else list(P)
+    del Q[t]
     n = len(Q)
     if n <= 4:
-        return _first_crossing(Q) is None
+        return _first_crossing(np.asarray(Q, dtype=np.float64)) is None
     k = (t - 1) % n                                    # the new edge runs from Q[k] to Q[k + 1]
-    idx = np.array([k - 1, k, k + 1, k + 2]) % n
-    prv, mid, nxt = Q[idx[:2]], Q[idx[1:3]], Q[idx[2:]]
-    if folds(prv, mid, nxt).any():
-        return False
-    j = (k + 2 + np.arange(n - 3)) % n                 # the edges not adjacent to the new one
-    return not segments_meet(Q[k][None], Q[(k + 1) % n][None], Q[j], Q[(j + 1) % n]).any()
+    for (px, py), (x, y), (nx, ny) in ((Q[k - 1], Q[k], Q[(k + 1) % n]), (Q[k], Q[(k + 1) % n], Q[(k + 2) % n])):
+        o = (x - px) * (ny - py) - (y - py) * (nx - px)
+        if abs(o) <= EPS and (px - x) * (nx - x) + (py - y) * (ny - y) > 0:
+            return False                               # adjacent edges overlap
+    (ax, ay), (bx, by) = Q[k], Q[(k + 1) % n]
+    if n > _SCALAR:
+        R = np.asarray(Q, dtype=np.float64)
+        j = (k + 2 + np.arange(n - 3)) % n             # the edges not adjacent to the new one
+        return not segments_meet(R[k][None], R[(k + 1) % n][None], R[j], R[(j + 1) % n]).any()
+    x0, x1, y0, y1 = min(ax, bx) - EPS, max(ax, bx) + EPS, min(ay, by) - EPS, max(ay, by) + EPS
+    for i in range(n - 3):
+        j = (k + 2 + i) % n
+        (cx, cy), (dx, dy) = Q[j], Q[(j + 1) % n]
+        if (max(cx, dx) + EPS < x0 or min(cx, dx) - EPS > x1 or max(cy, dy) + EPS < y0
+                or min(cy, dy) - EPS > y1):
+            continue
+        if _scalar_meet(ax, ay, bx, by, cx, cy, dx, dy):
+            return False
+    return True
+
+
+def _scalar_meet(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
+    """:func:`segments_meet` of one pair of segments, in Python floats."""
+    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if (((o1 > EPS and o2 < -EPS) or (o1 < -EPS and o2 > EPS))
+            and ((o3 > EPS and o4 < -EPS) or (o3 < -EPS and o4 > EPS))):
+        return True
+
+    def on(px, py, qx, qy, rx, ry):                   # r within the box of p q grown by EPS
+        return (min(px, qx) - EPS <= rx <= max(px, qx) + EPS) and (min(py, qy) - EPS <= ry <= max(py, qy) + EPS)
+
+    return ((not (o1 > EPS or o1 < -EPS) and on(ax, ay, bx, by, cx, cy))
+            or (not (o2 > EPS or o2 < -EPS) and on(ax, ay, bx, by, dx, dy))
+            or (not (o3 > EPS or o3 < -EPS) and on(cx, cy, dx, dy, ax, ay))
+            or (not (o4 > EPS or o4 < -EPS) and on(cx, cy, dx, dy, bx, by)))

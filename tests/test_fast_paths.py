@@ -1,0 +1,176 @@
+"""The decomposition's fast paths give the results of the general code they stand in for.
+
+Each fast path (issue 14) is checked against the general computation on random input: the
+numpy assembly of the quad cotangent and uniform Laplacians against SciPy's COO sums, the
+quad boundary cycle against the centre split's, the box sweep of the simplicity test against
+all edge pairs, the clearance per segment against the clearance of the loop, and thinning's
+scalar triangle, segment and simplicity tests against :func:`points_in_loop`, the array
+clearance and the full simplicity test.
+"""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import coo_matrix
+
+from teemesh.datasets import make_mesh
+from teemesh.decomposition.encode import PatchIndex
+from teemesh.geometry import laplacian as lap
+from teemesh.geometry import polygon
+from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
+from teemesh.mesh import QuadMesh, grow, patch_boundary
+from teemesh.mesh.shapes import random_disk_patch
+from teemesh.tee.execute import remember_rows
+
+seeds = st.integers(0, 2**31 - 1)
+
+
+def _same(A, B):
+    return (np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
+            and np.array_equal(A.data.view(np.int64), B.data.view(np.int64)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds, st.integers(3, 40))
+def test_quad_cotangent_assembly_is_scipys(seed, n):
+    rng = np.random.default_rng(seed)
+    mesh = grow(n, seed % 1000).mesh
+    V = mesh.V + rng.normal(scale=0.05, size=mesh.V.shape)
+    S, _ = lap.quad_cotangent_laplacian(V, mesh.F)
+    Vt, T = lap.triangulate_quads(V, mesh.F)
+    C = lap.cotangent_laplacian(Vt, T)
+    fast = lap._upper_pairs
+    try:
+        lap._upper_pairs = lambda *a: None             # the SciPy path
+        S0, _ = lap.quad_cotangent_laplacian(V, mesh.F)
+        C0 = lap.cotangent_laplacian(Vt, T)
+    finally:
+        lap._upper_pairs = fast
+    assert _same(S, S0) and _same(C, C0)
+
+
+def test_pairs_three_times_take_scipys_sum():
+    a, b = np.array([0, 1, 0, 2]), np.array([1, 0, 1, 1])
+    assert lap._upper_pairs(3, a, b, np.ones(4)) is None
+    L = lap._assemble_pairs(3, a, b, np.array([0.1, 0.2, 0.3, 1.0]))
+    assert np.isclose(L[0, 1], -0.6) and np.allclose(L.sum(axis=1), 0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds, st.integers(1, 30))
+def test_uniform_laplacian_is_the_coo_sum(seed, n):
+    mesh = grow(n, seed % 1000).mesh
+    _, T = lap.triangulate_quads(mesh.V, mesh.F)
+    N = mesh.n_vertices + mesh.n_faces + 2             # two isolated ids: zero rows are kept
+    a, b = T.ravel(), T[:, [1, 2, 0]].ravel()
+    A = coo_matrix((np.ones(2 * len(a)), (np.r_[a, b], np.r_[b, a])), shape=(N, N)).tocsr()
+    A.data[:] = 1.0
+    deg = np.diff(A.indptr)
+    ref = coo_matrix((np.r_[np.full(A.nnz, -1.0), deg.astype(float)],
+                      (np.r_[np.repeat(np.arange(N), deg), np.arange(N)], np.r_[A.indices, np.arange(N)])),
+                     shape=(N, N)).tocsr()
+    ref.sum_duplicates()
+    assert _same(lap.uniform_laplacian(T, N), ref)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.integers(1, 40))
+def test_boundary_cycle_is_the_centre_splits(seed, m):
+    whole = grow(30, seed % 1000).mesh
+    faces = random_disk_patch(whole, np.random.default_rng(seed), max_faces=m)
+    used, F = np.unique(whole.F[faces], return_inverse=True)
+    V, F = whole.V[used], F.reshape(-1, 4)
+    mesh = QuadMesh(V, F, closed=False)
+    (cycle,) = mesh.boundary_cycles()
+    Vt, T = lap.triangulate_quads(V, F)
+    assert np.array_equal(cycle, lap.boundary_loop(T, len(Vt)))
+
+
+def test_boundary_cycles_of_an_annulus_and_a_closed_mesh():
+    ring = np.array([[0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    mesh = QuadMesh(np.random.default_rng(0).normal(size=(8, 3)), ring, closed=False)
+    assert [c.tolist() for c in mesh.boundary_cycles()] == [[0, 1, 2, 3], [4, 7, 6, 5]]
+    assert grow(3, 0).mesh.boundary_cycles() == []
+
+
+def _loop(rng, L, kind):
+    th = np.sort(rng.uniform(0, 2 * np.pi, L))
+    r = 0.5 + (0.3 * rng.uniform(size=L) if kind == 0 else 0.02 * rng.normal(size=L))
+    P = np.c_[r * np.cos(th), r * np.sin(th)]
+    if kind == 2:                                      # snapped to a grid: many collinear triples
+        P = np.round(P * 20) / 20
+        P = P[np.sort(np.unique(P, axis=0, return_index=True)[1])]
+    return P
+
+
+@settings(max_examples=200, deadline=None)
+@given(seeds, st.integers(polygon._SWEEP + 1, 260), st.integers(0, 2), st.booleans())
+def test_box_sweep_finds_the_first_pair_of_all_pairs(seed, L, kind, swap):
+    rng = np.random.default_rng(seed)
+    P = _loop(rng, L, kind)
+    if swap:                                           # usually makes the loop cross itself
+        i, j = rng.integers(len(P), size=2)
+        P[[i, j]] = P[[j, i]]
+    L = len(P)
+    nxt = np.r_[1:L, 0]
+    fold = np.flatnonzero(polygon.folds(P[np.r_[L - 1, 0:L - 1]], P, P[nxt]))
+    pi, pj = polygon._pairs(L)
+    hit = np.flatnonzero(polygon.segments_meet(P[pi], P[nxt[pi]], P[pj], P[nxt[pj]]))
+    if fold.size:
+        t = int(fold[0])
+        want = (t - 1, t) if t > 0 else (0, L - 1)
+    else:
+        want = (int(pi[hit[0]]), int(pj[hit[0]])) if hit.size else None
+    assert polygon._first_crossing(P) == want
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.integers(3, 200), st.integers(3, 40))
+def test_clearance_is_the_least_segment_clearance(seed, m, L):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-1, 1, size=(m, 2))
+    s = rng.uniform(0.01, 0.3, size=m)
+    P = rng.uniform(-1, 1, size=(L, 2))
+    per = segment_clearances(c, s, P, np.roll(P, -1, axis=0))
+    assert loop_clearance(c, s, P) == min(1.0, float(per.min()))
+
+
+def _patch_index(seed):
+    """A hand without one face, remembered (the TEE 1.1 map), as a :class:`PatchIndex`."""
+    mesh = make_mesh("hands", seed % 4)[0]
+    keep = np.setdiff1d(np.arange(mesh.n_faces), [seed % mesh.n_faces])
+    _, bnd = patch_boundary(mesh, keep)
+    return PatchIndex(remember_rows(keep, mesh.F[keep], int(mesh.tail(bnd[0]))))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds)
+def test_thinning_scalar_tests_are_the_array_tests(seed):
+    pi = _patch_index(seed)
+    rng = np.random.default_rng(seed)
+    c = pi.rem.uv_centres
+    for _ in range(20):
+        k = rng.integers(len(c), size=3)
+        tri = c[k] + rng.normal(scale=rng.choice([0.0, 1e-3, 0.05]), size=(3, 2))
+        tri[0] = c[k[0]] if rng.uniform() < 0.3 else tri[0]     # a centre on a corner
+        box = pi.in_box(tri.min(axis=0), tri.max(axis=0))
+        assert pi.centre_in_triangle(tri.tolist()) == bool(box.size and points_in_loop(c[box], tri).any())
+        a, b = tri[0], tri[1]
+        exact = pi.segment_clearances(a[None], b[None])[0]
+        for floor in (0.0, 0.1, 0.25, exact, np.nextafter(exact, 0), np.nextafter(exact, 1)):
+            if floor <= 0.25:
+                assert pi.clears(a.tolist(), b.tolist(), floor) == (exact >= floor)
+
+
+
+@settings(max_examples=200, deadline=None)
+@given(seeds, st.integers(5, 120), st.integers(0, 2), st.integers(0, 10**6))
+def test_scalar_removal_test_is_the_full_test(seed, L, kind, t):
+    rng = np.random.default_rng(seed)
+    P = _loop(rng, L, kind)
+    if polygon._first_crossing(P) is not None:
+        return
+    t %= len(P)
+    want = polygon._first_crossing(np.delete(P, t, axis=0)) is None
+    assert polygon.removal_keeps_simple(P, t) == want
+    assert polygon.removal_keeps_simple(P.tolist(), t) == want
