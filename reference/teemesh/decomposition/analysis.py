@@ -26,20 +26,24 @@ partial decomposition) every step re-enumerates the loops
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from ..mesh.extrude import collapse, patch_boundary
+from ..mesh.extrude import collapse, collapse_maps, patch_boundary
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "Leaf", "Collapse", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
+__all__ = ["ORDERS", "CHECKPOINT", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
+           "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
+#: A :class:`Chain` keeps every ``CHECKPOINT``-th level and the ``CHECKPOINT`` levels used last.
+CHECKPOINT = 16
 
 
 def quad_areas(mesh: QuadMesh) -> np.ndarray:
@@ -99,14 +103,90 @@ def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
     return out
 
 
-@dataclass(frozen=True)
-class Collapse:
-    """One collapse of pass 1 (in collapse order).
+class Chain:
+    """The states of a collapse sequence (level ``k``: the input after ``k`` collapses), kept in
+    O(F) memory per :data:`CHECKPOINT` levels instead of per level.
 
-    ``before`` is the mesh with the loop; ``loop`` / ``cap_side`` / ``cap_faces``
-    are in ``before``'s numbering; ``vertex_map`` / ``face_map`` map ``before``
-    to ``after``; ``base_faces`` is the base patch in ``after``.
+    Kept are level 0, every :data:`CHECKPOINT`-th level and the :data:`CHECKPOINT` levels used
+    last; another level is collapsed again from the level below it that is kept (``advance`` is
+    deterministic, so it gives the same bits). Reading the levels backwards (as synthesis does)
+    replays each collapse once more in all.
+
+    Parameters
+    ----------
+    start
+        The state at level 0.
+    advance : callable ``(state, step) -> state``
+        The state after one collapse (``step``, as :meth:`push` was given it).
+    mesh_of : callable ``state -> QuadMesh``
     """
+
+    def __init__(self, start, advance, mesh_of=lambda state: state):
+        self._advance, self._mesh_of = advance, mesh_of
+        self._steps: list = []
+        self._kept = {0: start}
+        self._recent: OrderedDict = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._steps)
+
+    def push(self, step, state) -> int:
+        """Append a collapse and the state it leads to; returns that state's level."""
+        self._steps.append(step)
+        self._put(len(self._steps), state)
+        return len(self._steps)
+
+    def extend(self, step) -> int:
+        """Append a collapse, its state computed from the last level's; returns its level."""
+        return self.push(step, self._advance(self.state(len(self._steps)), step))
+
+    def truncate(self, n: int) -> None:
+        """Forget the collapses after level ``n``."""
+        del self._steps[n:]
+        for store in (self._kept, self._recent):
+            for k in [k for k in store if k > n]:
+                del store[k]
+
+    def state(self, k: int):
+        """The state at level ``k`` (``0 <= k <= len(self)``)."""
+        if not 0 <= k <= len(self._steps):
+            raise IndexError(f"level {k} of a chain of {len(self._steps)} collapses")
+        if k in self._recent:
+            self._recent.move_to_end(k)
+            return self._recent[k]
+        if k in self._kept:
+            return self._kept[k]
+        c = max(j for j in (*self._kept, *self._recent) if j <= k)
+        st = self.state(c)
+        for j in range(c, k):
+            st = self._advance(st, self._steps[j])
+            self._put(j + 1, st)
+        return st
+
+    def mesh(self, k: int) -> QuadMesh:
+        """The mesh at level ``k``."""
+        return self._mesh_of(self.state(k))
+
+    def _put(self, k: int, state) -> None:
+        if k % CHECKPOINT == 0:
+            self._kept[k] = state
+            return
+        self._recent[k] = state
+        self._recent.move_to_end(k)
+        while len(self._recent) > CHECKPOINT:
+            self._recent.popitem(last=False)
+
+
+def mesh_chain(mesh: QuadMesh) -> Chain:
+    """A :class:`Chain` of meshes whose steps are ``(loop, keep)``, from ``mesh``."""
+    return Chain(mesh, lambda m, step: collapse(m, step[0], keep=step[1]).mesh)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One collapse with its meshes and maps at hand (:meth:`Collapse.stage`): ``before`` is the mesh
+    with the loop, ``after`` without; ``vertex_map`` / ``face_map`` map ``before`` to ``after``; the
+    other fields as :class:`Collapse`'s."""
 
     before: QuadMesh
     after: QuadMesh
@@ -125,6 +205,65 @@ class Collapse:
     @property
     def gone_rail(self) -> np.ndarray:
         return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
+
+
+@dataclass(frozen=True)
+class Collapse:
+    """One collapse of pass 1 (in collapse order), collapse ``level`` of ``chain``.
+
+    ``loop`` / ``cap_side`` / ``cap_faces`` are in the numbering of the mesh with the loop
+    (``before``, :attr:`Chain.mesh` of ``level``); ``base_faces`` is the base patch in the mesh
+    after (``level + 1``). The meshes and the maps (``vertex_map`` / ``face_map``: ``before`` to
+    ``after``) are not stored: each is recomputed when read (:meth:`stage` reads them once).
+    """
+
+    chain: Chain = field(repr=False)
+    level: int
+    loop: FaceLoop
+    cap_side: str
+    cap_faces: np.ndarray
+    base_faces: np.ndarray
+    area: float
+    sizes: tuple = field(repr=False)               # (vertices, faces) of ``before``
+
+    @property
+    def keep(self) -> str:
+        """The rail :func:`~teemesh.mesh.extrude.collapse` keeps (the base patch's side)."""
+        return "a" if self.cap_side == "b" else "b"
+
+    @property
+    def before(self) -> QuadMesh:
+        return self.chain.mesh(self.level)
+
+    @property
+    def after(self) -> QuadMesh:
+        return self.chain.mesh(self.level + 1)
+
+    def maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(vertex_map, face_map)``."""
+        return collapse_maps(*self.sizes, self.loop, self.keep)
+
+    @property
+    def vertex_map(self) -> np.ndarray:
+        return self.maps()[0]
+
+    @property
+    def face_map(self) -> np.ndarray:
+        return self.maps()[1]
+
+    @property
+    def kept_rail(self) -> np.ndarray:
+        return self.loop.rail_a if self.cap_side == "b" else self.loop.rail_b
+
+    @property
+    def gone_rail(self) -> np.ndarray:
+        return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
+
+    def stage(self) -> Stage:
+        """This collapse with its meshes and maps read once."""
+        vmap, fmap = self.maps()
+        return Stage(self.before, self.after, self.loop, self.cap_side, self.cap_faces, vmap, fmap,
+                     self.base_faces, self.area)
 
 
 def _try_collapse(mesh: QuadMesh, leaf, why: list[str]):
@@ -150,19 +289,19 @@ def _untried(leaf: Leaf, root: int | None, why: list[str]) -> bool:
     return False
 
 
-def _valid_collapses(mesh: QuadMesh, why: list[str], order: str = "area", root: int | None = None):
-    """Collapses of the leaves of :func:`leaf_loops`, in its order, that leave a manifold mesh and a
-    disk base patch (the non-FEQ search), keeping the face ``root``; rejected leaves are described
-    in ``why``."""
-    for leaf in leaf_loops(mesh, order):
-        if _untried(leaf, root, why):
+def _valid_collapses(mesh: QuadMesh, why: list[str], order: str = "area", root: int | None = None, start: int = 0):
+    """Collapses of the leaves of :func:`leaf_loops`, in its order from leaf ``start`` on, that leave
+    a manifold mesh and a disk base patch (the non-FEQ search), keeping the face ``root``; rejected
+    leaves are described in ``why``. Yields ``(leaf index, leaf, CollapseResult, sorted base faces,
+    next state)`` (the state: the collapsed mesh)."""
+    for i, leaf in enumerate(leaf_loops(mesh, order)):
+        if i < start or _untried(leaf, root, why):
             continue
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
             continue
         col, base, _ = tried
-        yield Collapse(mesh, col.mesh, leaf.loop, leaf.side, leaf.faces, col.vertex_map, col.face_map,
-                       np.sort(base), leaf.area)
+        yield i, leaf, col, np.sort(base), col.mesh
 
 
 def is_pillow(mesh: QuadMesh) -> bool:
@@ -265,13 +404,14 @@ class _Collapsed:
     loop_id: int
 
 
-def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str, root: int | None = None):
+def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str, root: int | None = None,
+                           start: int = 0):
     """As :func:`_valid_collapses`, on the incremental state, also rejecting a collapse that leaves a
-    self-adjacent loop (the result stays FEQ); yields ``(Collapse, next state)``."""
+    self-adjacent loop (the result stays FEQ); the next state is a :class:`_State`."""
     mesh = state.mesh
     leaves, _ = _leaves(state, book, order)
-    for leaf in leaves:
-        if _untried(leaf, root, why):
+    for i, leaf in enumerate(leaves):
+        if i < start or _untried(leaf, root, why):
             continue
         tried = _try_collapse(mesh, leaf, why)
         if tried is None:
@@ -285,8 +425,7 @@ def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order:
                 why.append(f"{tag}: the collapsed mesh would not be FEQ (faces {f0} and {f1} of one face "
                            f"loop would share an edge that is not one of its sleepers)")
                 continue
-        yield (Collapse(mesh, col.mesh, leaf.loop, leaf.side, leaf.faces, col.vertex_map, col.face_map,
-                        np.sort(base), leaf.area), nxt)
+        yield i, leaf, col, np.sort(base), nxt
 
 
 def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str = "area", keep: int | None = None):
@@ -298,6 +437,11 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
     intermediate mesh stays FEQ. ``keep``: a face of ``mesh`` that no collapse
     may remove (the root face); the pillow then holds it.
 
+    Memory: the intermediate meshes live in a :class:`Chain`, and only the last
+    :data:`CHECKPOINT` levels keep their search (the leaves still to try); a
+    backtrack further up collapses that level's mesh again and resumes after the
+    leaf it took.
+
     Returns
     -------
     collapses : list of Collapse
@@ -306,27 +450,49 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         Why no sequence was found.
     """
     _check_order(order)
-    incremental = strict and not is_pillow(mesh)
-    if incremental:
+    if strict and not is_pillow(mesh):
         book = LoopBook(mesh, face_loops(mesh))
 
-        def moves(st, root, why):
-            return _incremental_collapses(st, book, why, order, root)
-        state = _start(mesh, book)
-    else:
-        def moves(st, root, why):
-            return ((c, c.after) for c in _valid_collapses(st, why, order, root))
-        state = mesh
-    mesh_of = (lambda st: st.mesh) if incremental else (lambda st: st)
+        def moves(st, root, why, start):
+            return _incremental_collapses(st, book, why, order, root, start)
 
-    def kept(st, root, why):
+        def advance(st, step):
+            loop, rail = step
+            col = collapse(st.mesh, loop, keep=rail)
+            return _after(st, book, _Collapsed(col.mesh, col.face_map, loop.faces, loop.id))
+
+        def new_chain():
+            return Chain(_start(mesh, book), advance, mesh_of)
+
+        def mesh_of(st):
+            return st.mesh
+    else:
+        def moves(st, root, why, start):
+            return _valid_collapses(st, why, order, root, start)
+
+        def new_chain():
+            return mesh_chain(mesh)
+
+        def mesh_of(st):
+            return st
+    chain = new_chain()
+
+    def kept(st, root, why, start=0):
         """The moves from ``st`` that keep the root face, with its id after each."""
-        for col, nxt in moves(st, root, why):
-            yield col, nxt, None if root is None else int(col.face_map[root])
+        for i, leaf, col, base, nxt in moves(st, root, why, start):
+            yield i, leaf, base, nxt, None if root is None else int(col.face_map[root])
+
+    def rebuilt(cols: list) -> list:
+        """``cols`` on a chain of their own (the search's chain has moved on since)."""
+        own = new_chain()
+        for c in cols:
+            own.extend((c.loop, c.keep))
+        return [replace(c, chain=own) for c in cols]
 
     root = None if keep is None else int(keep)
-    path: list = []
+    path: list = []                            # per level: [Collapse, its search or None, why, root, leaf index]
     why: list[str] = []
+    state = chain.state(0)
     gen = kept(state, root, why)
     best: tuple[list, list[str], QuadMesh] = ([], why, mesh)
     backtracks = 0
@@ -335,7 +501,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         step = next(gen, None)
         if step is None:
             if len(path) > len(best[0]) or not best[0]:
-                best = ([c for c, _, _, _, _ in path], list(why), mesh_of(state))
+                best = ([p[0] for p in path], list(why), mesh_of(state))
             if not path or backtracks >= max_backtracks:
                 bar.close()
                 cols, w, stuck = best
@@ -344,16 +510,27 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
                 msg += ("; tried: " + "; ".join(w[:5]) + (" ..." if len(w) > 5 else "")) if w else " (no leaf loop)"
                 if path:
                     msg += f" (gave up after {backtracks} backtracks)"
-                return cols, (msg, w, stuck)
+                return rebuilt(cols), (msg, w, stuck)
             backtracks += 1
-            _, gen, why, state, root = path.pop()
+            col, gen, why, root, i = path.pop()
+            chain.truncate(len(path))
+            state = chain.state(len(path))
+            if gen is None:                    # a frozen level: search it again after the leaf it took
+                gen = kept(state, root, why, i + 1)
             bar.update(-1)
             continue
-        col, nxt, after = step
-        path.append((col, gen, why, state, root))
+        i, leaf, base, nxt, after = step
+        m = mesh_of(state)
+        col = Collapse(chain, len(path), leaf.loop, leaf.side, leaf.faces, base, leaf.area,
+                       (m.n_vertices, m.n_faces))
+        path.append([col, gen, why, root, i])
+        chain.push((leaf.loop, col.keep), nxt)
+        if len(path) > CHECKPOINT:
+            path[-CHECKPOINT - 1][1] = None    # freeze: its leaves and mesh are given up
         bar.update(1)
         state, root = nxt, after
         why = []
         gen = kept(state, root, why)
     bar.close()
-    return [c for c, _, _, _, _ in path], None
+    return [p[0] for p in path], None
+

@@ -69,7 +69,7 @@ from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Step
-from .analysis import Collapse, is_pillow, quad_areas, search
+from .analysis import Collapse, is_pillow, mesh_chain, quad_areas, search
 from .compare import compare_meshes
 from .dag import ExtrusionDAG
 from .result import Decomposition, DecompositionError, Variant, error_message
@@ -89,9 +89,10 @@ def _labels(mesh: QuadMesh, collapses) -> tuple[np.ndarray, dict]:
         j = N - idx
         label[ids[col.loop.faces]] = j
         cap_ref[j] = int(ids[col.cap_faces[0]])
-        new = np.full(col.after.n_faces, -1, dtype=np.int64)
-        keep = col.face_map >= 0
-        new[col.face_map[keep]] = ids[keep]
+        fmap = col.face_map
+        keep = fmap >= 0
+        new = np.full(int(keep.sum()), -1, dtype=np.int64)
+        new[fmap[keep]] = ids[keep]
         ids = new
     return label, cap_ref
 
@@ -100,7 +101,7 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
     """Collapse ``mesh`` in the reverse of the build order ``order`` (DAG nodes); returns the
     collapses in collapse order. Extrusion ``k``'s loop is the face loop made of the faces
     labelled ``k``; its cap side is the side holding ``cap_ref[k]``."""
-    cur, ids, out = mesh, np.arange(mesh.n_faces), []
+    cur, ids, out, chain = mesh, np.arange(mesh.n_faces), [], mesh_chain(mesh)
     for k in reversed(order):
         want = np.sort(np.flatnonzero(label[ids] == k))
         loops = face_loops(cur)
@@ -119,11 +120,13 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
             raise DecompositionError(f"order {list(order)}: lost the cap of extrusion {k}", where={"extrusion": k})
         side = "a" if np.isin(ref[0], sides[0]) else "b"
         S = sides[0] if side == "a" else sides[1]
-        col = collapse(cur, lp, keep="b" if side == "a" else "a")
+        rail = "b" if side == "a" else "a"
+        col = collapse(cur, lp, keep=rail)
         base = col.face_map[S]
         patch_boundary(col.mesh, base)
-        out.append(Collapse(cur, col.mesh, lp, side, S, col.vertex_map, col.face_map, np.sort(base),
-                            float(quad_areas(cur)[S].sum())))
+        out.append(Collapse(chain, len(chain), lp, side, S, np.sort(base), float(quad_areas(cur)[S].sum()),
+                            (cur.n_vertices, cur.n_faces)))
+        chain.push((lp, rail), col.mesh)
         new = np.full(col.mesh.n_faces, -1, dtype=np.int64)
         keep = col.face_map >= 0
         new[col.face_map[keep]] = ids[keep]

@@ -24,7 +24,7 @@ from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Selection, Step
 from ..tee.nodes import Seed as SeedDirective
-from .analysis import Collapse
+from .analysis import Stage
 from .compare import compare_meshes, step_correspondence
 from .encode import PatchIndex, encode_faces
 from .result import Decomposition, DecompositionError, Extrusion, error_message
@@ -208,7 +208,7 @@ class Synthesis:
             seen.add(ref_r)
             yield rot, faces_l, ref_r, False
 
-    def attempt(self, j: int, col: Collapse, base: np.ndarray, inv_psi: np.ndarray, ref_b: int,
+    def attempt(self, j: int, col: Stage, base: np.ndarray, inv_psi: np.ndarray, ref_b: int,
                 on_rebuilt: bool = False) -> tuple:
         """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it.
 
@@ -256,7 +256,7 @@ class Synthesis:
         err = float(np.linalg.norm(res.mesh.V[psi_n] - D_after.V, axis=1).max()) / self.diag
         return rec, res, psi_n, phi_n, err
 
-    def step(self, j: int, col: Collapse) -> None:
+    def step(self, j: int, col: Stage) -> None:
         """Synthesise extrusion ``j`` (the reverse of collapse ``col``) and apply it to :attr:`B`."""
         base = np.sort(self.phi[col.base_faces])
         if (base < 0).any():
@@ -353,7 +353,7 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
     seed_obj, psi, phi = seed_from(first.after, first.base_faces, ref0, complete)
     syn = Synthesis(mesh, seed_obj, psi, phi, version)
     for j, col in enumerate(chain, start=1):
-        syn.step(j, col)
+        syn.step(j, col.stage())                 # its meshes and maps, read once
 
     used = {s.pref for sels in syn.steps for s in sels}
     steps = tuple(Step(sels, j - 1, j if j in used else None) for j, sels in enumerate(syn.steps, start=1))

@@ -10,7 +10,8 @@ from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from .halfedge import QuadMesh, graph_components
 from .loops import FaceLoop
 
-__all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse"]
+__all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse",
+           "collapse_maps"]
 
 
 class ExtrusionRails:
@@ -239,6 +240,21 @@ def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:
     return ExtrusionResult(new, loop, faces)
 
 
+def collapse_maps(n: int, m: int, loop: FaceLoop, keep: str = "a") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`collapse`'s ``(vertex_map, face_map)`` (``(n,)`` and ``(m,)`` int64) of a mesh with ``n``
+    vertices and ``m`` faces, from the loop alone: the other rail merged into the kept one, then
+    the survivors compacted in order (the loop's faces map to ``-1``)."""
+    kept, gone = (loop.rail_a, loop.rail_b) if keep == "a" else (loop.rail_b, loop.rail_a)
+    merge = np.arange(n, dtype=np.int64)
+    merge[gone] = kept
+    alive = np.ones(n, dtype=bool)
+    alive[gone] = False
+    vertex_map = (np.cumsum(alive) - 1)[merge]
+    keep_face = np.ones(m, dtype=bool)
+    keep_face[np.asarray(loop.faces)] = False
+    return vertex_map, np.where(keep_face, np.cumsum(keep_face) - 1, -1)
+
+
 def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResult:
     """Remove a face loop and stitch its rails together.
 
@@ -285,17 +301,11 @@ def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResu
         v = int(np.intersect1d(kept, gone)[0])
         raise CollapseError("rails_touch", f"both rails of loop {loop.id} pass through vertex {v}",
                             where={**where, "vertex": v})
-    merge = np.arange(n, dtype=np.int64)
-    merge[gone] = kept
+    vertex_map, face_map = collapse_maps(n, m, loop, keep)
     alive = np.ones(n, dtype=bool)
     alive[gone] = False
-    new_id = np.cumsum(alive) - 1
-    vertex_map = new_id[merge]
-    keep_face = np.ones(m, dtype=bool)
-    keep_face[faces] = False
-    face_map = np.where(keep_face, np.cumsum(keep_face) - 1, -1)
     try:
-        new = QuadMesh(mesh.V[alive], vertex_map[mesh.F[keep_face]])
+        new = QuadMesh(mesh.V[alive], vertex_map[mesh.F[face_map >= 0]])
     except InvalidMeshError as e:
         raise CollapseError(e.kind, f"collapsing loop {loop.id} would break the mesh: {e.detail}",
                             where={**where, **e.where}) from None
