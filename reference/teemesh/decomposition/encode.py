@@ -47,7 +47,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
-from ..geometry.polygon import check_loop, removal_keeps_simple
+from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import QuadMesh
@@ -84,9 +84,9 @@ class PatchIndex:
         self.sizes = face_sizes_uv(rem.uv, rem.F)
         self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
         self._xs = rem.uv_centres[self._by_x, 0]
-        self._xs_list = self._xs.tolist()
-        self._ys_list = rem.uv_centres[self._by_x, 1].tolist()
-        self._sizes_list = self.sizes[self._by_x].tolist()
+        self._ys = rem.uv_centres[self._by_x, 1]
+        self._sizes_by_x = self.sizes[self._by_x]
+        self._xs_list, self._ys_list, self._sizes_list = self._xs.tolist(), self._ys.tolist(), self._sizes_by_x.tolist()
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -132,10 +132,14 @@ class PatchIndex:
         (ax, ay), (bx, by) = a, b
         xs, reach = self._xs_list, floor * self._reach * (1 + 1e-9)
         k0, k1 = bisect_left(xs, min(ax, bx) - reach), bisect_right(xs, max(ax, bx) + reach)
-        if k1 - k0 > 64:
-            return bool(self.segment_clearances(np.array([a]), np.array([b]))[0] >= floor)
-        ys, sizes = self._ys_list, self._sizes_list
         y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
+        if k1 - k0 > 64:                             # the strip's centres as arrays
+            y = self._ys[k0:k1]
+            near = np.flatnonzero((y >= y_lo) & (y <= y_hi)) + k0
+            c = np.stack([self._xs[near], self._ys[near]], axis=1)
+            d = point_segment_distance(c, np.array([ax, ay]), np.array([bx, by]))
+            return not (d / self._sizes_by_x[near] < floor).any()
+        ys, sizes = self._ys_list, self._sizes_list
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0

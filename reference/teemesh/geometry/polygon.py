@@ -26,7 +26,7 @@ __all__ = [
 #: them exactly.
 EPS = 1e-13
 _BATCH = 1 << 20      # edge pairs evaluated per numpy call
-_SWEEP = 64           # longer single loops test only the edge pairs whose boxes overlap
+_SWEEP = 40           # longer single loops test only the edge pairs whose boxes overlap
 _SCALAR = 400         # removal_keeps_simple tests up to this many edges in Python floats
 
 
