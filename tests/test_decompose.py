@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from teemesh.decomposition import DecompositionError, compare_meshes, decompose, leaf_loops
-from teemesh.mesh import QuadMesh, check_feq, cube, extrude, grow, pillow
+from teemesh.mesh import QuadMesh, check_feq, collapse, cube, extrude, grow, pillow
 from teemesh.mesh.shapes import grid_box
 from teemesh.tee import check
 from teemesh.tee.execute import build
@@ -465,3 +465,40 @@ def test_hands_decomposed_from_the_wrist_start_on_pillows_of_one_place_and_shape
         seeds.append(dec.seed.mesh.V - dec.seed.mesh.V[0])
     spread = max(np.abs(a - seeds[0]).max() for a in seeds)
     assert spread < 0.25 * np.abs(seeds[0]).max()                 # one quad, up to the hands' sizes
+
+
+# -- pass 1 in bounded memory (issue 14) -----------------------------------------------
+
+def _search_key(cols, stuck):
+    return ([(c.level, c.loop.faces.tolist(), c.cap_side, c.base_faces.tolist()) for c in cols],
+            None if stuck is None else (stuck[0], stuck[1]))
+
+
+@pytest.mark.parametrize("spec", [(40, 2), (30, 2), (25, 3)])
+def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec, monkeypatch):
+    from teemesh.decomposition import analysis
+    mesh = grow(*spec).mesh                         # (40, 2) and (30, 2) give up after 64 backtracks
+    monkeypatch.setattr(analysis, "CHECKPOINT", 10**6)
+    full = _search_key(*search(mesh, 64))
+    monkeypatch.setattr(analysis, "CHECKPOINT", 2)
+    cols, stuck = search(mesh, 64)
+    assert _search_key(cols, stuck) == full
+    for c in cols:                                  # every level's mesh is the collapse of the one before
+        step = collapse(c.before, c.loop, keep=c.keep)
+        assert np.array_equal(step.mesh.F, c.after.F) and np.array_equal(step.mesh.V, c.after.V)
+        assert np.array_equal(step.vertex_map, c.vertex_map) and np.array_equal(step.face_map, c.face_map)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed):
+    from teemesh.decomposition.analysis import CHECKPOINT, mesh_chain
+    rng = np.random.default_rng(seed)
+    cols, _ = search(grow(int(rng.integers(20, 60)), seed % 100).mesh, 64)
+    meshes = [cols[0].before] + [collapse(c.before, c.loop, keep=c.keep).mesh for c in cols]
+    chain = mesh_chain(meshes[0])
+    for c in cols:
+        chain.extend((c.loop, c.keep))
+    for k in rng.integers(0, len(meshes), size=3 * len(meshes)):
+        assert np.array_equal(chain.mesh(int(k)).F, meshes[k].F)
+    assert len(chain._kept) + len(chain._recent) <= len(meshes) // CHECKPOINT + 1 + CHECKPOINT
