@@ -37,13 +37,16 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "CHECKPOINT", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
+__all__ = ["ORDERS", "CHECKPOINT", "KEEP_FACES", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
-#: A :class:`Chain` keeps every ``CHECKPOINT``-th level and the ``CHECKPOINT`` levels used last.
+#: A :class:`Chain` keeps every ``CHECKPOINT``-th level and the ``CHECKPOINT`` levels used last ...
 CHECKPOINT = 16
+#: ... and more of the levels used last while they hold at most this many faces in all (small meshes
+#: are then never collapsed twice).
+KEEP_FACES = 10**6
 
 
 def quad_areas(mesh: QuadMesh) -> np.ndarray:
@@ -108,8 +111,9 @@ class Chain:
     O(F) memory per :data:`CHECKPOINT` levels instead of per level.
 
     Kept are level 0, every :data:`CHECKPOINT`-th level and the :data:`CHECKPOINT` levels used
-    last; another level is collapsed again from the level below it that is kept (``advance`` is
-    deterministic, so it gives the same bits). Reading the levels backwards (as synthesis does)
+    last (more while they hold at most :data:`KEEP_FACES` faces); another level is collapsed
+    again from the level below it that is kept (``advance`` is deterministic, so it gives the
+    same bits). Reading the levels backwards (as synthesis does)
     replays each collapse once more in all.
 
     Parameters
@@ -126,6 +130,7 @@ class Chain:
         self._steps: list = []
         self._kept = {0: start}
         self._recent: OrderedDict = OrderedDict()
+        self._faces = 0                                  # faces of the meshes in ``_recent``
 
     def __len__(self) -> int:
         return len(self._steps)
@@ -143,9 +148,10 @@ class Chain:
     def truncate(self, n: int) -> None:
         """Forget the collapses after level ``n``."""
         del self._steps[n:]
-        for store in (self._kept, self._recent):
-            for k in [k for k in store if k > n]:
-                del store[k]
+        for k in [k for k in self._kept if k > n]:
+            del self._kept[k]
+        for k in [k for k in self._recent if k > n]:
+            self._faces -= self._mesh_of(self._recent.pop(k)).n_faces
 
     def state(self, k: int):
         """The state at level ``k`` (``0 <= k <= len(self)``)."""
@@ -173,8 +179,9 @@ class Chain:
             return
         self._recent[k] = state
         self._recent.move_to_end(k)
-        while len(self._recent) > CHECKPOINT:
-            self._recent.popitem(last=False)
+        self._faces += self._mesh_of(state).n_faces
+        while len(self._recent) > CHECKPOINT and self._faces > KEEP_FACES:
+            self._faces -= self._mesh_of(self._recent.popitem(last=False)[1]).n_faces
 
 
 def mesh_chain(mesh: QuadMesh) -> Chain:
