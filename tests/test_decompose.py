@@ -481,7 +481,7 @@ def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec,
     monkeypatch.setattr(analysis, "CHECKPOINT", 10**6)
     full = _search_key(*search(mesh, 64))
     monkeypatch.setattr(analysis, "CHECKPOINT", 2)
-    monkeypatch.setattr(analysis, "KEEP_FACES", 0)
+    monkeypatch.setattr(analysis, "HELD", 0)
     cols, stuck = search(mesh, 64)
     assert _search_key(cols, stuck) == full
     for c in cols:                                  # every level's mesh is the collapse of the one before
@@ -491,21 +491,19 @@ def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec,
 
 
 @settings(max_examples=20, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.sampled_from([0, 500, 10**6]))
-def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, keep_faces):
-    from teemesh.decomposition import analysis
-    from teemesh.decomposition.analysis import CHECKPOINT, mesh_chain
-    analysis.KEEP_FACES, keep = keep_faces, analysis.KEEP_FACES
+@given(st.integers(0, 2**31 - 1))
+def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed):
+    from teemesh.decomposition.analysis import HELD, mesh_chain
     rng = np.random.default_rng(seed)
     cols, _ = search(grow(int(rng.integers(20, 60)), seed % 100).mesh, 64)
     meshes = [cols[0].before] + [collapse(c.before, c.loop, keep=c.keep).mesh for c in cols]
     chain = mesh_chain(meshes[0])
     for c in cols:
         chain.extend((c.loop, c.keep))
-    try:
-        for k in rng.integers(0, len(meshes), size=3 * len(meshes)):
-            assert np.array_equal(chain.mesh(int(k)).F, meshes[k].F)
-            held = sum(m.n_faces for m in chain._recent.values())
-            assert held == chain._faces and (len(chain._recent) <= CHECKPOINT or held <= keep_faces)
-    finally:
-        analysis.KEEP_FACES = keep
+    for k in rng.integers(0, len(meshes), size=3 * len(meshes)):      # walks forwards and backwards
+        got = chain.mesh(int(k))
+        assert np.array_equal(got.F, meshes[k].F) and np.array_equal(got.V, meshes[k].V)
+        assert np.array_equal(got.twin, meshes[k].twin)
+        assert len(chain._held) <= HELD
+    chain.truncate(len(meshes) // 2)
+    assert len(chain) == len(meshes) // 2 and np.array_equal(chain.mesh(len(chain)).F, meshes[len(chain)].F)

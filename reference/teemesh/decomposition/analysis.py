@@ -37,16 +37,17 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "CHECKPOINT", "KEEP_FACES", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
+__all__ = ["ORDERS", "HELD", "CHECKPOINT", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
-#: A :class:`Chain` keeps every ``CHECKPOINT``-th level and the ``CHECKPOINT`` levels used last ...
+#: Levels of a collapse sequence a :class:`Chain` holds besides the first and the last: the ones read
+#: last.
+HELD = 4
+#: The search keeps the leaves still to try of its last ``CHECKPOINT`` levels; a backtrack further up
+#: searches a level's mesh again from the leaf after the one it took.
 CHECKPOINT = 16
-#: ... and more of the levels used last while they hold at most this many faces in all (small meshes
-#: are then never collapsed twice).
-KEEP_FACES = 10**6
 
 
 def quad_areas(mesh: QuadMesh) -> np.ndarray:
@@ -107,14 +108,13 @@ def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
 
 
 class Chain:
-    """The states of a collapse sequence (level ``k``: the input after ``k`` collapses), kept in
-    O(F) memory per :data:`CHECKPOINT` levels instead of per level.
-
-    Kept are level 0, every :data:`CHECKPOINT`-th level and the :data:`CHECKPOINT` levels used
-    last (more while they hold at most :data:`KEEP_FACES` faces); another level is collapsed
-    again from the level below it that is kept (``advance`` is deterministic, so it gives the
-    same bits). Reading the levels backwards (as synthesis does)
-    replays each collapse once more in all.
+    """The states of a collapse sequence (level ``k``: the input after ``k`` collapses) in O(F)
+    memory: held are level 0, the last level and the :data:`HELD` levels read last; any other
+    level is walked to from the nearest held one, collapsing forwards or *uncollapsing*
+    backwards (each collapse keeps what undoes it: its loop's faces and rows, the removed rail's
+    vertices and positions, and the rows of the faces that used them). Both walks give the same
+    bits as the search did (a mesh is built from the same arrays). Reading the levels in order,
+    either way, costs one step per level.
 
     Parameters
     ----------
@@ -122,71 +122,105 @@ class Chain:
         The state at level 0.
     advance : callable ``(state, step) -> state``
         The state after one collapse (``step``, as :meth:`push` was given it).
+    retreat : callable ``(state, step, undo) -> state``
+        The state before it, from ``undo = undo_of(state before, step)``.
+    undo_of : callable ``(state, step) -> undo``
     mesh_of : callable ``state -> QuadMesh``
     """
 
-    def __init__(self, start, advance, mesh_of=lambda state: state):
-        self._advance, self._mesh_of = advance, mesh_of
-        self._steps: list = []
-        self._kept = {0: start}
-        self._recent: OrderedDict = OrderedDict()
-        self._faces = 0                                  # faces of the meshes in ``_recent``
+    def __init__(self, start, advance, retreat, undo_of, mesh_of=lambda state: state):
+        self._advance, self._retreat, self._undo_of, self._mesh_of = advance, retreat, undo_of, mesh_of
+        self._steps: list = []                         # (step, undo) of collapse k: level k -> k + 1
+        self._first, self._last = start, start
+        self._held: OrderedDict = OrderedDict()
 
     def __len__(self) -> int:
         return len(self._steps)
 
     def push(self, step, state) -> int:
-        """Append a collapse and the state it leads to; returns that state's level."""
-        self._steps.append(step)
-        self._put(len(self._steps), state)
+        """Append a collapse of the last level and the state it leads to; returns its level."""
+        prev = self._last
+        self._steps.append((step, self._undo_of(prev, step)))
+        self._last = state
+        self._hold(len(self._steps) - 1, prev)
         return len(self._steps)
 
     def extend(self, step) -> int:
         """Append a collapse, its state computed from the last level's; returns its level."""
-        return self.push(step, self._advance(self.state(len(self._steps)), step))
+        return self.push(step, self._advance(self._last, step))
 
     def truncate(self, n: int) -> None:
         """Forget the collapses after level ``n``."""
-        del self._steps[n:]
-        for k in [k for k in self._kept if k > n]:
-            del self._kept[k]
-        for k in [k for k in self._recent if k > n]:
-            self._faces -= self._mesh_of(self._recent.pop(k)).n_faces
+        if n < len(self._steps):
+            self._last = self.state(n)
+            del self._steps[n:]
+            for k in [k for k in self._held if k >= n]:
+                del self._held[k]
 
     def state(self, k: int):
         """The state at level ``k`` (``0 <= k <= len(self)``)."""
-        if not 0 <= k <= len(self._steps):
-            raise IndexError(f"level {k} of a chain of {len(self._steps)} collapses")
-        if k in self._recent:
-            self._recent.move_to_end(k)
-            return self._recent[k]
-        if k in self._kept:
-            return self._kept[k]
-        c = max(j for j in (*self._kept, *self._recent) if j <= k)
-        st = self.state(c)
-        for j in range(c, k):
-            st = self._advance(st, self._steps[j])
-            self._put(j + 1, st)
+        n = len(self._steps)
+        if not 0 <= k <= n:
+            raise IndexError(f"level {k} of a chain of {n} collapses")
+        known = {0: self._first, n: self._last, **self._held}
+        c = min(known, key=lambda j: (abs(j - k), j))
+        st = known[c]
+        while c < k:
+            st = self._advance(st, self._steps[c][0])
+            c += 1
+            self._hold(c, st)
+        while c > k:
+            c -= 1
+            st = self._retreat(st, *self._steps[c])
+            self._hold(c, st)
         return st
 
     def mesh(self, k: int) -> QuadMesh:
         """The mesh at level ``k``."""
         return self._mesh_of(self.state(k))
 
-    def _put(self, k: int, state) -> None:
-        if k % CHECKPOINT == 0:
-            self._kept[k] = state
+    def _hold(self, k: int, state) -> None:
+        if k in (0, len(self._steps)):
             return
-        self._recent[k] = state
-        self._recent.move_to_end(k)
-        self._faces += self._mesh_of(state).n_faces
-        while len(self._recent) > CHECKPOINT and self._faces > KEEP_FACES:
-            self._faces -= self._mesh_of(self._recent.popitem(last=False)[1]).n_faces
+        self._held[k] = state
+        self._held.move_to_end(k)
+        while len(self._held) > HELD:
+            self._held.popitem(last=False)
+
+
+def _mesh_undo(mesh: QuadMesh, loop: FaceLoop, keep: str) -> tuple:
+    """What undoes :func:`~teemesh.mesh.extrude.collapse` of ``loop`` in ``mesh``: the sizes, the
+    loop's faces and rows, the removed rail and its positions, the other faces on that rail and
+    their rows (``O(loop)``: the faces around the rail)."""
+    gone = np.asarray(loop.rail_b if keep == "a" else loop.rail_a, dtype=np.int64)
+    faces = np.asarray(loop.faces, dtype=np.int64)
+    used = np.zeros(mesh.n_vertices, dtype=bool)
+    used[gone] = True
+    touched = np.flatnonzero(used[mesh.F].any(axis=1))
+    touched = touched[~np.isin(touched, faces)]
+    return (mesh.n_vertices, mesh.n_faces, faces, mesh.F[faces], gone, mesh.V[gone], touched, mesh.F[touched])
+
+
+def _uncollapse(after: QuadMesh, undo: tuple) -> QuadMesh:
+    """The mesh :func:`_mesh_undo` was taken from, from the mesh its collapse gave (the same arrays)."""
+    n, m, faces, rows, gone, positions, touched, touched_rows = undo
+    alive = np.ones(n, dtype=bool)
+    alive[gone] = False
+    old_id = np.flatnonzero(alive)
+    V = np.empty((n, 3))
+    V[old_id], V[gone] = after.V, positions
+    kept = np.ones(m, dtype=bool)
+    kept[faces] = False
+    F = np.empty((m, 4), dtype=np.int64)
+    F[np.flatnonzero(kept)] = old_id[after.F]
+    F[faces], F[touched] = rows, touched_rows
+    return QuadMesh(V, F)
 
 
 def mesh_chain(mesh: QuadMesh) -> Chain:
     """A :class:`Chain` of meshes whose steps are ``(loop, keep)``, from ``mesh``."""
-    return Chain(mesh, lambda m, step: collapse(m, step[0], keep=step[1]).mesh)
+    return Chain(mesh, lambda m, step: collapse(m, step[0], keep=step[1]).mesh,
+                 lambda m, step, undo: _uncollapse(m, undo), lambda m, step: _mesh_undo(m, *step))
 
 
 @dataclass(frozen=True)
@@ -403,6 +437,22 @@ def _after(state: _State, book: LoopBook, col) -> _State:
     return _State(col.mesh, state.orig[col.face_map >= 0], alive, count, nface)
 
 
+def _before(state: _State, book: LoopBook, loop: FaceLoop, undo: tuple, dead: np.ndarray) -> _State:
+    """The state :func:`_after` took to ``state`` by collapsing ``loop`` (``undo``: :func:`_mesh_undo`
+    of its mesh; ``dead``: the input faces of the loop)."""
+    mesh = _uncollapse(state.mesh, undo)
+    orig = np.empty(mesh.n_faces, dtype=state.orig.dtype)
+    kept = np.ones(mesh.n_faces, dtype=bool)
+    kept[loop.faces] = False
+    orig[kept], orig[loop.faces] = state.orig, dead
+    lab = book.labels[:, dead]
+    nface = state.nface + np.stack([(lab == s).sum(axis=1) for s in (0, 1)], axis=1)
+    count = state.count + np.stack([book.rel[:, loop.id] == s for s in (0, 1)], axis=1)
+    alive = state.alive.copy()
+    alive[loop.id] = True
+    return _State(mesh, orig, alive, count, nface)
+
+
 @dataclass(frozen=True)
 class _Collapsed:
     mesh: QuadMesh
@@ -468,8 +518,14 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
             col = collapse(st.mesh, loop, keep=rail)
             return _after(st, book, _Collapsed(col.mesh, col.face_map, loop.faces, loop.id))
 
+        def undo_of(st, step):
+            return _mesh_undo(st.mesh, *step), st.orig[step[0].faces]
+
+        def retreat(st, step, undo):
+            return _before(st, book, step[0], *undo)
+
         def new_chain():
-            return Chain(_start(mesh, book), advance, mesh_of)
+            return Chain(_start(mesh, book), advance, retreat, undo_of, mesh_of)
 
         def mesh_of(st):
             return st.mesh
