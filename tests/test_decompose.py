@@ -478,9 +478,9 @@ def _search_key(cols, stuck):
 def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec, monkeypatch):
     from teemesh.decomposition import analysis
     mesh = grow(*spec).mesh                         # (40, 2) and (30, 2) give up after 64 backtracks
-    monkeypatch.setattr(analysis, "CHECKPOINT", 10**6)
+    monkeypatch.setattr(analysis, "LIVE_LEVELS", 10**6)
     full = _search_key(*search(mesh, 64))
-    monkeypatch.setattr(analysis, "CHECKPOINT", 2)
+    monkeypatch.setattr(analysis, "LIVE_LEVELS", 2)
     monkeypatch.setattr(analysis, "HELD", 0)
     cols, stuck = search(mesh, 64)
     assert _search_key(cols, stuck) == full

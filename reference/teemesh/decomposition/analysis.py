@@ -37,7 +37,7 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "HELD", "CHECKPOINT", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
+__all__ = ["ORDERS", "HELD", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
@@ -45,9 +45,9 @@ ORDERS = ("area", "faces")
 #: Levels of a collapse sequence a :class:`Chain` holds besides the first and the last: the ones read
 #: last.
 HELD = 4
-#: The search keeps the leaves still to try of its last ``CHECKPOINT`` levels; a backtrack further up
+#: The search keeps the leaves still to try of its last ``LIVE_LEVELS`` levels; a backtrack further up
 #: searches a level's mesh again from the leaf after the one it took.
-CHECKPOINT = 16
+LIVE_LEVELS = 4
 
 
 def quad_areas(mesh: QuadMesh) -> np.ndarray:
@@ -495,9 +495,9 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
     may remove (the root face); the pillow then holds it.
 
     Memory: the intermediate meshes live in a :class:`Chain`, and only the last
-    :data:`CHECKPOINT` levels keep their search (the leaves still to try); a
-    backtrack further up collapses that level's mesh again and resumes after the
-    leaf it took.
+    :data:`LIVE_LEVELS` levels keep their search (the leaves still to try); a
+    backtrack further up takes that level's mesh from the chain and searches it
+    again from the leaf after the one it took.
 
     Returns
     -------
@@ -588,8 +588,8 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
                        (m.n_vertices, m.n_faces))
         path.append([col, gen, why, root, i])
         chain.push((leaf.loop, col.keep), nxt)
-        if len(path) > CHECKPOINT:
-            path[-CHECKPOINT - 1][1] = None    # freeze: its leaves and mesh are given up
+        if len(path) > LIVE_LEVELS:
+            path[-LIVE_LEVELS - 1][1] = None    # freeze: its leaves and mesh are given up
         bar.update(1)
         state, root = nxt, after
         why = []
