@@ -38,6 +38,7 @@ the patch; the synthesis then runs the executor's own
 
 from __future__ import annotations
 
+from array import array
 from bisect import bisect_left, bisect_right
 from math import sqrt
 
@@ -86,7 +87,8 @@ class PatchIndex:
         self._xs = rem.uv_centres[self._by_x, 0]
         self._ys = rem.uv_centres[self._by_x, 1]
         self._sizes_by_x = self.sizes[self._by_x]
-        self._xs_list, self._ys_list, self._sizes_list = self._xs.tolist(), self._ys.tolist(), self._sizes_by_x.tolist()
+        # for the scalar tests: binary64 sequences that index to Python floats (8 bytes an entry)
+        self._xs_list, self._ys_list, self._sizes_list = (array("d", a) for a in (self._xs, self._ys, self._sizes_by_x))
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
