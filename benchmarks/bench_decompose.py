@@ -42,6 +42,7 @@ extrapolated from the previous case of its family (as faces^1.5), would exceed
     python benchmarks/bench_decompose.py --quick      # ~50 .. 1.7x10^3 faces, under a minute
     python benchmarks/bench_decompose.py              # up to ~10^5 faces (within the budget)
     python benchmarks/bench_decompose.py --huge       # also 10^5 .. 10^6 faces
+    python benchmarks/bench_decompose.py --huge --only cc6 --no-peers   # one case
 
 The last line is ``RESULT key=value ...``.
 """
@@ -240,6 +241,8 @@ def main(argv=None):
     ap.add_argument("--huge", action="store_true", help="also the 10^5 .. 10^6 face cases (opt-in; about an hour)")
     ap.add_argument("--repeat", type=int, default=None, help="decompose runs per case, median (default 1 quick, 3 full)")
     ap.add_argument("--no-peers", action="store_true", help="do not time PyGEL3D even when it is importable")
+    ap.add_argument("--only", metavar="TEXT", default=None,
+                    help="run only the cases whose name contains TEXT (e.g. --huge --only cc6)")
     ap.add_argument("--budget", type=float, default=None,
                     help="seconds one decomposition may take (default 20 quick, 300 full, 1800 huge)")
     a = ap.parse_args(argv)
@@ -251,6 +254,8 @@ def main(argv=None):
           f"{'us/face':>9}{'RSS MB':>8}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}{'sv/ext':>8}{'1.0 sv/ext':>11}"
           f"{'1.0 tok/face':>13}  {'phases a/r/e/v %':<17}{'pygel s':>8}  exact", flush=True)
     for fam, name, spec in cases(a.quick, a.huge):
+        if a.only is not None and a.only not in name:
+            continue
         if fam in last:
             pf, pt = last[fam]
             F = make(spec).n_faces if spec[0] != "grid" else 6 * spec[1] ** 2
@@ -273,7 +278,12 @@ def main(argv=None):
         print(f"{name:<18}{F:>8}{r['ext']:>6}{r['zoom']:>6}{r['ta']:>9.3f}{r['td']:>9.3f}{1e6 * r['td'] / F:>9.0f}"
               f"{r['tb']:>9.3f}{1e6 * r['tb'] / F:>9.0f}{r['rss_mb']:>8.0f}{r['tok']:>8}{r['tok'] / F:>9.3f}"
               f"{r['tok'] / (2 * F):>8.3f}{r['sv']:>8.2f}{sv10}  {ph:<17}{pg}  {r['exact']}", flush=True)
+    if not rows:
+        ap.error(f"no case name contains {a.only!r}")
     done = [r for r in rows if isinstance(r[2], dict)]
+    if not done:
+        print("RESULT cases=0 failed=%d" % sum(r[2] == "failed" for r in rows))
+        return
     big = max(done, key=lambda r: r[1])
     fams = {f: [r for r in done if r[0] == f] for f in ("grow", "cc", "grid", "hand")}
     grs, ccs, gbs = fams["grow"], fams["cc"], fams["grid"]
