@@ -51,7 +51,6 @@ from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
 from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
-from ..mesh.halfedge import QuadMesh
 from ..tee.execute import Remembered
 
 __all__ = ["SHRINK", "MAX_ZOOM", "CLEARANCE", "PatchIndex", "encode_faces"]
@@ -81,7 +80,7 @@ class PatchIndex:
 
     def __init__(self, rem: Remembered):
         self.rem = rem
-        self.mesh = QuadMesh(np.c_[rem.uv, np.zeros(len(rem.uv))], rem.F, closed=False)
+        self.mesh = rem.patch
         self.sizes = face_sizes_uv(rem.uv, rem.F)
         self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
         self._xs = rem.uv_centres[self._by_x, 0]

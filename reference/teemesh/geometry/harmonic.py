@@ -343,7 +343,7 @@ def _patch_harmonic_map(V, F, Vt, T, boundary, buv, weights: str, solver: str) -
 def _patch_cycle(V, F, ref) -> tuple[QuadMesh, np.ndarray, np.ndarray, np.ndarray]:
     """Validate a disk patch; its centre split ``(Vt, T)`` and boundary cycle starting at ``ref``."""
     mesh = QuadMesh(V, F, closed=False)
-    n, m = mesh.n_vertices, mesh.n_faces
+    m = mesh.n_faces
     h = np.flatnonzero(mesh.twin >= 0)
     ncomp, label = graph_components(m, h // 4, mesh.twin[h] // 4)
     if ncomp != 1:

@@ -142,7 +142,7 @@ def _require_disk(mesh: QuadMesh, faces: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
-                 regularise: bool = False) -> np.ndarray:
+                 regularise: bool = False, patch: QuadMesh | None = None) -> np.ndarray:
     """Select the faces whose centre lies strictly inside a closed loop (normative rule).
 
     A face is selected iff its centre (u, v) is inside ``loop_uv`` by
@@ -172,6 +172,9 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
         does: no centre inside selects :func:`nearest_centre`; faces that are
         not a disk are replaced by :func:`largest_filled_component` (a disk
         is kept as it is). Without it, both are errors.
+    patch : QuadMesh, optional
+        The open mesh of ``F`` when the caller keeps it (only its connectivity is read), so that
+        many selections on one patch build it once.
 
     Returns
     -------
@@ -185,7 +188,10 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
     InvalidMeshError
         When ``uv``/``F`` are not a valid open quad patch.
     """
-    uv, mesh = _patch(uv, F)
+    if patch is None:
+        uv, mesh = _patch(uv, F)
+    else:
+        uv, mesh = np.asarray(uv, dtype=np.float64), patch
     loop = check_loop(loop_uv) if validate else np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
     centres = _centres(uv, mesh.F, uv_centres)
     faces = np.flatnonzero(points_in_loop(centres, loop)).astype(np.int64)

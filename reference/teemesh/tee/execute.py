@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -136,6 +137,12 @@ class Remembered:
     F: np.ndarray
     uv: np.ndarray
     uv_centres: np.ndarray
+
+    @cached_property
+    def patch(self) -> QuadMesh:
+        """The patch as an open :class:`QuadMesh` at ``(u, v, 0)`` (built once; selections read its
+        connectivity)."""
+        return QuadMesh(np.c_[self.uv, np.zeros(len(self.uv))], self.F, closed=False)
 
 
 def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str = "combinatorial") -> Remembered:
@@ -253,7 +260,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
         rem = memory[sel.pref]
         try:
             local = select_faces(rem.uv, rem.F, zoom_points(sel.loops), uv_centres=rem.uv_centres,
-                                 validate=not sel.zoom, regularise=True)
+                                 validate=not sel.zoom, regularise=True, patch=rem.patch)
         except TeemeshError as e:
             raise _fail("TEE-E090", f"gp P{sel.pref} sv ...: {e.message}", sel.pos or pos,
                         "the loop must enclose the centres of a disk of faces of that extrusion") from None
