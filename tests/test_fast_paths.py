@@ -174,3 +174,46 @@ def test_scalar_removal_test_is_the_full_test(seed, L, kind, t):
     want = polygon._first_crossing(np.delete(P, t, axis=0)) is None
     assert polygon.removal_keeps_simple(P, t) == want
     assert polygon.removal_keeps_simple(P.tolist(), t) == want
+
+
+def _locate_all(uv, T, points):
+    """The rule of :func:`teemesh.geometry.records.locate` over every triangle (the reference)."""
+    A, B, C = (uv[T[:, i]] for i in range(3))
+    det = (B[:, 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (C[:, 0] - A[:, 0]) * (B[:, 1] - A[:, 1])
+    p = points[:, None, :]
+    l1 = ((p[..., 0] - A[:, 0]) * (C[:, 1] - A[:, 1]) - (C[:, 0] - A[:, 0]) * (p[..., 1] - A[:, 1])) / det
+    l2 = ((B[:, 0] - A[:, 0]) * (p[..., 1] - A[:, 1]) - (p[..., 0] - A[:, 0]) * (B[:, 1] - A[:, 1])) / det
+    lam = np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
+    sc = lam.min(axis=2)
+    ok = sc >= -1e-12
+    t = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(sc, axis=1))
+    return t, lam[np.arange(len(points)), t]
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds)
+def test_locate_outside_its_candidates_is_the_search_over_all_triangles(seed):
+    from teemesh.geometry.harmonic import parametrize_patch
+    from teemesh.geometry.records import centroid_tree, locate
+    rng = np.random.default_rng(seed)
+    whole = grow(40, seed % 1000).mesh
+    faces = random_disk_patch(whole, rng, max_faces=int(rng.integers(2, 40)))
+    used, F = np.unique(whole.F[faces], return_inverse=True)
+    pm = parametrize_patch(whole.V[used], F.reshape(-1, 4))
+    uv = np.vstack([pm.uv, pm.uv_centres])
+    theta = rng.uniform(0, 2 * np.pi, 60)
+    radius = np.concatenate([rng.uniform(0.97, 1.0, 30), rng.uniform(0, 1.5, 30)])   # the rim, and anywhere
+    points = np.stack([radius * np.cos(theta), radius * np.sin(theta)], axis=1)
+    points = np.vstack([points, uv[rng.integers(len(uv), size=10)]])                 # on vertices: ties
+    tri, lam = locate(uv, pm.triangles, points)
+    t0, lam0 = _locate_all(uv, pm.triangles, points)
+    lam0 = np.clip(lam0, 0.0, None)
+    lam0 /= lam0.sum(axis=1, keepdims=True)
+    _, cand = centroid_tree(uv, pm.triangles).query(points, k=min(16, len(pm.triangles)))
+    cand = np.asarray(cand).reshape(len(points), -1)
+    in_cand = np.array([(_locate_all(uv, pm.triangles[c], p[None])[1].min() >= -1e-12) for c, p in zip(cand, points)])
+    miss = np.flatnonzero(~in_cand)
+    assert np.array_equal(tri[miss], t0[miss]) and np.array_equal(lam[miss], lam0[miss])
+    for q in np.flatnonzero(in_cand):                  # found among the 16 nearest: a triangle holding it
+        assert _locate_all(uv, pm.triangles[[tri[q]]], points[[q]])[1].min() >= -1e-12
+    assert len(miss) > 0

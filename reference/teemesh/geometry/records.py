@@ -276,14 +276,25 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
     tri = cand[np.arange(len(points)), best]
     out = lam[np.arange(len(points)), best]
     miss = np.flatnonzero(~found)
-    for lo in range(0, len(miss), 256):           # brute force over all triangles, in chunks
-        q = miss[lo:lo + 256]
-        lam_all = bary(np.arange(len(triangles))[None, :], points[q][:, None, :])
-        sc = lam_all.min(axis=2)
-        ok = sc >= eps
-        t = np.where(ok.any(axis=1), np.argmax(ok, axis=1), np.argmax(sc, axis=1))
-        tri[q] = t
-        out[q] = lam_all[np.arange(len(q)), t]
+    if len(miss):
+        # A triangle whose score reaches s (< 0) holds the point in its copy scaled by 1 + 3 |s| about
+        # its centroid: only those within that reach of the point (and the ill-shaped ones, whose
+        # rounding is not bounded so) can beat the best candidate's score; they are scored as a
+        # search over all triangles would score them.
+        G = (A + B + C) / 3.0
+        size = np.sqrt(np.max([((X - G) ** 2).sum(axis=1) for X in (A, B, C)], axis=0))
+        ill = np.flatnonzero(~(np.abs(det) >= 1e-6 * (2 * size) ** 2))
+        reach = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * float(size.max()) * (1 + 1e-9) + 1e-12
+        tree = centroid_tree(uv, triangles) if tree is None else tree
+        for q, r in zip(miss.tolist(), reach.tolist()):
+            near = (np.union1d(np.asarray(tree.query_ball_point(points[q], r), dtype=np.int64), ill)
+                    if np.isfinite(r) else np.arange(len(triangles)))
+            lam_q = bary(near, points[q][None, :])
+            sc = lam_q.min(axis=1)
+            ok = sc >= eps
+            t = int(np.argmax(ok)) if ok.any() else int(np.argmax(sc))
+            tri[q] = near[t]
+            out[q] = lam_q[t]
     out = np.clip(out, 0.0, None)
     out /= out.sum(axis=1, keepdims=True)
     return tri.astype(np.int64), out
