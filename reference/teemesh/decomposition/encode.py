@@ -47,7 +47,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import NotDiskError, SelectionError
-from ..geometry.generic import ids_to_points, quantize_loop, window, zoom_points
+from ..geometry.generic import ids_to_points, quantize_loop, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
@@ -312,8 +312,8 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
     c, r = np.zeros(2), 1.0
     best = None                                      # (clearance, frames, ids, faces) of the best exact loop
     for _ in range(MAX_ZOOM + 1):
-        for t in SHRINK:
-            ids = tuple(int(i) for i in quantize_loop(((1 - t) * loop + t * pull - c) / r))
+        for snapped in quantize_loops(np.stack([((1 - t) * loop + t * pull - c) / r for t in SHRINK])):
+            ids = tuple(snapped.tolist())
             got = _try(pi, prefix, ids, need, allowed)
             if got is not None:
                 x = pi.clearance(zoom_points(prefix + [ids]))

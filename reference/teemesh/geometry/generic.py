@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "window", "zoom_points"]
+__all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "quantize_loops", "window", "zoom_points"]
 
 RINGS = 32
 N_IDS = 1 + 4 * RINGS * (RINGS + 1)
@@ -76,17 +76,26 @@ def quantize_loop(uv) -> np.ndarray:
     -------
     ids : (l,) int64, ``l <= L``.
     """
-    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
-    if len(uv) == 0:
-        return np.zeros(0, dtype=np.int64)
-    d, nn = _tree().query(uv, k=2)
+    return quantize_loops(np.asarray(uv, dtype=np.float64).reshape(1, -1, 2))[0]
+
+
+def quantize_loops(uv) -> list[np.ndarray]:
+    """:func:`quantize_loop` of each of ``k`` polylines of ``L`` points, ``uv : (k, L, 2)`` float, in
+    one nearest-id search; returns ``k`` id arrays."""
+    uv = np.asarray(uv, dtype=np.float64)
+    k, L = uv.shape[:2]
+    if L == 0:
+        return [np.zeros(0, dtype=np.int64) for _ in range(k)]
+    d, nn = _tree().query(uv.reshape(-1, 2), k=2)
     nn = np.asarray(nn, dtype=np.int64)
-    ids = np.where(d[:, 0] == d[:, 1], nn.min(axis=1), nn[:, 0])
-    keep = np.r_[True, ids[1:] != ids[:-1]]
-    ids = ids[keep]
-    while len(ids) > 1 and ids[-1] == ids[0]:
-        ids = ids[:-1]
-    return ids
+    snapped = np.where(d[:, 0] == d[:, 1], nn.min(axis=1), nn[:, 0]).reshape(k, L)
+    out = []
+    for ids in snapped:
+        ids = ids[np.r_[True, ids[1:] != ids[:-1]]]
+        while len(ids) > 1 and ids[-1] == ids[0]:
+            ids = ids[:-1]
+        out.append(ids)
+    return out
 
 
 def window(points) -> tuple[np.ndarray, float]:
