@@ -82,6 +82,11 @@ PHASES = {"analysis": ("search",), "records": ("record_extrusion", "apply_extrus
           "verification": ("compare_meshes", "step_correspondence")}
 
 
+def _mean(values: list):
+    """The mean rounded to 3 digits, ``"na"`` for no values (the 10^5-face cases have no TEE 1.0 row)."""
+    return round(float(np.mean(values)), 3) if values else "na"
+
+
 def tee_tokens(text: str) -> int:
     return sum(len(ln.split()) for ln in text.splitlines()
                if ln.strip() and not ln.lstrip().startswith(("%", "#")))
@@ -316,9 +321,9 @@ def main(argv=None):
         tok_per_face_cc_max=round(ccs[-1][2]["tok"] / ccs[-1][1], 3) if ccs else "na",
         tok_per_face_grid_max=round(gbs[-1][2]["tok"] / gbs[-1][1], 3) if gbs else "na",
         sv_per_ext=round(float(np.mean([r[2]["sv"] for r in done])), 3),
-        sv_per_ext_v10=round(float(np.mean([r[2]["sv10"] for r in done if "sv10" in r[2]])), 3),
+        sv_per_ext_v10=_mean([r[2]["sv10"] for r in done if "sv10" in r[2]]),
         tok_per_face=round(float(np.mean([r[2]["tok"] / r[1] for r in done])), 3),
-        tok_per_face_v10=round(float(np.mean([r[2]["tok10"] / r[1] for r in done if "tok10" in r[2]])), 3),
+        tok_per_face_v10=_mean([r[2]["tok10"] / r[1] for r in done if "tok10" in r[2]]),
         repeat=repeat,
         hand_dec_s=round(fams["hand"][0][2]["td"], 3) if fams["hand"] else "na",
         dec_s_360=near(360), dec_s_1440=near(1440),

@@ -196,7 +196,7 @@ def _boundary(pi: PatchIndex, local: np.ndarray) -> tuple[np.ndarray, np.ndarray
         raise SelectionError("not_disk", f"the faces are not a disk: {e.detail}") from None
     verts = pi.mesh.tail(bnd)
     loop = rem.uv[verts]
-    Q = np.roll(loop, -1, axis=0)
+    Q = np.concatenate((loop[1:], loop[:1]))
     if np.sum(loop[:, 0] * Q[:, 1] - Q[:, 0] * loop[:, 1]) < 0:
         verts = np.r_[verts[:1], verts[:0:-1]]
         loop = rem.uv[verts]

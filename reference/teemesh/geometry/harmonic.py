@@ -125,11 +125,11 @@ def circle_boundary(V, boundary, ref=None) -> np.ndarray:
         if len(hit) == 0:
             raise ValueError(f"ref vertex {int(ref)} is not on the boundary")
         r = int(hit[0])
-    cyc = np.roll(boundary, -r)
+    cyc = np.concatenate((boundary[r:], boundary[:r]))
     P = V[cyc]
     if not np.isfinite(P).all():
         raise InvalidMeshError("bad_array", "a boundary vertex has a non-finite coordinate")
-    seg = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
+    seg = np.linalg.norm(np.concatenate((P[1:], P[:1])) - P, axis=1)
     if (seg <= 0).any():
         k = int(np.flatnonzero(seg <= 0)[0])
         edge = [int(cyc[k]), int(cyc[(k + 1) % b])]
@@ -371,7 +371,7 @@ def _patch_cycle(V, F, ref) -> tuple[QuadMesh, np.ndarray, np.ndarray, np.ndarra
         if len(hit) == 0:
             raise ValueError(f"ref vertex {int(ref)} is not on the patch boundary "
                              f"(boundary vertices: {np.sort(boundary)[:10].tolist()}...)")
-        boundary = np.roll(boundary, -int(hit[0]))
+        boundary = np.concatenate((boundary[int(hit[0]):], boundary[:int(hit[0])]))
     return mesh, Vt, T, boundary
 
 

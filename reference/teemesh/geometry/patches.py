@@ -69,7 +69,7 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
 def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:
     """Size of a patch: its boundary perimeter over ``2 pi`` (a circle's radius)."""
     P = V[boundary]
-    return float(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1).sum() / (2.0 * np.pi))
+    return float(np.linalg.norm(np.concatenate((P[1:], P[:1])) - P, axis=1).sum() / (2.0 * np.pi))
 
 
 def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.ndarray:
@@ -86,7 +86,7 @@ def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     R : (b, 3, 3) float64, ``R[j] @ c`` maps frame coordinates to space.
     """
     P = V[boundary]
-    t = np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0)
+    t = np.concatenate((P[1:], P[:1])) - np.concatenate((P[-1:], P[:-1]))
     t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
     fn = np.cross(V[F[:, 2]] - V[F[:, 0]], V[F[:, 3]] - V[F[:, 1]])
     vn = np.zeros_like(V)

@@ -88,7 +88,7 @@ def segments_meet(a, b, c, d) -> np.ndarray:
 
 def signed_area(P: np.ndarray) -> float:
     """Signed (shoelace) area of the closed polygon ``P (L, 2)``; positive when counter-clockwise."""
-    Q = np.roll(P, -1, axis=0)
+    Q = np.concatenate((P[1:], P[:1]))
     return 0.5 * float(np.sum(P[:, 0] * Q[:, 1] - Q[:, 0] * P[:, 1]))
 
 

@@ -128,7 +128,7 @@ def _rotate_to(boundary: np.ndarray, ref: int) -> np.ndarray:
     if len(hit) != 1:
         raise NotDiskError("bad_reference", f"reference vertex {ref} is not on the base patch boundary",
                            where={"vertex": int(ref)})
-    return np.roll(boundary, -int(hit[0]))
+    return np.concatenate((boundary[int(hit[0]):], boundary[:int(hit[0])]))
 
 
 def _boundary_angles(uv: np.ndarray, boundary: np.ndarray) -> np.ndarray:

@@ -109,7 +109,7 @@ def points_in_loop(points, loop_uv) -> np.ndarray:
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
-    A, B = P, np.roll(P, -1, axis=0)
+    A, B = P, np.concatenate((P[1:], P[:1]))
     up = A[:, 1] <= B[:, 1]
     lo = np.where(up[:, None], A, B)
     hi = np.where(up[:, None], B, A)
@@ -311,7 +311,7 @@ def face_sizes_uv(uv, F) -> np.ndarray:
     """
     q = np.asarray(uv, dtype=np.float64)[np.asarray(F, dtype=np.int64)]
     x, y = q[..., 0], q[..., 1]
-    area = 0.5 * np.abs((x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
+    area = 0.5 * np.abs((x * y[:, [1, 2, 3, 0]] - x[:, [1, 2, 3, 0]] * y).sum(axis=1))
     return np.sqrt(np.maximum(area, 1e-300))
 
 
@@ -342,7 +342,7 @@ def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0, by_x=None) -> f
     clearance : float, in ``[0, cap]``.
     """
     P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
-    per = segment_clearances(centres, sizes, P, np.roll(P, -1, axis=0), cap=cap, by_x=by_x)
+    per = segment_clearances(centres, sizes, P, np.concatenate((P[1:], P[:1])), cap=cap, by_x=by_x)
     return min(float(cap), float(per.min())) if len(per) else float(cap)
 
 
