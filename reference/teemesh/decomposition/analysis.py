@@ -37,14 +37,16 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "HELD", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
+__all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
 #: Levels of a collapse sequence a :class:`Chain` holds besides the first and the last: the ones read
-#: last.
+#: last, and more of those while they have at most :data:`HELD_FACES` faces in all (so a small mesh
+#: is never uncollapsed).
 HELD = 4
+HELD_FACES = 10**5
 #: The search keeps the leaves still to try of its last ``LIVE_LEVELS`` levels; a backtrack further up
 #: searches a level's mesh again from the leaf after the one it took.
 LIVE_LEVELS = 4
@@ -109,9 +111,9 @@ def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
 
 class Chain:
     """The states of a collapse sequence (level ``k``: the input after ``k`` collapses) in O(F)
-    memory: held are level 0, the last level and the :data:`HELD` levels read last; any other
-    level is walked to from the nearest held one, collapsing forwards or *uncollapsing*
-    backwards (each collapse keeps what undoes it: its loop's faces and rows, the removed rail's
+    memory: held are level 0, the last level and the :data:`HELD` levels read last (more up to
+    :data:`HELD_FACES` faces); any other level is walked to from the nearest held one, collapsing
+    forwards or *uncollapsing* backwards (each collapse keeps what undoes it: its loop's faces and rows, the removed rail's
     vertices and positions, and the rows of the faces that used them). Both walks give the same
     bits as the search did (a mesh is built from the same arrays). Reading the levels in order,
     either way, costs one step per level.
@@ -133,6 +135,7 @@ class Chain:
         self._steps: list = []                         # (step, undo) of collapse k: level k -> k + 1
         self._first, self._last = start, start
         self._held: OrderedDict = OrderedDict()
+        self._faces = 0                                # faces of the held meshes
 
     def __len__(self) -> int:
         return len(self._steps)
@@ -155,7 +158,7 @@ class Chain:
             self._last = self.state(n)
             del self._steps[n:]
             for k in [k for k in self._held if k >= n]:
-                del self._held[k]
+                self._faces -= self._mesh_of(self._held.pop(k)).n_faces
 
     def state(self, k: int):
         """The state at level ``k`` (``0 <= k <= len(self)``)."""
@@ -182,10 +185,13 @@ class Chain:
     def _hold(self, k: int, state) -> None:
         if k in (0, len(self._steps)):
             return
+        if k in self._held:
+            self._faces -= self._mesh_of(self._held[k]).n_faces
         self._held[k] = state
         self._held.move_to_end(k)
-        while len(self._held) > HELD:
-            self._held.popitem(last=False)
+        self._faces += self._mesh_of(state).n_faces
+        while len(self._held) > HELD and self._faces > HELD_FACES:
+            self._faces -= self._mesh_of(self._held.popitem(last=False)[1]).n_faces
 
 
 def _mesh_undo(mesh: QuadMesh, loop: FaceLoop, keep: str) -> tuple:
