@@ -37,8 +37,8 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "Collapse", "Stage", "LoopBook", "leaf_loops",
-           "search", "is_pillow", "quad_areas"]
+__all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "kept_side", "Collapse",
+           "Stage", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
@@ -113,10 +113,10 @@ class Chain:
     """The states of a collapse sequence (level ``k``: the input after ``k`` collapses) in O(F)
     memory: held are level 0, the last level and the :data:`HELD` levels read last (more up to
     :data:`HELD_FACES` faces); any other level is walked to from the nearest held one, collapsing
-    forwards or *uncollapsing* backwards (each collapse keeps what undoes it: its loop's faces and rows, the removed rail's
-    vertices and positions, and the rows of the faces that used them). Both walks give the same
-    bits as the search did (a mesh is built from the same arrays). Reading the levels in order,
-    either way, costs one step per level.
+    forwards or *uncollapsing* backwards (each collapse keeps what undoes it: its loop's faces and
+    rows, the removed rail's vertices and positions, and the rows of the faces that used them).
+    Both walks give the same bits as the search did (a mesh is built from the same arrays).
+    Reading the levels in order, either way, costs one step per level.
 
     Parameters
     ----------
@@ -229,8 +229,31 @@ def mesh_chain(mesh: QuadMesh) -> Chain:
                  lambda m, step, undo: _uncollapse(m, undo), lambda m, step: _mesh_undo(m, *step))
 
 
+def kept_side(cap_side: str) -> str:
+    """The rail (``"a"`` or ``"b"``) that collapsing a loop with its cap on ``cap_side`` keeps: the
+    base patch's."""
+    return "a" if cap_side == "b" else "b"
+
+
+class _Rails:
+    """The rails of a collapse with ``loop`` and ``cap_side`` (:class:`Stage`, :class:`Collapse`)."""
+
+    @property
+    def keep(self) -> str:
+        """The rail :func:`~teemesh.mesh.extrude.collapse` keeps (the base patch's side)."""
+        return kept_side(self.cap_side)
+
+    @property
+    def kept_rail(self) -> np.ndarray:
+        return self.loop.rail_a if self.keep == "a" else self.loop.rail_b
+
+    @property
+    def gone_rail(self) -> np.ndarray:
+        return self.loop.rail_b if self.keep == "a" else self.loop.rail_a
+
+
 @dataclass(frozen=True)
-class Stage:
+class Stage(_Rails):
     """One collapse with its meshes and maps at hand (:meth:`Collapse.stage`): ``before`` is the mesh
     with the loop, ``after`` without; ``vertex_map`` / ``face_map`` map ``before`` to ``after``; the
     other fields as :class:`Collapse`'s."""
@@ -245,17 +268,9 @@ class Stage:
     base_faces: np.ndarray
     area: float
 
-    @property
-    def kept_rail(self) -> np.ndarray:
-        return self.loop.rail_a if self.cap_side == "b" else self.loop.rail_b
-
-    @property
-    def gone_rail(self) -> np.ndarray:
-        return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
-
 
 @dataclass(frozen=True)
-class Collapse:
+class Collapse(_Rails):
     """One collapse of pass 1 (in collapse order), collapse ``level`` of ``chain``.
 
     ``loop`` / ``cap_side`` / ``cap_faces`` are in the numbering of the mesh with the loop
@@ -272,11 +287,6 @@ class Collapse:
     base_faces: np.ndarray
     area: float
     sizes: tuple = field(repr=False)               # (vertices, faces) of ``before``
-
-    @property
-    def keep(self) -> str:
-        """The rail :func:`~teemesh.mesh.extrude.collapse` keeps (the base patch's side)."""
-        return "a" if self.cap_side == "b" else "b"
 
     @property
     def before(self) -> QuadMesh:
@@ -298,14 +308,6 @@ class Collapse:
     def face_map(self) -> np.ndarray:
         return self.maps()[1]
 
-    @property
-    def kept_rail(self) -> np.ndarray:
-        return self.loop.rail_a if self.cap_side == "b" else self.loop.rail_b
-
-    @property
-    def gone_rail(self) -> np.ndarray:
-        return self.loop.rail_b if self.cap_side == "b" else self.loop.rail_a
-
     def stage(self) -> Stage:
         """This collapse with its meshes and maps read once."""
         vmap, fmap = self.maps()
@@ -316,7 +318,7 @@ class Collapse:
 def _try_collapse(mesh: QuadMesh, leaf, why: list[str]):
     """Collapse ``leaf`` keeping the side opposite its base patch: ``(CollapseResult, base faces, tag)``,
     or ``None`` with the reason appended to ``why`` when the result is not manifold or the base no disk."""
-    keep = "a" if leaf.side == "b" else "b"
+    keep = kept_side(leaf.side)
     tag = f"loop {leaf.loop.id} (faces {leaf.loop.faces.tolist()}), side {leaf.side}"
     try:
         col = collapse(mesh, leaf.loop, keep=keep)

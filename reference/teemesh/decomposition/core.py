@@ -69,7 +69,7 @@ from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Step
-from .analysis import Collapse, is_pillow, mesh_chain, quad_areas, search
+from .analysis import Collapse, is_pillow, kept_side, mesh_chain, quad_areas, search
 from .compare import compare_meshes
 from .dag import ExtrusionDAG
 from .result import Decomposition, DecompositionError, Variant, error_message
@@ -120,7 +120,7 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
             raise DecompositionError(f"order {list(order)}: lost the cap of extrusion {k}", where={"extrusion": k})
         side = "a" if np.isin(ref[0], sides[0]) else "b"
         S = sides[0] if side == "a" else sides[1]
-        rail = "b" if side == "a" else "a"
+        rail = kept_side(side)
         col = collapse(cur, lp, keep=rail)
         base = col.face_map[S]
         patch_boundary(col.mesh, base)

@@ -86,8 +86,8 @@ class PatchIndex:
         self._xs = rem.uv_centres[self._by_x, 0]
         self._ys = rem.uv_centres[self._by_x, 1]
         self._sizes_by_x = self.sizes[self._by_x]
-        # for the scalar tests: binary64 sequences that index to Python floats (8 bytes an entry)
-        self._xs_list, self._ys_list, self._sizes_list = (array("d", a) for a in (self._xs, self._ys, self._sizes_by_x))
+        # ``*_f``: the same, as sequences that index to Python floats (the scalar tests; 8 bytes an entry)
+        self._xs_f, self._ys_f, self._sizes_f = (array("d", a) for a in (self._xs, self._ys, self._sizes_by_x))
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -103,7 +103,7 @@ class PatchIndex:
         Python floats: the few centres in the triangle's box are cheaper tested one by one)."""
         (x0, y0), (x1, y1), (x2, y2) = tri
         lo_y, hi_y = min(y0, y1, y2), max(y0, y1, y2)
-        xs, ys = self._xs_list, self._ys_list
+        xs, ys = self._xs_f, self._ys_f
         edges = []
         for (ax, ay), (bx, by) in (((x0, y0), (x1, y1)), ((x1, y1), (x2, y2)), ((x2, y2), (x0, y0))):
             if ay <= by:
@@ -131,7 +131,7 @@ class PatchIndex:
         if floor <= 0.0:
             return True
         (ax, ay), (bx, by) = a, b
-        xs, reach = self._xs_list, floor * self._reach * (1 + 1e-9)
+        xs, reach = self._xs_f, floor * self._reach * (1 + 1e-9)
         k0, k1 = bisect_left(xs, min(ax, bx) - reach), bisect_right(xs, max(ax, bx) + reach)
         y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
         if k1 - k0 > 64:                             # the strip's centres as arrays
@@ -140,7 +140,7 @@ class PatchIndex:
             c = np.stack([self._xs[near], self._ys[near]], axis=1)
             d = point_segment_distance(c, np.array([ax, ay]), np.array([bx, by]))
             return not (d / self._sizes_by_x[near] < floor).any()
-        ys, sizes = self._ys_list, self._sizes_list
+        ys, sizes = self._ys_f, self._sizes_f
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0

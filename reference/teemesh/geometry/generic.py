@@ -26,7 +26,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "quantize_loops", "window", "zoom_points"]
+__all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "quantize_loops", "window",
+           "zoom_points"]
 
 RINGS = 32
 N_IDS = 1 + 4 * RINGS * (RINGS + 1)
