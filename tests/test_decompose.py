@@ -495,23 +495,25 @@ def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec,
 @given(st.integers(0, 2**31 - 1), st.sampled_from([0, 300, 10**5]))
 def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, held_faces):
     from teemesh.decomposition import analysis
-    from teemesh.decomposition.analysis import HELD, mesh_chain
+    from teemesh.decomposition.analysis import HELD, ChainStep, mesh_chain
     analysis.HELD_FACES, kept = held_faces, analysis.HELD_FACES
     rng = np.random.default_rng(seed)
     cols, _ = search(grow(int(rng.integers(20, 60)), seed % 100).mesh, 64)
     meshes = [cols[0].before] + [collapse(c.before, c.loop, keep=c.keep).mesh for c in cols]
     chain = mesh_chain(meshes[0])
     for c in cols:
-        chain.extend((c.loop, c.keep))
+        chain.extend(ChainStep(c.loop, c.keep))
     try:
         for k in rng.integers(0, len(meshes), size=3 * len(meshes)):      # walks forwards and backwards
             got = chain.mesh(int(k))
             assert np.array_equal(got.F, meshes[k].F) and np.array_equal(got.V, meshes[k].V)
             assert np.array_equal(got.twin, meshes[k].twin)
-            held = sum(m.n_faces for m in chain._held.values())
-            assert held == chain._faces and (len(chain._held) <= HELD or held <= held_faces)
+            held = sum(meshes[j].n_faces for j in chain.held)
+            assert held == chain.held_faces and (len(chain.held) <= HELD or held <= held_faces)
+            assert int(k) in chain.held or int(k) in (0, len(chain))          # the level read last is held
         chain.truncate(len(meshes) // 2)
         assert len(chain) == len(meshes) // 2 and np.array_equal(chain.mesh(len(chain)).F, meshes[len(chain)].F)
-        assert chain._faces == sum(m.n_faces for m in chain._held.values())
+        assert chain.held_faces == sum(meshes[j].n_faces for j in chain.held)
+        assert max(chain.held, default=0) < len(chain)
     finally:
         analysis.HELD_FACES = kept

@@ -5,20 +5,29 @@ numpy assembly of the quad cotangent and uniform Laplacians against SciPy's COO 
 quad boundary cycle against the centre split's, the box sweep of the simplicity test against
 all edge pairs, the clearance per segment against the clearance of the loop, and thinning's
 scalar triangle, segment and simplicity tests against :func:`points_in_loop`, the array
-clearance and the full simplicity test.
+clearance and the full simplicity test; the map of a known disk against the map that checks the
+disk, the smoothing's direct layout against SciPy's slicing, the repeated-id test against
+:func:`check_loop` and the vertex count by mask against :func:`numpy.unique`.
 """
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
+from scipy.sparse.linalg import splu
 
 from teemesh.datasets import make_mesh
+from teemesh.decomposition import encode
 from teemesh.decomposition.encode import PatchIndex
 from teemesh.geometry import laplacian as lap
 from teemesh.geometry import polygon
+from teemesh.geometry.generic import N_IDS, ids_to_points
+from teemesh.geometry.harmonic import parametrize_disk, parametrize_patch
+from teemesh.geometry.patches import smooth_interior, submesh
 from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
-from teemesh.mesh import QuadMesh, grow, patch_boundary
+from teemesh.errors import SelectionError
+from teemesh.mesh import QuadMesh, catmull_clark, grow, patch_boundary
+from teemesh.mesh.extrude import _distinct
 from teemesh.mesh.shapes import random_disk_patch
 from teemesh.tee.execute import remember_rows
 
@@ -217,3 +226,79 @@ def test_locate_outside_its_candidates_is_the_search_over_all_triangles(seed):
     for q in np.flatnonzero(in_cand):                  # found among the 16 nearest: a triangle holding it
         assert _locate_all(uv, pm.triangles[[tri[q]]], points[[q]])[1].min() >= -1e-12
     assert len(miss) > 0
+
+
+def _local_disk(seed, max_faces):
+    """A random disk of a noisy grown (or subdivided) mesh as ``(Vp, Fp, boundary)``, the boundary in
+    local ids from :func:`patch_boundary`, starting at a random vertex of it."""
+    rng = np.random.default_rng(seed)
+    whole = grow(int(rng.integers(5, 40)), seed % 1000).mesh
+    if seed % 3 == 0:
+        whole = catmull_clark(whole)
+    whole = whole.copy_with(whole.V + rng.normal(scale=0.02, size=whole.V.shape))
+    faces, bnd = patch_boundary(whole, random_disk_patch(whole, rng, max_faces=max_faces, tries=60))
+    Vp, Fp, ids = submesh(whole.V, whole.F, faces)
+    local = np.searchsorted(ids, whole.tail(bnd))
+    r = int(rng.integers(len(local)))
+    return Vp, Fp, np.concatenate((local[r:], local[:r]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds, st.integers(1, 60))
+def test_map_of_a_known_disk_is_the_checked_map(seed, m):
+    Vp, Fp, bnd = _local_disk(seed, m)
+    a, b = parametrize_disk(Vp, Fp, bnd), parametrize_patch(Vp, Fp, ref=int(bnd[0]))
+    assert a.weights == b.weights
+    for f in ("uv", "uv_centres", "triangles", "boundary"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+
+
+def _smooth_by_slicing(V, F, boundary):
+    """The interior smoothing with SciPy's sums and slices (the general code)."""
+    n = len(V)
+    a, b = F.ravel(), F[:, [1, 2, 3, 0]].ravel()
+    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
+    W = coo_matrix((np.ones(len(key)), (key // n, key % n)), shape=(n, n)).tocsr()
+    W = W + W.T
+    deg = np.asarray(W.sum(axis=1)).ravel()
+    L = (coo_matrix((deg, (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+    Vs = np.array(V, dtype=np.float64)
+    interior = np.setdiff1d(np.arange(n), boundary)
+    if len(interior):
+        rhs = -(L[interior][:, boundary] @ Vs[boundary])
+        Vs[interior] = splu(L[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A").solve(rhs)
+    return Vs
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds, st.integers(1, 60))
+def test_smoothing_is_the_sliced_systems(seed, m):
+    Vp, Fp, bnd = _local_disk(seed, m)
+    assert np.array_equal(smooth_interior(Vp, Fp, bnd).view(np.int64), _smooth_by_slicing(Vp, Fp, bnd).view(np.int64))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(0, N_IDS - 1) | st.sampled_from(range(0, N_IDS, 331)), min_size=3, max_size=12),
+       st.booleans())
+def test_repeated_id_test_is_check_loops(ids, close):
+    ids = tuple(ids) + ((ids[0],) if close else ())
+    try:
+        polygon.check_loop(ids_to_points(ids))
+        ok = True
+    except SelectionError:
+        ok = False
+    assert encode._simple(ids) == ok
+    near = tuple(sorted({i % 65 + 65 * (i // 650) for i in ids}))        # neighbouring ids, often valid
+    if len(near) >= 3:
+        try:
+            polygon.check_loop(ids_to_points(near))
+            ok = True
+        except SelectionError:
+            ok = False
+        assert encode._simple(near) == ok
+
+
+@given(st.lists(st.integers(0, 99), max_size=50), st.integers(100, 5000))
+def test_distinct_count_is_uniques(ids, n):
+    ids = np.array(ids, dtype=np.int64)
+    assert _distinct(ids, n) == len(np.unique(ids)) == _distinct(ids, 100)

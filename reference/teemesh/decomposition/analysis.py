@@ -28,17 +28,18 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from ..mesh.extrude import collapse, collapse_maps, patch_boundary
+from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
-__all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "Chain", "mesh_chain", "kept_side", "Collapse",
-           "Stage", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
+__all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "ChainStep", "Undo", "Chain", "mesh_chain",
+           "kept_side", "Collapse", "Stage", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
@@ -109,6 +110,27 @@ def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
     return out
 
 
+class ChainStep(NamedTuple):
+    """One collapse of a :class:`Chain`: ``loop`` collapsed keeping its rail ``keep`` (``"a"`` / ``"b"``)."""
+
+    loop: FaceLoop
+    keep: str
+
+
+class Undo(NamedTuple):
+    """What undoes a collapse (:func:`_mesh_undo`): the mesh's sizes, the loop's faces and their
+    rows, the removed rail's vertices and positions, the other faces on that rail and their rows."""
+
+    n_vertices: int
+    n_faces: int
+    faces: np.ndarray
+    rows: np.ndarray
+    gone: np.ndarray
+    positions: np.ndarray
+    touched: np.ndarray
+    touched_rows: np.ndarray
+
+
 class Chain:
     """The states of a collapse sequence (level ``k``: the input after ``k`` collapses) in O(F)
     memory: held are level 0, the last level and the :data:`HELD` levels read last (more up to
@@ -123,7 +145,7 @@ class Chain:
     start
         The state at level 0.
     advance : callable ``(state, step) -> state``
-        The state after one collapse (``step``, as :meth:`push` was given it).
+        The state after one collapse (``step``: a :class:`ChainStep`).
     retreat : callable ``(state, step, undo) -> state``
         The state before it, from ``undo = undo_of(state before, step)``.
     undo_of : callable ``(state, step) -> undo``
@@ -132,13 +154,23 @@ class Chain:
 
     def __init__(self, start, advance, retreat, undo_of, mesh_of=lambda state: state):
         self._advance, self._retreat, self._undo_of, self._mesh_of = advance, retreat, undo_of, mesh_of
-        self._steps: list = []                         # (step, undo) of collapse k: level k -> k + 1
+        self._steps: list = []                         # (ChainStep, undo) of collapse k: level k -> k + 1
         self._first, self._last = start, start
         self._held: OrderedDict = OrderedDict()
         self._faces = 0                                # faces of the held meshes
 
     def __len__(self) -> int:
         return len(self._steps)
+
+    @property
+    def held(self) -> tuple[int, ...]:
+        """The levels held besides the first and the last, the one read longest ago first."""
+        return tuple(self._held)
+
+    @property
+    def held_faces(self) -> int:
+        """Faces of the meshes of :attr:`held`."""
+        return self._faces
 
     def push(self, step, state) -> int:
         """Append a collapse of the last level and the state it leads to; returns its level."""
@@ -194,20 +226,19 @@ class Chain:
             self._faces -= self._mesh_of(self._held.popitem(last=False)[1]).n_faces
 
 
-def _mesh_undo(mesh: QuadMesh, loop: FaceLoop, keep: str) -> tuple:
-    """What undoes :func:`~teemesh.mesh.extrude.collapse` of ``loop`` in ``mesh``: the sizes, the
-    loop's faces and rows, the removed rail and its positions, the other faces on that rail and
-    their rows (``O(loop)``: the faces around the rail)."""
+def _mesh_undo(mesh: QuadMesh, loop: FaceLoop, keep: str) -> Undo:
+    """What undoes :func:`~teemesh.mesh.extrude.collapse` of ``loop`` in ``mesh`` (``O(loop)``: the
+    faces around the rail)."""
     gone = np.asarray(loop.rail_b if keep == "a" else loop.rail_a, dtype=np.int64)
     faces = np.asarray(loop.faces, dtype=np.int64)
     used = np.zeros(mesh.n_vertices, dtype=bool)
     used[gone] = True
     touched = np.flatnonzero(used[mesh.F].any(axis=1))
     touched = touched[~np.isin(touched, faces)]
-    return (mesh.n_vertices, mesh.n_faces, faces, mesh.F[faces], gone, mesh.V[gone], touched, mesh.F[touched])
+    return Undo(mesh.n_vertices, mesh.n_faces, faces, mesh.F[faces], gone, mesh.V[gone], touched, mesh.F[touched])
 
 
-def _uncollapse(after: QuadMesh, undo: tuple) -> QuadMesh:
+def _uncollapse(after: QuadMesh, undo: Undo) -> QuadMesh:
     """The mesh :func:`_mesh_undo` was taken from, from the mesh its collapse gave (the same arrays)."""
     n, m, faces, rows, gone, positions, touched, touched_rows = undo
     alive = np.ones(n, dtype=bool)
@@ -224,8 +255,8 @@ def _uncollapse(after: QuadMesh, undo: tuple) -> QuadMesh:
 
 
 def mesh_chain(mesh: QuadMesh) -> Chain:
-    """A :class:`Chain` of meshes whose steps are ``(loop, keep)``, from ``mesh``."""
-    return Chain(mesh, lambda m, step: collapse(m, step[0], keep=step[1]).mesh,
+    """A :class:`Chain` of meshes, from ``mesh``."""
+    return Chain(mesh, lambda m, step: collapse(m, step.loop, keep=step.keep).mesh,
                  lambda m, step, undo: _uncollapse(m, undo), lambda m, step: _mesh_undo(m, *step))
 
 
@@ -306,7 +337,7 @@ class Collapse(_Rails):
 
     @property
     def face_map(self) -> np.ndarray:
-        return self.maps()[1]
+        return collapse_face_map(self.sizes[1], self.loop)
 
     def stage(self) -> Stage:
         """This collapse with its meshes and maps read once."""
@@ -445,7 +476,7 @@ def _after(state: _State, book: LoopBook, col) -> _State:
     return _State(col.mesh, state.orig[col.face_map >= 0], alive, count, nface)
 
 
-def _before(state: _State, book: LoopBook, loop: FaceLoop, undo: tuple, dead: np.ndarray) -> _State:
+def _before(state: _State, book: LoopBook, loop: FaceLoop, undo: Undo, dead: np.ndarray) -> _State:
     """The state :func:`_after` took to ``state`` by collapsing ``loop`` (``undo``: :func:`_mesh_undo`
     of its mesh; ``dead``: the input faces of the loop)."""
     mesh = _uncollapse(state.mesh, undo)
@@ -522,15 +553,14 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
             return _incremental_collapses(st, book, why, order, root, start)
 
         def advance(st, step):
-            loop, rail = step
-            col = collapse(st.mesh, loop, keep=rail)
-            return _after(st, book, _Collapsed(col.mesh, col.face_map, loop.faces, loop.id))
+            col = collapse(st.mesh, step.loop, keep=step.keep)
+            return _after(st, book, _Collapsed(col.mesh, col.face_map, step.loop.faces, step.loop.id))
 
         def undo_of(st, step):
-            return _mesh_undo(st.mesh, *step), st.orig[step[0].faces]
+            return _mesh_undo(st.mesh, *step), st.orig[step.loop.faces]
 
         def retreat(st, step, undo):
-            return _before(st, book, step[0], *undo)
+            return _before(st, book, step.loop, *undo)
 
         def new_chain():
             return Chain(_start(mesh, book), advance, retreat, undo_of, mesh_of)
@@ -557,7 +587,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         """``cols`` on a chain of their own (the search's chain has moved on since)."""
         own = new_chain()
         for c in cols:
-            own.extend((c.loop, c.keep))
+            own.extend(ChainStep(c.loop, c.keep))
         return [replace(c, chain=own) for c in cols]
 
     root = None if keep is None else int(keep)
@@ -595,7 +625,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         col = Collapse(chain, len(path), leaf.loop, leaf.side, leaf.faces, base, leaf.area,
                        (m.n_vertices, m.n_faces))
         path.append([col, gen, why, root, i])
-        chain.push((leaf.loop, col.keep), nxt)
+        chain.push(ChainStep(leaf.loop, col.keep), nxt)
         if len(path) > LIVE_LEVELS:
             path[-LIVE_LEVELS - 1][1] = None    # freeze: its leaves and mesh are given up
         bar.update(1)

@@ -69,7 +69,7 @@ from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Step
-from .analysis import Collapse, is_pillow, kept_side, mesh_chain, quad_areas, search
+from .analysis import ChainStep, Collapse, is_pillow, kept_side, mesh_chain, quad_areas, search
 from .compare import compare_meshes
 from .dag import ExtrusionDAG
 from .result import Decomposition, DecompositionError, Variant, error_message
@@ -126,7 +126,7 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
         patch_boundary(col.mesh, base)
         out.append(Collapse(chain, len(chain), lp, side, S, np.sort(base), float(quad_areas(cur)[S].sum()),
                             (cur.n_vertices, cur.n_faces)))
-        chain.push((lp, rail), col.mesh)
+        chain.push(ChainStep(lp, rail), col.mesh)
         new = np.full(col.mesh.n_faces, -1, dtype=np.int64)
         keep = col.face_map >= 0
         new[col.face_map[keep]] = ids[keep]

@@ -47,7 +47,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import NotDiskError, SelectionError
-from ..geometry.generic import ids_to_points, quantize_loop, quantize_loops, window, zoom_points
+from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
@@ -218,19 +218,31 @@ def _selects(pi: PatchIndex, pts: np.ndarray, need: np.ndarray, allowed: np.ndar
     return got
 
 
+def _simple(ids: tuple) -> bool:
+    """Whether the id loop ``ids`` passes :func:`check_loop` (distinct ids are distinct points, so a
+    repeated id, other than a last one equal to the first, fails without building the message)."""
+    if len(set(ids)) != len(ids) and not (ids[-1] == ids[0] and len(set(ids[:-1])) == len(ids) - 1):
+        return False
+    try:
+        check_loop(ids_to_points(ids))
+    except SelectionError:
+        return False
+    return True
+
+
+#: How far a frame loop is grown beyond the target, tried in order.
+_GROW = (0.05, 0.08, 0.12, 0.18, 0.27, 0.4)
+
+
 def _frame(c: np.ndarray, r: float, m: np.ndarray, rho: float):
     """Ids of a square frame loop in the window ``(c, r)`` whose own window holds the disk ``(m, rho)``
     within :data:`_FILL`, and that window; ``None`` when none is found."""
     mL, rhoL = (m - c) / r, rho / r
     ang = np.pi / 4 + np.pi / 2 * np.arange(4)
-    for grow in (0.05, 0.08, 0.12, 0.18, 0.27, 0.4):
-        R = rhoL / _FILL * 1.05 + grow
-        ids = quantize_loop(mL + R * np.stack([np.cos(ang), np.sin(ang)], axis=1))
-        if len(ids) < 3:
-            continue
-        try:
-            check_loop(ids_to_points(ids))
-        except SelectionError:
+    square = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    snapped = quantize_loops(np.stack([mL + (rhoL / _FILL * 1.05 + grow) * square for grow in _GROW]))
+    for ids in snapped:
+        if len(ids) < 3 or not _simple(tuple(ids.tolist())):
             continue
         c2, r2 = window(c + r * ids_to_points(ids))
         if np.linalg.norm(m - c2) + rho <= _FILL * r2:
@@ -242,12 +254,8 @@ def _try(pi: PatchIndex, prefix: list, ids: tuple, need: np.ndarray, allowed: np
     """The faces the selection ``prefix + [ids]`` picks if it is valid and fits ``need``/``allowed``."""
     if len(ids) < 3:
         return None
-    try:
-        check_loop(ids_to_points(ids))
-    except SelectionError:
-        return None
-    got = _selects(pi, zoom_points(prefix + [ids]), need, allowed)
-    if got is None:
+    got = _selects(pi, zoom_points(prefix + [ids]), need, allowed)   # the cheaper test first
+    if got is None or not _simple(ids):
         return None
     try:
         return patch_boundary(pi.mesh, got)[0]          # select_faces' disk rule on the cached patch
@@ -278,8 +286,8 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     while t < len(ids) and len(ids) > 3:
         L = len(ids)
         a, b = flat[t - 1], flat[(t + 1) % L]
-        if (pi.centre_in_triangle([a, flat[t], b]) or not removal_keeps_simple(P, t)
-                or not pi.clears(a, b, floor)):
+        if (pi.centre_in_triangle([a, flat[t], b]) or not pi.clears(a, b, floor)
+                or not removal_keeps_simple(P, t)):
             t += 1
             continue
         ids = ids[:t] + ids[t + 1:]

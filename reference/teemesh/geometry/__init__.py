@@ -13,7 +13,7 @@ Dirichlet solve), :mod:`~teemesh.geometry.harmonic` (the patch maps),
 
 from .distance import chamfer, hausdorff, sample_surface
 from .generic import N_IDS, RINGS, generic_points, ids_to_points, quantize_loop, window, zoom_points
-from .harmonic import PatchMap, circle_boundary, combinatorial_map, harmonic_map, parametrize_patch
+from .harmonic import PatchMap, circle_boundary, combinatorial_map, harmonic_map, parametrize_disk, parametrize_patch
 from .laplacian import (
     boundary_loop, cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
@@ -29,7 +29,8 @@ from .validity import geometric_check
 __all__ = [
     "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "mean_value_laplacian",
     "uniform_laplacian", "boundary_loop",
-    "HarmonicSolver", "PatchMap", "circle_boundary", "harmonic_map", "parametrize_patch", "combinatorial_map",
+    "HarmonicSolver", "PatchMap", "circle_boundary", "harmonic_map", "parametrize_patch", "parametrize_disk",
+    "combinatorial_map",
     "RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "window", "zoom_points",
     "check_loop", "first_crossings", "points_in_loop",
     "select_faces", "largest_filled_component", "selection_boundary_uv",

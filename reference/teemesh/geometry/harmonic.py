@@ -64,7 +64,7 @@ from .solver import SOLVERS, HarmonicSolver
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",
-    "harmonic_map", "parametrize_patch", "combinatorial_map",
+    "harmonic_map", "parametrize_patch", "parametrize_disk", "combinatorial_map",
 ]
 
 #: Laplacian weights, in the order of the injectivity fallback.
@@ -415,16 +415,51 @@ def parametrize_patch(V, F, ref=None, *, weights: str = "auto", solver: str = "s
     check_choice(weights, ("auto",) + WEIGHTS, "weights")
     check_choice(solver, SOLVERS, "solver")
     mesh, Vt, T, boundary = _patch_cycle(V, F, ref)
+    return _parametrize(mesh.V, mesh.F, Vt, T, boundary, weights, solver)
+
+
+def parametrize_disk(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, *, weights: str = "auto",
+                     solver: str = "splu") -> PatchMap:
+    """:func:`parametrize_patch` of a patch the caller knows to be a disk, with its boundary cycle.
+
+    Parameters
+    ----------
+    V : (n, 3) float64
+    F : (m, 4) int64
+        A disk of consistently oriented quads over all ``n`` vertices (e.g. a
+        :func:`~teemesh.geometry.patches.submesh` of faces that
+        :func:`~teemesh.mesh.extrude.patch_boundary` accepted).
+    boundary : (b,) int64
+        Its boundary cycle in the faces' direction, starting at the reference
+        vertex (the tails of ``patch_boundary``'s halfedges, in local ids).
+    weights, solver
+        As :func:`parametrize_patch`.
+
+    Returns
+    -------
+    PatchMap
+        The same bits as ``parametrize_patch(V, F, ref=boundary[0])``; the
+        disk is not checked again.
+    """
+    check_choice(weights, ("auto",) + WEIGHTS, "weights")
+    check_choice(solver, SOLVERS, "solver")
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    Vt, T = triangulate_quads(V, F)
+    return _parametrize(V, F, Vt, T, np.asarray(boundary, dtype=np.int64), weights, solver)
+
+
+def _parametrize(V, F, Vt, T, boundary, weights: str, solver: str) -> PatchMap:
     buv = circle_boundary(Vt, boundary)
 
     def map_with(w: str) -> np.ndarray:
-        return _patch_harmonic_map(mesh.V, mesh.F, Vt, T, boundary, buv, w, solver)
+        return _patch_harmonic_map(V, F, Vt, T, boundary, buv, w, solver)
 
     if weights == "auto":
         uv, used = _first_injective(map_with, T, area_threshold(buv, len(T)))
     else:
         uv, used = map_with(weights), weights
-    return _patch_map(uv, mesh.n_vertices, T, boundary, used)
+    return _patch_map(uv, len(V), T, boundary, used)
 
 
 def combinatorial_map(F, ref=None, *, solver: str = "splu") -> PatchMap:

@@ -30,25 +30,15 @@ def submesh(V: np.ndarray, F: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray
     return V[ids].copy(), local.reshape(Fsel.shape).astype(np.int64), ids
 
 
-def _quad_graph_laplacian(F: np.ndarray, n: int):
-    """Uniform (graph) Laplacian over the quads' edges: degree on the diagonal, -1 per edge."""
-    a = F.ravel()
-    b = F[:, [1, 2, 3, 0]].ravel()
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = np.unique(lo * n + hi)
-    i, j = key // n, key % n
-    W = coo_matrix((np.ones(len(key)), (i, j)), shape=(n, n)).tocsr()
-    W = W + W.T
-    deg = np.asarray(W.sum(axis=1)).ravel()
-    return (coo_matrix((deg, (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
-
-
 def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.ndarray:
     """Laplacian smoothing of a patch's interior to convergence.
 
     Solves the uniform (graph) Laplace equation over the quad edges for the
     interior positions with the boundary fixed: every interior vertex ends at
     the mean of its edge neighbours. One factorisation, three right-hand sides.
+    The system (degrees on the diagonal, ``-1`` per edge: exact integers) is
+    laid out in canonical CSC directly, and the right-hand side sums each
+    interior vertex's boundary neighbours in increasing id order.
 
     Returns
     -------
@@ -56,13 +46,28 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     """
     n = len(V)
     Vs = np.array(V, dtype=np.float64)
-    interior = np.setdiff1d(np.arange(n), boundary)
+    on_boundary = np.zeros(n, dtype=bool)
+    on_boundary[boundary] = True
+    interior = np.flatnonzero(~on_boundary)
     if len(interior) == 0:
         return Vs
-    L = _quad_graph_laplacian(F, n)
-    A = L[interior][:, interior].tocsc()
-    rhs = -(L[interior][:, boundary] @ Vs[boundary])
-    Vs[interior] = splu(A, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+    a = F.ravel()
+    b = F[:, [1, 2, 3, 0]].ravel()
+    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))       # each edge once
+    i, j = key // n, key % n
+    deg = np.bincount(np.concatenate((i, j)), minlength=n).astype(np.float64)
+    pos = np.cumsum(~on_boundary) - 1                                 # interior id -> row
+    both = ~on_boundary[i] & ~on_boundary[j]
+    r = np.concatenate((pos[interior], pos[i[both]], pos[j[both]]))
+    c = np.concatenate((pos[interior], pos[j[both]], pos[i[both]]))
+    val = np.concatenate((deg[interior], -np.ones(2 * int(both.sum()))))
+    k = len(interior)
+    A = coo_matrix((val, (r, c)), shape=(k, k)).tocsc()
+    one = on_boundary[i] != on_boundary[j]                            # an interior and a boundary end
+    inner = np.where(on_boundary[i[one]], j[one], i[one])
+    outer = np.where(on_boundary[i[one]], i[one], j[one])
+    L_IB = coo_matrix((-np.ones(len(inner)), (pos[inner], outer)), shape=(k, n)).tocsr()
+    Vs[interior] = splu(A, permc_spec="MMD_AT_PLUS_A").solve(-(L_IB @ Vs))
     return Vs
 
 

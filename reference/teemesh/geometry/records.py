@@ -40,7 +40,7 @@ from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import FaceLoop, loop_sides
 from ..mesh.scale import SCALE_RANGE
-from .harmonic import parametrize_patch
+from .harmonic import parametrize_disk
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
@@ -138,7 +138,8 @@ def _boundary_angles(uv: np.ndarray, boundary: np.ndarray) -> np.ndarray:
 
 
 def _local_patch(mesh: QuadMesh, faces, ref_vertex: int):
-    """Base patch as local arrays with its boundary (local ids) starting at the reference."""
+    """Base patch as local arrays ``(faces, Vp, Fp, ids, boundary)``, the boundary (local ids) starting
+    at the reference."""
     faces, bnd = patch_boundary(mesh, faces)
     Vp, Fp, ids = submesh(mesh.V, mesh.F, faces)
     local = np.searchsorted(ids, mesh.tail(bnd))
@@ -146,7 +147,7 @@ def _local_patch(mesh: QuadMesh, faces, ref_vertex: int):
     if ref_local >= len(ids) or ids[ref_local] != ref_vertex:
         raise NotDiskError("bad_reference", f"reference vertex {ref_vertex} is not in the base patch",
                            where={"vertex": int(ref_vertex)})
-    return faces, Vp, Fp, ids, _rotate_to(local, ref_local), int(ref_local)
+    return faces, Vp, Fp, ids, _rotate_to(local, ref_local)
 
 
 def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref_vertex: int | None = None,
@@ -196,7 +197,7 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     new = col.mesh
     base_faces = col.face_map[cap_faces]
     ref_new = int(col.vertex_map[ref_vertex])
-    _, Vp, Fp, ids, bnd, ref_local = _local_patch(new, base_faces, ref_new)
+    _, Vp, Fp, ids, bnd = _local_patch(new, base_faces, ref_new)
 
     # the cap vertex behind each base-patch vertex (a rail copy for boundary vertices)
     cap_of = np.full(new.n_vertices, -1, dtype=np.int64)
@@ -208,7 +209,7 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     cap_centres = mesh.V[mesh.F[cap_faces]].mean(axis=1)
 
     Vs = smooth_interior(Vp, Fp, bnd)
-    pm = parametrize_patch(Vs, Fp, ref=ref_local)
+    pm = parametrize_disk(Vs, Fp, bnd)
     s = patch_scale(Vs, pm.boundary)
     d = np.vstack([cap_V - Vs, cap_centres - Vs[Fp].mean(axis=1)]) / s
     rec = ExtrusionRecord(
@@ -345,9 +346,9 @@ class Placement:
 def prepare_placement(mesh: QuadMesh, faces, ref_vertex: int) -> Placement:
     """Smooth, map and extrude the base patch ``faces`` of ``mesh`` (closed) with reference
     ``ref_vertex`` (a boundary vertex, mapped to ``(1, 0)``), ready for :func:`place_record`."""
-    faces, Vp, Fp, ids, bnd, ref_local = _local_patch(mesh, faces, ref_vertex)
+    faces, Vp, Fp, ids, bnd = _local_patch(mesh, faces, ref_vertex)
     Vs = smooth_interior(Vp, Fp, bnd)
-    pm = parametrize_patch(Vs, Fp, ref=ref_local)
+    pm = parametrize_disk(Vs, Fp, bnd)
     res = extrude(mesh, faces)
     target = ids.copy()
     copy_of = np.full(res.mesh.n_vertices, -1, dtype=np.int64)

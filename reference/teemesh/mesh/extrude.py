@@ -11,7 +11,7 @@ from .halfedge import QuadMesh, graph_components
 from .loops import FaceLoop
 
 __all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse",
-           "collapse_maps"]
+           "collapse_maps", "collapse_face_map"]
 
 
 class ExtrusionRails:
@@ -100,10 +100,11 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
     if faces.min() < 0 or faces.max() >= m:
         bad = int(faces[(faces < 0) | (faces >= m)][0])
         raise NotDiskError("bad_face", f"face {bad} does not exist (the mesh has {m} faces)", where={"face": bad})
-    sorted_faces = np.unique(faces)
-    if len(sorted_faces) != len(faces):
-        raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
-    faces = sorted_faces
+    if not (faces[1:] > faces[:-1]).all():            # not given sorted: sort, and find repeats
+        sorted_faces = np.unique(faces)
+        if len(sorted_faces) != len(faces):
+            raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
+        faces = sorted_faces
     he = (4 * faces[:, None] + np.arange(4)).ravel()
     tw = mesh.twin[he]
     across = np.where(tw >= 0, tw // 4, 0)
@@ -155,8 +156,18 @@ def _cycle(mesh: QuadMesh, bnd: np.ndarray) -> np.ndarray | None:
     return np.asarray(order)
 
 
+def _distinct(ids: np.ndarray, n: int) -> int:
+    """How many distinct values ``ids`` (ints in ``[0, n)``) holds: a mask of ``n`` when that is
+    cheaper than sorting."""
+    if 16 * ids.size < n:
+        return len(np.unique(ids))
+    seen = np.zeros(n, dtype=bool)
+    seen[ids] = True
+    return int(np.count_nonzero(seen))
+
+
 def _euler(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: int) -> int:
-    return len(np.unique(mesh.F[faces])) - (n_interior // 2 + len(bnd)) + len(faces)
+    return _distinct(mesh.F[faces], mesh.n_vertices) - (n_interior // 2 + len(bnd)) + len(faces)
 
 
 def _one_disk(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: int) -> np.ndarray | None:
@@ -164,8 +175,7 @@ def _one_disk(mesh: QuadMesh, faces: np.ndarray, bnd: np.ndarray, n_interior: in
     one cycle, Euler characteristic 1), else ``None``. Such a patch is connected: without a repeated
     vertex each boundary cycle stays in one edge-connected piece, and every piece has a boundary,
     so :func:`patch_boundary` needs no component search."""
-    tails = mesh.tail(bnd)
-    if len(np.unique(tails)) != len(tails):
+    if _distinct(mesh.tail(bnd), mesh.n_vertices) != len(bnd):
         return None
     order = _cycle(mesh, bnd)
     if order is None or len(order) != len(bnd) or _euler(mesh, faces, bnd, n_interior) != 1:
@@ -249,10 +259,15 @@ def collapse_maps(n: int, m: int, loop: FaceLoop, keep: str = "a") -> tuple[np.n
     merge[gone] = kept
     alive = np.ones(n, dtype=bool)
     alive[gone] = False
-    vertex_map = (np.cumsum(alive) - 1)[merge]
+    return (np.cumsum(alive) - 1)[merge], collapse_face_map(m, loop)
+
+
+def collapse_face_map(m: int, loop: FaceLoop) -> np.ndarray:
+    """:func:`collapse`'s ``face_map`` ``(m,) int64`` of a mesh with ``m`` faces (the loop's faces map
+    to ``-1``, the others are compacted in order)."""
     keep_face = np.ones(m, dtype=bool)
     keep_face[np.asarray(loop.faces)] = False
-    return vertex_map, np.where(keep_face, np.cumsum(keep_face) - 1, -1)
+    return np.where(keep_face, np.cumsum(keep_face) - 1, -1)
 
 
 def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResult:
