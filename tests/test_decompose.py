@@ -385,6 +385,37 @@ def test_incremental_leaves_are_the_recomputed_leaves(n, s):
         assert (tuple(np.sort(col.loop.faces)), tuple(col.cap_faces)) in full
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 80), st.integers(0, 10_000), st.booleans())
+def test_side_labels_are_each_loops_sides(n, s, subdivide):
+    from teemesh.decomposition.analysis import side_labels
+    from teemesh.mesh.loops import loop_sides
+    mesh = grow(n, s).mesh
+    mesh = catmull_clark(mesh) if subdivide else mesh
+    loops = face_loops(mesh)
+    labels = side_labels(mesh, loops)
+    assert labels.shape == (len(loops), mesh.n_faces) and labels.dtype == np.int8
+    for k in range(len(loops)):
+        a, b = loop_sides(mesh, loops.loop(k))
+        want = np.full(mesh.n_faces, 2, dtype=np.int8)
+        want[a], want[b] = 0, 1
+        assert np.array_equal(labels[k], want)
+
+
+def test_side_labels_refuse_a_torus():
+    from teemesh.decomposition.analysis import side_labels
+    from teemesh.errors import InvalidMeshError
+    n = 4                                         # a 4 x 4 torus: no face loop separates it
+    vid = lambda i, j: (i % n) * n + (j % n)      # noqa: E731
+    F = [[vid(i, j), vid(i + 1, j), vid(i + 1, j + 1), vid(i, j + 1)] for i in range(n) for j in range(n)]
+    th = 2 * np.pi * np.arange(n) / n
+    V = np.array([[(2 + np.cos(b)) * np.cos(a), (2 + np.cos(b)) * np.sin(a), np.sin(b)] for a in th for b in th])
+    torus = QuadMesh(V, np.array(F))
+    with pytest.raises(InvalidMeshError) as e:
+        side_labels(torus, face_loops(torus))
+    assert e.value.kind == "loop_not_separating"
+
+
 def test_a_sliver_face_is_selected_by_a_square_around_its_centre():
     from teemesh.geometry.generic import zoom_points
     from teemesh.geometry.selection import select_faces

@@ -39,7 +39,8 @@ from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
 __all__ = ["ORDERS", "HELD", "HELD_FACES", "LIVE_LEVELS", "Leaf", "ChainStep", "Undo", "Chain", "mesh_chain",
-           "kept_side", "Collapse", "Stage", "LoopBook", "leaf_loops", "search", "is_pillow", "quad_areas"]
+           "kept_side", "Collapse", "Stage", "LoopBook", "side_labels", "leaf_loops", "search", "is_pillow",
+           "quad_areas"]
 
 #: Collapse orders of :func:`search`: the base-patch size leaves are sorted by.
 ORDERS = ("area", "faces")
@@ -408,11 +409,7 @@ class LoopBook:
     def __init__(self, mesh: QuadMesh, loops: FaceLoops):
         m, L = mesh.n_faces, len(loops)
         self.pass_loop = np.asarray(loops.pass_loop, dtype=np.int64)
-        self.labels = np.full((L, m), 2, dtype=np.int8)
-        for k in progress(range(L), desc="loop sides", total=L):
-            a, b = loop_sides(mesh, loops.loop(k))
-            self.labels[k, a] = 0
-            self.labels[k, b] = 1
+        self.labels = side_labels(mesh, loops)
         fl = self.pass_loop.reshape(-1, 2)
         cross = np.eye(L, dtype=bool)
         cross[fl[:, 0], fl[:, 1]] = True
@@ -421,6 +418,76 @@ class LoopBook:
         np.minimum.at(rep, fl[:, 0], np.arange(m))
         np.minimum.at(rep, fl[:, 1], np.arange(m))
         self.rel = np.where(cross, 2, self.labels[:, rep]).astype(np.int8)
+
+
+def side_labels(mesh: QuadMesh, loops: FaceLoops) -> np.ndarray:
+    """The side of every face for every loop (:attr:`LoopBook.labels`, ``(L, m) int8``): what
+    :func:`~teemesh.mesh.loops.loop_sides` gives loop by loop, for all loops in one breadth-first
+    walk over the faces (``O(L m)`` bytes written, instead of ``L`` searches of the whole mesh).
+
+    Crossing an edge between two faces changes a face's side only for the loops through one of
+    them: the child of a walk step is on the loops through it (label 2), and on the side of a loop
+    through its parent alone that the crossed edge's rail gives (``rail_a``: 0, ``rail_b``: 1).
+    For the other loops the child keeps its parent's label; before the walk first enters a loop
+    that label is "the root's side" (3), fixed at the end by the rail through which the walk first
+    entered the loop (its parent had not crossed it, so it lay on the root's side).
+
+    Raises
+    ------
+    InvalidMeshError
+        ``loop_not_separating`` when the labels are not consistent (a loop that does not split the
+        mesh, or a mesh of several components).
+    """
+    m, L = mesh.n_faces, len(loops)
+    pl = np.asarray(loops.pass_loop, dtype=np.int64)
+    rail_a = np.empty(2 * m, dtype=np.int64)              # the rail_a halfedge of each pass
+    for k in range(L):
+        lp = loops.loop(k)
+        f = np.asarray(lp.faces, dtype=np.int64)
+        rail_a[2 * f + (pl[2 * f] != k)] = prev_he(np.asarray(lp.halfedges, dtype=np.int64))
+    twin = mesh.twin
+    labels = np.full((L, m), 2, dtype=np.int8)
+    root_side = np.full(L, -1, dtype=np.int8)
+    labels[:, 0] = 3
+    labels[pl[:2], 0] = 2
+    seen = np.zeros(m, dtype=bool)
+    seen[0] = True
+    frontier = np.zeros(1, dtype=np.int64)
+    while len(frontier):
+        he = (4 * frontier[:, None] + np.arange(4)).ravel()
+        c = twin[he] // 4
+        new = ~seen[c]
+        c, first = np.unique(c[new], return_index=True)            # each new face once, one parent
+        hp = he[new][first]
+        p, hc = hp // 4, twin[hp]
+        seen[c] = True
+        labels[:, c] = labels[:, p]
+        for d in (0, 1):                  # loops through the parent only: the side of the rail crossed
+            k = pl[2 * p + d]
+            off = (k != pl[2 * c]) & (k != pl[2 * c + 1])
+            labels[k[off], c[off]] = np.where(hp[off] == rail_a[2 * p[off] + d], 0, 1)
+        for d in (0, 1):                  # loops through the child: entered from the root's side?
+            k = pl[2 * c + d]
+            enter = labels[k, c] == 3
+            side = np.where(hc[enter] == rail_a[2 * c[enter] + d], 0, 1).astype(np.int8)
+            unset = root_side[k[enter]] < 0
+            root_side[k[enter][unset]] = side[unset]
+            if (root_side[k[enter]] != side).any():
+                raise InvalidMeshError("loop_not_separating", "a loop does not split the mesh into two sides",
+                                       where={"loop": int(k[enter][root_side[k[enter]] != side][0])})
+            labels[k, c] = 2
+        frontier = c
+    for k in range(L):
+        row = labels[k]
+        row[row == 3] = root_side[k]
+    # every rail neighbour on its side (a check: the walk above assumed separating loops)
+    f2 = np.arange(2 * m) // 2
+    rail_b = 4 * f2 + (rail_a - 4 * f2 + 2) % 4
+    if (not seen.all() or (labels < 0).any()
+            or (labels[pl, twin[rail_a] // 4] != 0).any() or (labels[pl, twin[rail_b] // 4] != 1).any()):
+        raise InvalidMeshError("loop_not_separating", "a loop does not split the mesh into two sides",
+                               where={})
+    return labels
 
 
 @dataclass(frozen=True)
