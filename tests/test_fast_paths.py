@@ -7,7 +7,8 @@ all edge pairs, the clearance per segment against the clearance of the loop, and
 scalar triangle, segment and simplicity tests against :func:`points_in_loop`, the array
 clearance and the full simplicity test; the map of a known disk against the map that checks the
 disk, the smoothing's direct layout against SciPy's slicing, the repeated-id test against
-:func:`check_loop` and the vertex count by mask against :func:`numpy.unique`.
+:func:`check_loop`, the vertex count by mask against :func:`numpy.unique`, and the stitched twins
+of a collapse (and its refusals) against a full :class:`QuadMesh` build.
 """
 
 import numpy as np
@@ -27,7 +28,9 @@ from teemesh.geometry.patches import smooth_interior, submesh
 from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
 from teemesh.errors import SelectionError
 from teemesh.mesh import QuadMesh, catmull_clark, grow, patch_boundary
-from teemesh.mesh.extrude import _distinct
+from teemesh.errors import InvalidMeshError
+from teemesh.mesh import face_loops
+from teemesh.mesh.extrude import _distinct, _stitched_twin, collapse_maps
 from teemesh.mesh.shapes import random_disk_patch
 from teemesh.tee.execute import remember_rows
 
@@ -302,3 +305,34 @@ def test_repeated_id_test_is_check_loops(ids, close):
 def test_distinct_count_is_uniques(ids, n):
     ids = np.array(ids, dtype=np.int64)
     assert _distinct(ids, n) == len(np.unique(ids)) == _distinct(ids, 100)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.integers(1, 40), st.booleans())
+def test_stitched_twins_are_the_full_builds(seed, n, subdivide):
+    """Every loop of a grown mesh, either rail kept: the local stitch accepts exactly when the full
+    build of the collapsed mesh succeeds (or declines, and the full build decides), with its twins."""
+    mesh = grow(n, seed % 1000).mesh
+    mesh = catmull_clark(mesh) if subdivide else mesh
+    loops = face_loops(mesh)
+    valid = taken = 0
+    for k in range(len(loops)):
+        lp = loops.loop(k)
+        if len(np.unique(lp.faces)) != len(lp.faces) or len(lp.faces) == mesh.n_faces:
+            continue
+        for kept, gone, keep in ((lp.rail_a, lp.rail_b, "a"), (lp.rail_b, lp.rail_a, "b")):
+            if (len(np.unique(kept)) != len(kept) or len(np.unique(gone)) != len(gone)
+                    or np.intersect1d(kept, gone).size):
+                continue
+            vm, fm = collapse_maps(mesh.n_vertices, mesh.n_faces, lp, keep)
+            alive = np.ones(mesh.n_vertices, dtype=bool)
+            alive[gone] = False
+            V, F = mesh.V[alive], vm[mesh.F[fm >= 0]]
+            twin = _stitched_twin(mesh, lp, vm[kept], fm, F, len(V))
+            try:
+                full = QuadMesh(V, F).twin
+            except InvalidMeshError:
+                full = None
+            assert twin is None or (full is not None and np.array_equal(twin, full))
+            valid, taken = valid + (full is not None), taken + (twin is not None)
+    assert taken > 0 or valid == 0                  # the local stitch is the usual path

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
-from ..mesh.halfedge import QuadMesh, prev_he
+from ..mesh.halfedge import QuadMesh, next_he, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 
@@ -120,7 +120,9 @@ class ChainStep(NamedTuple):
 
 class Undo(NamedTuple):
     """What undoes a collapse (:func:`_mesh_undo`): the mesh's sizes, the loop's faces and their
-    rows, the removed rail's vertices and positions, the other faces on that rail and their rows."""
+    rows, the removed rail's vertices and positions, the other faces on that rail and their rows,
+    and for the twins the loop's halfedges (:attr:`FaceLoop.halfedges`) with the halfedges across
+    their faces' ``rail_a`` and ``rail_b`` edges (``(L, 2)``; ``None`` when one of those is on the loop)."""
 
     n_vertices: int
     n_faces: int
@@ -130,6 +132,8 @@ class Undo(NamedTuple):
     positions: np.ndarray
     touched: np.ndarray
     touched_rows: np.ndarray
+    halfedges: np.ndarray
+    outer: np.ndarray | None
 
 
 class Chain:
@@ -236,12 +240,18 @@ def _mesh_undo(mesh: QuadMesh, loop: FaceLoop, keep: str) -> Undo:
     used[gone] = True
     touched = np.flatnonzero(used[mesh.F].any(axis=1))
     touched = touched[~np.isin(touched, faces)]
-    return Undo(mesh.n_vertices, mesh.n_faces, faces, mesh.F[faces], gone, mesh.V[gone], touched, mesh.F[touched])
+    h = np.asarray(loop.halfedges, dtype=np.int64)
+    outer = np.stack([mesh.twin[prev_he(h)], mesh.twin[next_he(h)]], axis=1)
+    on_loop = np.isin(outer // 4, faces).any()
+    return Undo(mesh.n_vertices, mesh.n_faces, faces, mesh.F[faces], gone, mesh.V[gone], touched, mesh.F[touched],
+                h, None if on_loop else outer)
 
 
 def _uncollapse(after: QuadMesh, undo: Undo) -> QuadMesh:
-    """The mesh :func:`_mesh_undo` was taken from, from the mesh its collapse gave (the same arrays)."""
-    n, m, faces, rows, gone, positions, touched, touched_rows = undo
+    """The mesh :func:`_mesh_undo` was taken from, from the mesh its collapse gave (the same arrays).
+    Its twins are the collapsed mesh's, renumbered, with the loop's own put back (``O(F)`` array
+    work and no validation: the mesh was valid)."""
+    n, m, faces, rows, gone, positions, touched, touched_rows, h, outer = undo
     alive = np.ones(n, dtype=bool)
     alive[gone] = False
     old_id = np.flatnonzero(alive)
@@ -250,9 +260,20 @@ def _uncollapse(after: QuadMesh, undo: Undo) -> QuadMesh:
     kept = np.ones(m, dtype=bool)
     kept[faces] = False
     F = np.empty((m, 4), dtype=np.int64)
-    F[np.flatnonzero(kept)] = old_id[after.F]
+    kept_faces = np.flatnonzero(kept)
+    F[kept_faces] = old_id[after.F]
     F[faces], F[touched] = rows, touched_rows
-    return QuadMesh(V, F)
+    if outer is None:
+        return QuadMesh(V, F)
+    he = (4 * kept_faces[:, None] + np.arange(4)).ravel()     # old id of each halfedge of ``after``
+    twin = np.empty(4 * m, dtype=np.int64)
+    twin[he] = he[after.twin]
+    for rail, out in ((prev_he(h), outer[:, 0]), (next_he(h), outer[:, 1])):    # the rails' edges
+        twin[rail], twin[out] = out, rail
+    enter = (h & ~3) | ((h + 2) & 3)                          # where the loop enters each face
+    nxt = np.r_[1:len(h), 0]
+    twin[h], twin[enter[nxt]] = enter[nxt], h                 # the sleepers
+    return QuadMesh.from_twins(V, F, twin)
 
 
 def mesh_chain(mesh: QuadMesh) -> Chain:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from .halfedge import QuadMesh, graph_components
+from .halfedge import QuadMesh, _cycle_components, graph_components
 from .loops import FaceLoop
 
 __all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse",
@@ -319,9 +319,68 @@ def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResu
     vertex_map, face_map = collapse_maps(n, m, loop, keep)
     alive = np.ones(n, dtype=bool)
     alive[gone] = False
+    V, F = mesh.V[alive], vertex_map[mesh.F[face_map >= 0]]
+    twin = _stitched_twin(mesh, loop, vertex_map[kept], face_map, F, len(V))
+    if twin is not None:
+        return CollapseResult(QuadMesh.from_twins(V, F, twin), vertex_map, face_map)
     try:
-        new = QuadMesh(mesh.V[alive], vertex_map[mesh.F[face_map >= 0]])
+        new = QuadMesh(V, F)
     except InvalidMeshError as e:
         raise CollapseError(e.kind, f"collapsing loop {loop.id} would break the mesh: {e.detail}",
                             where={**where, **e.where}) from None
     return CollapseResult(new, vertex_map, face_map)
+
+
+def _stitched_twin(mesh: QuadMesh, loop: FaceLoop, merged: np.ndarray, face_map: np.ndarray,
+                   F: np.ndarray, n: int) -> np.ndarray | None:
+    """The twins ``(4m',) int64`` of the collapsed mesh ``F`` (rows ``vertex_map[mesh.F]`` of the
+    surviving faces, over ``n`` vertices) when it is a valid closed mesh, else ``None`` (the caller
+    then builds it in full, which finds and reports the fault).
+
+    The halfedges across the two rails of each loop face become each other's twins; every other
+    twin is renumbered. Only the faces around the merged rail (``merged``, new ids) change, so the
+    mesh is valid when, there, no face repeats a vertex, every merged vertex keeps a face, every
+    directed edge at a merged vertex is used once with a consistent twin, and the faces around
+    each merged vertex form one fan. ``O(F)`` array work, no sort of the whole mesh."""
+    m = mesh.n_faces
+    h = np.asarray(loop.halfedges, dtype=np.int64)
+    in_loop = face_map < 0
+    out_a, out_b = mesh.twin[(h & ~3) | ((h + 3) & 3)], mesh.twin[(h & ~3) | ((h + 1) & 3)]
+    if in_loop[out_a // 4].any() or in_loop[out_b // 4].any():
+        return None                                   # the loop is adjacent to itself
+    paired = mesh.twin.copy()
+    paired[out_a], paired[out_b] = out_b, out_a
+    he = (4 * np.flatnonzero(~in_loop)[:, None] + np.arange(4)).ravel()
+    new_id = np.full(4 * m, -1, dtype=np.int64)
+    new_id[he] = np.arange(len(he))
+    twin = new_id[paired[he]]
+    if (twin < 0).any():
+        return None
+    is_merged = np.zeros(n, dtype=bool)
+    is_merged[merged] = True
+    near = np.flatnonzero(is_merged[F].any(axis=1))
+    rows = F[near]
+    if any((rows[:, i] == rows[:, j]).any() for i in range(4) for j in range(i + 1, 4)):
+        return None                                   # a face would repeat a vertex
+    if not np.isin(merged, rows).all():
+        return None                                   # a merged vertex would have no face
+    hn = (4 * near[:, None] + np.arange(4)).ravel()
+    tail, head = F.ravel()[hn], F.ravel()[(hn & ~3) | ((hn + 1) & 3)]
+    at = is_merged[tail] | is_merged[head]
+    hn, tail, head = hn[at], tail[at], head[at]
+    if len(np.unique(tail * n + head)) != len(hn):
+        return None                                   # a directed edge used twice
+    tw = twin[hn]
+    Ft = F.ravel()
+    if not (np.array_equal(Ft[tw], head) and np.array_equal(Ft[(tw & ~3) | ((tw + 1) & 3)], tail)
+            and np.array_equal(twin[tw], hn)):
+        return None
+    # the fan of each merged vertex: its outgoing halfedges, each to the next one around it
+    out = np.sort(hn[is_merged[tail]])
+    rot = twin[(out & ~3) | ((out + 3) & 3)]
+    pos = np.searchsorted(out, rot)
+    if (pos >= len(out)).any() or not np.array_equal(out[np.minimum(pos, len(out) - 1)], rot):
+        return None
+    if _cycle_components(pos)[0] != len(merged):
+        return None                                   # a merged vertex with two fans
+    return twin
