@@ -402,6 +402,27 @@ def test_side_labels_are_each_loops_sides(n, s, subdivide):
         assert np.array_equal(labels[k], want)
 
 
+@settings(max_examples=15, deadline=None)
+@given(st.integers(2, 40), st.integers(0, 10_000))
+def test_incremental_states_are_the_recomputed_ones(n, s):
+    """Each state of the search after a collapse (areas, twins) and before it again (uncollapsed)."""
+    from teemesh.decomposition.analysis import _after, _before, _collapsed, _mesh_undo, quad_areas
+    mesh = grow(n, s).mesh
+    book = LoopBook(mesh, face_loops(mesh))
+    st0 = _start(mesh, book)
+    cols, _ = search(mesh, 64)
+    for c in cols:
+        col = collapse(st0.mesh, c.loop, keep=c.keep)
+        nxt = _after(st0, book, _collapsed(st0.mesh, col, c.loop, c.keep))
+        assert np.array_equal(nxt.area, quad_areas(nxt.mesh)) and np.array_equal(nxt.mesh.twin, col.mesh.twin)
+        assert np.array_equal(nxt.mesh.twin, QuadMesh(nxt.mesh.V, nxt.mesh.F).twin)
+        back = _before(nxt, book, c.loop, _mesh_undo(st0.mesh, c.loop, c.keep), st0.orig[c.loop.faces])
+        for f in ("orig", "alive", "count", "nface", "area"):
+            assert np.array_equal(getattr(back, f), getattr(st0, f)), f
+        assert np.array_equal(back.mesh.F, st0.mesh.F) and np.array_equal(back.mesh.twin, st0.mesh.twin)
+        st0 = nxt
+
+
 def test_side_labels_refuse_a_torus():
     from teemesh.decomposition.analysis import side_labels
     from teemesh.errors import InvalidMeshError

@@ -54,8 +54,10 @@ HELD_FACES = 10**5
 LIVE_LEVELS = 4
 
 
-def quad_areas(mesh: QuadMesh) -> np.ndarray:
-    Q = mesh.V[mesh.F]
+def quad_areas(mesh: QuadMesh, faces: np.ndarray | None = None) -> np.ndarray:
+    """Areas ``(m,) float64`` of the quads (of ``faces`` only, when given: the same bits) from their
+    diagonals."""
+    Q = mesh.V[mesh.F if faces is None else mesh.F[faces]]
     return 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
 
 
@@ -273,7 +275,8 @@ def _uncollapse(after: QuadMesh, undo: Undo) -> QuadMesh:
     enter = (h & ~3) | ((h + 2) & 3)                          # where the loop enters each face
     nxt = np.r_[1:len(h), 0]
     twin[h], twin[enter[nxt]] = enter[nxt], h                 # the sleepers
-    return QuadMesh.from_twins(V, F, twin)
+    one = (1, np.zeros(m, dtype=np.int32)) if after.face_components()[0] == 1 else None
+    return QuadMesh.from_twins(V, F, twin, one)
 
 
 def mesh_chain(mesh: QuadMesh) -> Chain:
@@ -514,13 +517,15 @@ def side_labels(mesh: QuadMesh, loops: FaceLoops) -> np.ndarray:
 @dataclass(frozen=True)
 class _State:
     """A mesh of the incremental search: ``orig`` (m,) input face of each face; ``alive`` (L,) loops
-    left; ``count`` (L, 2) live loops on each side of each loop; ``nface`` (L, 2) faces on each side."""
+    left; ``count`` (L, 2) live loops on each side of each loop; ``nface`` (L, 2) faces on each side;
+    ``area`` (m,) :func:`quad_areas` (a collapse changes only the faces on its removed rail)."""
 
     mesh: QuadMesh
     orig: np.ndarray
     alive: np.ndarray
     count: np.ndarray
     nface: np.ndarray
+    area: np.ndarray
 
     def loops(self, book: LoopBook) -> FaceLoops:
         pl = book.pass_loop[(2 * self.orig[:, None] + np.arange(2)).ravel()]
@@ -531,13 +536,13 @@ def _start(mesh: QuadMesh, book: LoopBook) -> _State:
     L = len(book.rel)
     count = np.stack([(book.rel == s).sum(axis=1) for s in (0, 1)], axis=1)
     nface = np.stack([(book.labels == s).sum(axis=1) for s in (0, 1)], axis=1)
-    return _State(mesh, np.arange(mesh.n_faces), np.ones(L, dtype=bool), count, nface)
+    return _State(mesh, np.arange(mesh.n_faces), np.ones(L, dtype=bool), count, nface, quad_areas(mesh))
 
 
 def _leaves(state: _State, book: LoopBook, order: str = "area") -> tuple[list[Leaf], FaceLoops]:
     """The leaves of ``state``, sorted as :func:`leaf_loops` sorts them (loop ids of the input)."""
     loops = state.loops(book)
-    area = quad_areas(state.mesh)
+    area = state.area
     mesh, out = state.mesh, []
     for k in np.flatnonzero(state.alive & ((state.count == 0) & (state.nface > 0)).any(axis=1)).tolist():
         lp = loops.loop(k)
@@ -553,7 +558,7 @@ def _leaves(state: _State, book: LoopBook, order: str = "area") -> tuple[list[Le
 
 
 def _after(state: _State, book: LoopBook, col) -> _State:
-    """The state after collapsing loop ``col.loop`` (``col`` a :class:`CollapseResult`)."""
+    """The state after collapsing loop ``col.loop`` (``col`` a :class:`_Collapsed`)."""
     k = col.loop_id
     dead = state.orig[col.dead_faces]
     lab = book.labels[:, dead]
@@ -561,7 +566,9 @@ def _after(state: _State, book: LoopBook, col) -> _State:
     count = state.count - np.stack([book.rel[:, k] == s for s in (0, 1)], axis=1)
     alive = state.alive.copy()
     alive[k] = False
-    return _State(col.mesh, state.orig[col.face_map >= 0], alive, count, nface)
+    area = state.area[col.face_map >= 0]
+    area[col.moved] = quad_areas(col.mesh, col.moved)
+    return _State(col.mesh, state.orig[col.face_map >= 0], alive, count, nface, area)
 
 
 def _before(state: _State, book: LoopBook, loop: FaceLoop, undo: Undo, dead: np.ndarray) -> _State:
@@ -577,15 +584,31 @@ def _before(state: _State, book: LoopBook, loop: FaceLoop, undo: Undo, dead: np.
     count = state.count + np.stack([book.rel[:, loop.id] == s for s in (0, 1)], axis=1)
     alive = state.alive.copy()
     alive[loop.id] = True
-    return _State(mesh, orig, alive, count, nface)
+    area = np.empty(mesh.n_faces)
+    area[kept] = state.area
+    changed = np.concatenate((undo.faces, undo.touched))
+    area[changed] = quad_areas(mesh, changed)
+    return _State(mesh, orig, alive, count, nface, area)
 
 
 @dataclass(frozen=True)
 class _Collapsed:
+    """A collapse for :func:`_after`: the mesh it gives, its face map, the loop's faces and id, and
+    the faces (new ids) that had a vertex on the removed rail."""
+
     mesh: QuadMesh
     face_map: np.ndarray
     dead_faces: np.ndarray
     loop_id: int
+    moved: np.ndarray
+
+
+def _collapsed(before: QuadMesh, col, loop: FaceLoop, keep: str) -> _Collapsed:
+    """:class:`_Collapsed` of the collapse ``col`` (a :class:`CollapseResult`) of ``loop`` in ``before``."""
+    used = np.zeros(before.n_vertices, dtype=bool)
+    used[loop.rail_b if keep == "a" else loop.rail_a] = True
+    moved = col.face_map[np.flatnonzero(used[before.F].any(axis=1))]
+    return _Collapsed(col.mesh, col.face_map, loop.faces, loop.id, moved[moved >= 0])
 
 
 def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order: str, root: int | None = None,
@@ -601,7 +624,7 @@ def _incremental_collapses(state: _State, book: LoopBook, why: list[str], order:
         if tried is None:
             continue
         col, base, tag = tried
-        nxt = _after(state, book, _Collapsed(col.mesh, col.face_map, leaf.loop.faces, leaf.loop.id))
+        nxt = _after(state, book, _collapsed(mesh, col, leaf.loop, kept_side(leaf.side)))
         if not is_pillow(col.mesh):
             sa = nxt.loops(book).self_adjacent()
             if len(sa):
@@ -642,7 +665,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
 
         def advance(st, step):
             col = collapse(st.mesh, step.loop, keep=step.keep)
-            return _after(st, book, _Collapsed(col.mesh, col.face_map, step.loop.faces, step.loop.id))
+            return _after(st, book, _collapsed(st.mesh, col, step.loop, step.keep))
 
         def undo_of(st, step):
             return _mesh_undo(st.mesh, *step), st.orig[step.loop.faces]

@@ -322,7 +322,9 @@ def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResu
     V, F = mesh.V[alive], vertex_map[mesh.F[face_map >= 0]]
     twin = _stitched_twin(mesh, loop, vertex_map[kept], face_map, F, len(V))
     if twin is not None:
-        return CollapseResult(QuadMesh.from_twins(V, F, twin), vertex_map, face_map)
+        # stitching the two sides keeps a connected mesh connected
+        one = (1, np.zeros(len(F), dtype=np.int32)) if mesh.face_components()[0] == 1 else None
+        return CollapseResult(QuadMesh.from_twins(V, F, twin, one), vertex_map, face_map)
     try:
         new = QuadMesh(V, F)
     except InvalidMeshError as e:
