@@ -5,7 +5,8 @@ Meshes: grown meshes (``grow(n, 0)``), a generated hand (``make_mesh("hands", 0)
 multiplies faces by 4 and doubles the face loops, so the decomposition gets more
 extrusions, not just more faces) and grid boxes (``grid_box(n)``, ``6 n^2``
 faces, ``3 (n - 1) + 1`` extrusions); ``--huge`` adds the opt-in 10^5 .. 10^6
-face cases (Catmull-Clark level 6 and 7, ``grid_box(409)``: 1,003,686 faces).
+face cases (Catmull-Clark levels 6 and 7 of ``grow(5, 1)``, 106,496 and 425,984
+faces, and level 7 of ``grow(12, 1)``: 1,015,808 faces).
 
 Each case runs in a fresh forked process, so its peak RSS is its own. For each
 mesh: the analysis time (pass 1, the collapse search, with the incremental
@@ -41,8 +42,9 @@ extrapolated from the previous case of its family (as faces^1.5), would exceed
 
     python benchmarks/bench_decompose.py --quick      # ~50 .. 1.7x10^3 faces, under a minute
     python benchmarks/bench_decompose.py              # up to ~10^5 faces (within the budget)
-    python benchmarks/bench_decompose.py --huge       # also 10^5 .. 10^6 faces
+    python benchmarks/bench_decompose.py --huge       # also 10^5 .. 10^6 faces (hours)
     python benchmarks/bench_decompose.py --huge --only cc6 --no-peers   # one case
+    python benchmarks/bench_decompose.py --huge --only "grow(12" --no-peers --repeat 1   # 10^6 faces
 
 The last line is ``RESULT key=value ...``.
 """
@@ -106,8 +108,8 @@ def make(spec):
     if kind == "hand":
         from teemesh.datasets import make_mesh
         return make_mesh("hands", p)[0]
-    if kind == "cc":
-        m = grow(5, 1).mesh
+    if kind in ("cc", "cc12"):
+        m = grow(5, 1).mesh if kind == "cc" else grow(12, 1).mesh
         for _ in range(p):
             m = catmull_clark(m)
         return m
@@ -121,7 +123,9 @@ def cases(quick: bool, huge: bool):
     yield "hand", "hands #0", ("hand", 0)
     for lv in ([1, 2, 3] if quick else [1, 2, 3, 4, 5] + ([6, 7] if huge else [])):
         yield "cc", f"cc{lv}(grow(5,1))", ("cc", lv)
-    for n in ([4, 8, 16] if quick else [4, 8, 16, 32, 64, 128] + ([409] if huge else [])):
+    if huge:
+        yield "cc", "cc7(grow(12,1))", ("cc12", 7)
+    for n in ([4, 8, 16] if quick else [4, 8, 16, 32, 64, 128]):
         yield "grid", f"grid_box({n})", ("grid", n)
 
 
@@ -243,7 +247,7 @@ def _in_child(spec, repeat: int, peers: bool) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--huge", action="store_true", help="also the 10^5 .. 10^6 face cases (opt-in; about an hour)")
+    ap.add_argument("--huge", action="store_true", help="also the 10^5 .. 10^6 face cases (opt-in; hours)")
     ap.add_argument("--repeat", type=int, default=None, help="decompose runs per case, median (default 1 quick, 3 full)")
     ap.add_argument("--no-peers", action="store_true", help="do not time PyGEL3D even when it is importable")
     ap.add_argument("--only", metavar="TEXT", default=None,

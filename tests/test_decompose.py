@@ -406,7 +406,8 @@ def test_side_labels_are_each_loops_sides(n, s, subdivide):
 @given(st.integers(2, 40), st.integers(0, 10_000))
 def test_incremental_states_are_the_recomputed_ones(n, s):
     """Each state of the search after a collapse (areas, twins) and before it again (uncollapsed)."""
-    from teemesh.decomposition.analysis import _after, _before, _collapsed, _mesh_undo, quad_areas
+    from teemesh.decomposition.analysis import _after, _before, _collapsed, quad_areas
+    from teemesh.decomposition.chain import undo_of
     mesh = grow(n, s).mesh
     book = LoopBook(mesh, face_loops(mesh))
     st0 = _start(mesh, book)
@@ -416,7 +417,7 @@ def test_incremental_states_are_the_recomputed_ones(n, s):
         nxt = _after(st0, book, _collapsed(st0.mesh, col, c.loop, c.keep))
         assert np.array_equal(nxt.area, quad_areas(nxt.mesh)) and np.array_equal(nxt.mesh.twin, col.mesh.twin)
         assert np.array_equal(nxt.mesh.twin, QuadMesh(nxt.mesh.V, nxt.mesh.F).twin)
-        back = _before(nxt, book, c.loop, _mesh_undo(st0.mesh, c.loop, c.keep), st0.orig[c.loop.faces])
+        back = _before(nxt, book, c.loop, undo_of(st0.mesh, c.loop, c.keep), st0.orig[c.loop.faces])
         for f in ("orig", "alive", "count", "nface", "area"):
             assert np.array_equal(getattr(back, f), getattr(st0, f)), f
         assert np.array_equal(back.mesh.F, st0.mesh.F) and np.array_equal(back.mesh.twin, st0.mesh.twin)
@@ -528,13 +529,13 @@ def _search_key(cols, stuck):
 
 @pytest.mark.parametrize("spec", [(40, 2), (30, 2), (25, 3)])
 def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec, monkeypatch):
-    from teemesh.decomposition import analysis
+    from teemesh.decomposition import analysis, chain
     mesh = grow(*spec).mesh                         # (40, 2) and (30, 2) give up after 64 backtracks
     monkeypatch.setattr(analysis, "LIVE_LEVELS", 10**6)
     full = _search_key(*search(mesh, 64))
     monkeypatch.setattr(analysis, "LIVE_LEVELS", 2)
-    monkeypatch.setattr(analysis, "HELD", 0)
-    monkeypatch.setattr(analysis, "HELD_FACES", 0)
+    monkeypatch.setattr(chain, "HELD", 0)
+    monkeypatch.setattr(chain, "HELD_FACES", 0)
     cols, stuck = search(mesh, 64)
     assert _search_key(cols, stuck) == full
     for c in cols:                                  # every level's mesh is the collapse of the one before
@@ -546,9 +547,9 @@ def test_a_search_that_freezes_old_levels_finds_what_the_full_search_finds(spec,
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.sampled_from([0, 300, 10**5]))
 def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, held_faces):
-    from teemesh.decomposition import analysis
-    from teemesh.decomposition.analysis import HELD, ChainStep, mesh_chain
-    analysis.HELD_FACES, kept = held_faces, analysis.HELD_FACES
+    from teemesh.decomposition import chain as levels
+    from teemesh.decomposition.chain import HELD, ChainStep, mesh_chain
+    levels.HELD_FACES, kept = held_faces, levels.HELD_FACES
     rng = np.random.default_rng(seed)
     cols, _ = search(grow(int(rng.integers(20, 60)), seed % 100).mesh, 64)
     meshes = [cols[0].before] + [collapse(c.before, c.loop, keep=c.keep).mesh for c in cols]
@@ -568,4 +569,4 @@ def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, held_faces):
         assert chain.held_faces == sum(meshes[j].n_faces for j in chain.held)
         assert max(chain.held, default=0) < len(chain)
     finally:
-        analysis.HELD_FACES = kept
+        levels.HELD_FACES = kept

@@ -69,7 +69,8 @@ from ..mesh.loops import face_loops, loop_sides
 from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Step
-from .analysis import ChainStep, Collapse, is_pillow, kept_side, mesh_chain, quad_areas, search
+from .analysis import Collapse, is_pillow, kept_side, quad_areas, search
+from .chain import ChainStep, mesh_chain
 from .compare import compare_meshes
 from .dag import ExtrusionDAG
 from .result import Decomposition, DecompositionError, Variant, error_message

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from .halfedge import QuadMesh, _cycle_components, graph_components
+from .halfedge import QuadMesh, cycle_components, graph_components
 from .loops import FaceLoop
 
 __all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundary", "cap_normal", "extrude", "collapse",
@@ -383,6 +383,6 @@ def _stitched_twin(mesh: QuadMesh, loop: FaceLoop, merged: np.ndarray, face_map:
     pos = np.searchsorted(out, rot)
     if (pos >= len(out)).any() or not np.array_equal(out[np.minimum(pos, len(out) - 1)], rot):
         return None
-    if _cycle_components(pos)[0] != len(merged):
+    if cycle_components(pos)[0] != len(merged):
         return None                                   # a merged vertex with two fans
     return twin

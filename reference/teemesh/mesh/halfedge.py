@@ -14,7 +14,7 @@ from scipy.sparse.csgraph import connected_components
 from ..arrays import as_vertices
 from ..errors import InvalidMeshError
 
-__all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he", "graph_components"]
+__all__ = ["QuadMesh", "next_he", "prev_he", "opposite_he", "graph_components", "cycle_components"]
 
 
 def next_he(h: np.ndarray) -> np.ndarray:
@@ -60,7 +60,7 @@ def graph_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndar
     return connected_components(g, directed=False)
 
 
-def _cycle_components(succ: np.ndarray) -> tuple[int, np.ndarray]:
+def cycle_components(succ: np.ndarray) -> tuple[int, np.ndarray]:
     """Components of a graph in which node ``i`` points to every ``succ[i, :]``.
 
     ``succ : (n, k) int`` (or ``(n,)``). Precondition: the graph is symmetric
@@ -262,7 +262,7 @@ class QuadMesh:
         """Each vertex's faces must form one fan (disk, or half-disk on a boundary)."""
         if self.closed:
             # next outgoing halfedge around the same vertex: a permutation
-            ncomp, label = _cycle_components(next_he(self.twin))
+            ncomp, label = cycle_components(next_he(self.twin))
         else:
             h = np.flatnonzero(self.twin >= 0)
             ncomp, label = graph_components(4 * len(self.F), h, next_he(self.twin[h]))
@@ -342,7 +342,7 @@ class QuadMesh:
                 self._face_components = (ncomp, comp[fl[:, 0]])
             else:
                 adj = self.face_adjacency()
-                self._face_components = _cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
+                self._face_components = cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
         return self._face_components
 
     def pass_loops(self) -> np.ndarray:
@@ -355,7 +355,7 @@ class QuadMesh:
             m = self.n_faces
             t = self.twin.reshape(m, 4)
             across = ((t >> 2) << 1) | (t & 1)        # the pass across each halfedge
-            _, label = _cycle_components(np.stack([across[:, :2], across[:, 2:]], axis=2).reshape(2 * m, 2))
+            _, label = cycle_components(np.stack([across[:, :2], across[:, 2:]], axis=2).reshape(2 * m, 2))
             k = int(label.max()) + 1
             first = np.full(k, 2 * m, dtype=np.int64)
             np.minimum.at(first, label, np.arange(2 * m))
