@@ -138,11 +138,10 @@ def _in_triangle(A: np.ndarray, n: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _crossings(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+def _crossings(A: np.ndarray, B: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Whether an edge of triangle ``B`` meets triangle ``A`` where it crosses ``A``'s plane: its ends lie
     on both sides (one may lie on it, not both) and the crossing point is in the closed triangle ``A``
-    (``(k, 3, 3)`` each). An edge in the plane is left to the other tests."""
-    n = _unit_normals(A)
+    (``(k, 3, 3)`` each; ``n``: ``A``'s unit normals). An edge in the plane is left to the other tests."""
     side = np.einsum("kij,kj->ki", B - A[:, :1], n)                 # signed distances of B's vertices
     hit = np.zeros(len(A), dtype=bool)
     for i in range(3):
@@ -154,10 +153,9 @@ def _crossings(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return hit
 
 
-def _coplanar_overlap(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Whether coplanar triangles ``A, B : (k, 3, 3)`` meet: two closed edges meet, or a vertex of one
-    lies in the other."""
-    n = _unit_normals(A)
+def _coplanar_overlap(A: np.ndarray, B: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Whether coplanar triangles ``A, B : (k, 3, 3)`` (``n``: their plane's unit normals) meet: two
+    closed edges meet, or a vertex of one lies in the other."""
 
     def line(p, q, r):                              # signed distance of r from the line p-q, in the plane
         return _det(n, q - p, r - p) / np.maximum(np.linalg.norm(q - p, axis=1), EPS)
@@ -182,12 +180,13 @@ def triangles_intersect(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Whether the closed triangles ``A[k]`` and ``B[k]`` (``(k, 3, 3) float64``, of a mesh of scale 1)
     meet, ``(k,) bool``: touching counts, up to the distance :data:`EPS`. A triangle without area
     meets nothing (such faces are reported as degenerate)."""
-    side = np.einsum("kij,kj->ki", B - A[:, :1], _unit_normals(A))
-    flat = (np.linalg.norm(_unit_normals(A), axis=1) == 0) | (np.linalg.norm(_unit_normals(B), axis=1) == 0)
+    nA, nB = _unit_normals(A), _unit_normals(B)
+    side = np.einsum("kij,kj->ki", B - A[:, :1], nA)
+    flat = (np.linalg.norm(nA, axis=1) == 0) | (np.linalg.norm(nB, axis=1) == 0)
     coplanar = (np.abs(side) <= EPS).all(axis=1) & ~flat
-    hit = (_crossings(A, B) | _crossings(B, A)) & ~flat
+    hit = (_crossings(A, B, nA) | _crossings(B, A, nB)) & ~flat
     if coplanar.any():
-        hit[coplanar] = _coplanar_overlap(A[coplanar], B[coplanar])
+        hit[coplanar] = _coplanar_overlap(A[coplanar], B[coplanar], nA[coplanar])
     return hit
 
 
