@@ -336,3 +336,17 @@ def test_stitched_twins_are_the_full_builds(seed, n, subdivide):
             assert twin is None or (full is not None and np.array_equal(twin, full))
             valid, taken = valid + (full is not None), taken + (twin is not None)
     assert taken > 0 or valid == 0                  # the local stitch is the usual path
+
+
+@given(st.lists(st.lists(st.sampled_from([-2.0, -1.0, -1e-13, 0.0, 0.5, float("nan"), float("-inf")]),
+                         min_size=1, max_size=6), min_size=1, max_size=6))
+def test_first_best_per_row_is_argmax_per_row(rows):
+    from teemesh.geometry.records import _first_best
+    row = np.repeat(np.arange(len(rows)), [len(r) for r in rows])
+    score = np.concatenate([np.array(r) for r in rows])
+    got = _first_best(row, len(rows), score, -1e-12)
+    start = np.searchsorted(row, np.arange(len(rows)))
+    for k, r in enumerate(rows):
+        r = np.array(r)
+        ok = r >= -1e-12
+        assert got[k] - start[k] == (int(np.argmax(ok)) if ok.any() else int(np.argmax(r)))

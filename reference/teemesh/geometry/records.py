@@ -287,18 +287,41 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         ill = np.flatnonzero(~(np.abs(det) >= 1e-6 * (2 * size) ** 2))
         reach = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * float(size.max()) * (1 + 1e-9) + 1e-12
         tree = centroid_tree(uv, triangles) if tree is None else tree
-        for q, r in zip(miss.tolist(), reach.tolist()):
-            near = (np.union1d(np.asarray(tree.query_ball_point(points[q], r), dtype=np.int64), ill)
-                    if np.isfinite(r) else np.arange(len(triangles)))
-            lam_q = bary(near, points[q][None, :])
-            sc = lam_q.min(axis=1)
-            ok = sc >= eps
-            t = int(np.argmax(ok)) if ok.any() else int(np.argmax(sc))
-            tri[q] = near[t]
-            out[q] = lam_q[t]
+        # every missed point's candidates at once: (row, triangle) pairs, sorted (as np.union1d sorts)
+        n, k = len(triangles), len(miss)
+        fin = np.isfinite(reach)
+        balls = np.empty(k, dtype=object)
+        balls[fin] = tree.query_ball_point(points[miss[fin]], reach[fin]) if fin.any() else []
+        found = np.array([len(b) if f else 0 for b, f in zip(balls, fin)], dtype=np.int64)
+        # an unbounded reach (or, never seen, an empty one): every triangle
+        every = np.flatnonzero(~fin | ((found == 0) & (len(ill) == 0)))
+        parts = [np.concatenate([np.asarray(b, dtype=np.int64) for b in balls[fin]])] if fin.any() else []
+        row = np.concatenate([np.repeat(np.arange(k), found), np.repeat(np.flatnonzero(fin), len(ill)),
+                              np.repeat(every, n)])
+        cand = np.concatenate(parts + [np.tile(ill, int(fin.sum())), np.tile(np.arange(n), len(every))])
+        key = np.unique(row * n + cand)
+        row, near = key // n, key % n
+        lam_q = bary(near, points[miss][row])
+        t = _first_best(row, k, lam_q.min(axis=1), eps)
+        tri[miss], out[miss] = near[t], lam_q[t]
     out = np.clip(out, 0.0, None)
     out /= out.sum(axis=1, keepdims=True)
     return tri.astype(np.int64), out
+
+
+def _first_best(row: np.ndarray, k: int, score: np.ndarray, eps: float) -> np.ndarray:
+    """For each of ``k`` rows (``row``: the sorted row of each entry, every row non-empty), the entry
+    :func:`locate` takes: the first with ``score >= eps``, else the first with the largest score
+    (a NaN counting as largest, as :func:`numpy.argmax` has it)."""
+    idx = np.arange(len(row))
+    start = np.searchsorted(row, np.arange(k))
+    first_ok = np.minimum.reduceat(np.where(score >= eps, idx, len(row)), start)
+    nan = np.isnan(score)
+    top = np.maximum.reduceat(np.where(nan, -np.inf, score), start)
+    first_top = np.minimum.reduceat(np.where(score == top[row], idx, len(row)), start)
+    first_nan = np.minimum.reduceat(np.where(nan, idx, len(row)), start)
+    fallback = np.where(first_nan < len(row), first_nan, first_top)
+    return np.where(first_ok < len(row), first_ok, fallback)
 
 
 def _blend_frames(record: ExtrusionRecord, theta: np.ndarray) -> np.ndarray:
