@@ -284,21 +284,18 @@ def test_smoothing_is_the_sliced_systems(seed, m):
 @given(st.lists(st.integers(0, N_IDS - 1) | st.sampled_from(range(0, N_IDS, 331)), min_size=3, max_size=12),
        st.booleans())
 def test_repeated_id_test_is_check_loops(ids, close):
+    def passes_check_loop(loop):
+        try:
+            polygon.check_loop(ids_to_points(loop))
+        except SelectionError:
+            return False
+        return True
+
     ids = tuple(ids) + ((ids[0],) if close else ())
-    try:
-        polygon.check_loop(ids_to_points(ids))
-        ok = True
-    except SelectionError:
-        ok = False
-    assert encode._simple(ids) == ok
+    assert encode._simple(ids) == passes_check_loop(ids)
     near = tuple(sorted({i % 65 + 65 * (i // 650) for i in ids}))        # neighbouring ids, often valid
     if len(near) >= 3:
-        try:
-            polygon.check_loop(ids_to_points(near))
-            ok = True
-        except SelectionError:
-            ok = False
-        assert encode._simple(near) == ok
+        assert encode._simple(near) == passes_check_loop(near)
 
 
 @given(st.lists(st.integers(0, 99), max_size=50), st.integers(100, 5000))
