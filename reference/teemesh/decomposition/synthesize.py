@@ -20,6 +20,7 @@ from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusio
 from ..geometry.polygon import check_loop
 from ..mesh.extrude import CollapseResult, patch_boundary
 from ..mesh.halfedge import QuadMesh
+from ..progress import progress
 from ..tee import execute as _ex
 from ..tee.header import VERSION
 from ..tee.nodes import Codebook, Header, Program, Selection, Step
@@ -352,7 +353,7 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
         ref0 = int(first.after.tail(bnd[0]))
     seed_obj, psi, phi = seed_from(first.after, first.base_faces, ref0, complete)
     syn = Synthesis(mesh, seed_obj, psi, phi, version)
-    for j, col in enumerate(chain, start=1):
+    for j, col in enumerate(progress(chain, desc="extrusions", unit="ext"), start=1):
         syn.step(j, col.stage())                 # its meshes and maps, read once
 
     used = {s.pref for sels in syn.steps for s in sels}
