@@ -242,10 +242,10 @@ def _frame(c: np.ndarray, r: float, m: np.ndarray, rho: float):
     square = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     snapped = quantize_loops(np.stack([mL + (rhoL / _FILL * 1.05 + grow) * square for grow in _GROW]))
     for ids in snapped:
-        if len(ids) < 3 or not _simple(tuple(ids.tolist())):
+        if len(ids) < 3:
             continue
         c2, r2 = window(c + r * ids_to_points(ids))
-        if np.linalg.norm(m - c2) + rho <= _FILL * r2:
+        if np.linalg.norm(m - c2) + rho <= _FILL * r2 and _simple(tuple(ids.tolist())):
             return tuple(int(i) for i in ids), c2, r2
     return None
 
@@ -276,8 +276,10 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     keeps ``floor`` (the loop's clearance is the least of its segments'), so only the new segment
     is measured."""
     while len(ids) > 3:
+        if len(ids[::2]) < 3 or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
+            break                                    # (the cheaper test first)
         half = _try(pi, prefix, ids[::2], need, allowed)
-        if half is None or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
+        if half is None:
             break
         ids, got = ids[::2], half
     flat = zoom_points(prefix + [ids]).tolist()
@@ -322,11 +324,16 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
     for _ in range(MAX_ZOOM + 1):
         for snapped in quantize_loops(np.stack([((1 - t) * loop + t * pull - c) / r for t in SHRINK])):
             ids = tuple(snapped.tolist())
+            if len(ids) < 3:
+                continue
+            # a loop replaces the best one only with a larger clearance: once there is a best
+            # loop, that (cheaper) test comes first
+            x = None if best is None else pi.clearance(zoom_points(prefix + [ids]))
+            if x is not None and x <= best[0]:
+                continue
             got = _try(pi, prefix, ids, need, allowed)
             if got is not None:
-                x = pi.clearance(zoom_points(prefix + [ids]))
-                if best is None or x > best[0]:
-                    best = (x, list(prefix), ids, got)
+                best = (pi.clearance(zoom_points(prefix + [ids])) if x is None else x, list(prefix), ids, got)
         if best is not None and best[0] >= CLEARANCE:
             break
         fr = _frame(c, r, m, rho)
