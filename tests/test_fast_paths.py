@@ -12,6 +12,7 @@ of a collapse (and its refusals) against a full :class:`QuadMesh` build.
 """
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
@@ -23,7 +24,8 @@ from teemesh.decomposition.encode import PatchIndex
 from teemesh.geometry import laplacian as lap
 from teemesh.geometry import polygon
 from teemesh.geometry.generic import N_IDS, ids_to_points
-from teemesh.geometry.harmonic import parametrize_disk, parametrize_patch
+from teemesh.geometry import harmonic
+from teemesh.geometry.harmonic import combinatorial_map, parametrize_disk, parametrize_patch
 from teemesh.geometry.patches import smooth_interior, submesh
 from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
 from teemesh.errors import SelectionError
@@ -255,6 +257,35 @@ def test_map_of_a_known_disk_is_the_checked_map(seed, m):
     for f in ("uv", "uv_centres", "triangles", "boundary"):
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
 
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds, st.integers(1, 70))
+def test_memoised_combinatorial_map_is_the_computed_one(seed, m):
+    _, Fp, bnd = _local_disk(seed, m)
+    ref = int(bnd[len(bnd) // 2])
+    for r in (None, ref, np.int32(ref)):
+        got = combinatorial_map(Fp.astype(np.int32), ref=r)
+        again = combinatorial_map(Fp.copy(), ref=r)                  # the memo, for small patches
+        want = harmonic._combinatorial_map(Fp, r, "splu")          # never memoised
+        assert got.weights == want.weights == "uniform"
+        for f in ("uv", "uv_centres", "triangles", "boundary"):
+            assert np.array_equal(getattr(got, f), getattr(want, f)), f
+            assert np.array_equal(getattr(again, f), getattr(want, f)), f
+            assert getattr(got, f).dtype == getattr(want, f).dtype and not getattr(got, f).flags.writeable
+    if len(Fp) <= harmonic._MEMO_FACES:
+        assert combinatorial_map(Fp, ref=ref) is combinatorial_map(Fp.copy(), ref=ref)
+
+
+def test_memoised_combinatorial_map_still_checks_its_reference():
+    _, Fp, bnd = _local_disk(3, 12)
+    with pytest.raises(ValueError):
+        combinatorial_map(Fp, ref=True)
+    inner = np.setdiff1d(np.arange(Fp.max() + 1), bnd)                 # 4 interior vertices
+    assert len(inner) and len(Fp) <= harmonic._MEMO_FACES
+    for _ in range(2):                                                  # an error is not memoised
+        with pytest.raises(ValueError):
+            combinatorial_map(Fp, ref=int(inner[0]))
 
 def _smooth_by_slicing(V, F, boundary):
     """The interior smoothing with SciPy's sums and slices (the general code)."""

@@ -46,6 +46,7 @@ the rule's outcome only for a triangle whose area is within rounding of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -499,6 +500,23 @@ def combinatorial_map(F, ref=None, *, solver: str = "splu") -> PatchMap:
     F = np.asarray(F)
     if F.ndim != 2 or F.shape[1:] != (4,) or not np.issubdtype(F.dtype, np.integer) or F.size == 0:
         raise InvalidMeshError("bad_array", f"F must be a non-empty (m, 4) integer array, got shape {F.shape}")
+    if len(F) <= _MEMO_FACES and (ref is None or (isinstance(ref, (int, np.integer)) and not isinstance(ref, bool))):
+        Fc = np.ascontiguousarray(F, dtype=np.int64)
+        return _memo_map(Fc.tobytes(), len(Fc), None if ref is None else int(ref), solver)
+    return _combinatorial_map(F, ref, solver)
+
+
+#: Patches of up to this many faces have their :func:`combinatorial_map` memoised (it depends on
+#: ``F``, ``ref`` and the solver alone; small patches are common, and their cost is overhead).
+_MEMO_FACES = 64
+
+
+@lru_cache(maxsize=1024)
+def _memo_map(rows: bytes, m: int, ref: int | None, solver: str) -> PatchMap:
+    return _combinatorial_map(np.frombuffer(rows, dtype=np.int64).reshape(m, 4), ref, solver)
+
+
+def _combinatorial_map(F: np.ndarray, ref, solver: str) -> PatchMap:
     n = int(F.max()) + 1 if F.min() >= 0 else 0
     mesh, Vt, T, boundary = _patch_cycle(np.zeros((n, 3)), F, ref)
     b = len(boundary)
