@@ -287,6 +287,24 @@ def test_memoised_combinatorial_map_still_checks_its_reference():
         with pytest.raises(ValueError):
             combinatorial_map(Fp, ref=int(inner[0]))
 
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.integers(1, 3))
+def test_patch_with_every_vertex_on_its_boundary_is_the_solvers_map(seed, m):
+    from teemesh.geometry.laplacian import quad_centre_weights, quad_cotangent_laplacian, triangulate_quads
+    from teemesh.geometry.solver import HarmonicSolver
+    Vp, Fp, bnd = _local_disk(seed, m)
+    S, s = quad_cotangent_laplacian(Vp, Fp)
+    assert np.array_equal(quad_centre_weights(Vp, Fp).view(np.int64), s.view(np.int64))
+    if len(bnd) != len(Vp):
+        return                                      # an interior vertex (a 2 x 2 block of three faces cannot)
+    buv = harmonic.circle_boundary(triangulate_quads(Vp, Fp)[0], bnd)
+    x = HarmonicSolver(S, bnd, symmetric=True).solve(buv)       # the general code: nothing to solve
+    want = np.vstack([x, np.einsum("fj,fjk->fk", s, x[Fp]) / s.sum(axis=1)[:, None]])
+    got = parametrize_disk(Vp, Fp, bnd, weights="cotan")
+    assert np.array_equal(np.vstack([got.uv, got.uv_centres]).view(np.int64), want.view(np.int64))
+    assert np.array_equal(parametrize_patch(Vp, Fp, ref=int(bnd[0]), weights="cotan").uv, got.uv)
+
 def _smooth_by_slicing(V, F, boundary):
     """The interior smoothing with SciPy's sums and slices (the general code)."""
     n = len(V)

@@ -57,7 +57,7 @@ from ..mesh import QuadMesh
 from ..mesh.halfedge import graph_components
 from ..arrays import as_cells, as_ids, as_vertices, check_choice
 from .laplacian import (
-    cotangent_laplacian, mean_value_laplacian, quad_cotangent_laplacian, triangulate_quads,
+    cotangent_laplacian, mean_value_laplacian, quad_centre_weights, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
 from .polygon import signed_area
@@ -326,13 +326,18 @@ def _patch_harmonic_map(V, F, Vt, T, boundary, buv, weights: str, solver: str) -
     if weights != "cotan":
         return harmonic_map(Vt, T, boundary, buv, weights=weights, solver=solver,
                             eliminate=np.arange(n, n + m, dtype=np.int64))
-    S, s = quad_cotangent_laplacian(V, F)
+    fixed = len(boundary) == n                       # no unknown but the centres (e.g. one or two faces)
+    S, s = (None, quad_centre_weights(V, F)) if fixed else quad_cotangent_laplacian(V, F)
     d = s.sum(axis=1)
     try:
         if not (d > 0).all():
             raise InvalidMeshError("degenerate_face", f"face {int(np.flatnonzero(~(d > 0))[0])} has no area",
                                    where={"face": int(np.flatnonzero(~(d > 0))[0])})
-        x = HarmonicSolver(S, boundary, solver=solver, symmetric=True).solve(buv)
+        if fixed:                                    # what the solver returns with nothing to solve
+            x = np.empty((n, 2))
+            x[as_ids(boundary, n, "boundary")] = buv
+        else:
+            x = HarmonicSolver(S, boundary, solver=solver, symmetric=True).solve(buv)
     except InvalidMeshError as err:
         # the patch is connected: a component without boundary means zero weights
         raise InvalidMeshError("degenerate_face", f"the cotan system is singular: {err.detail}", where=err.where,

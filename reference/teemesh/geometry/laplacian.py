@@ -36,8 +36,8 @@ from ..errors import InvalidMeshError
 from ..arrays import as_cells, as_vertices
 
 __all__ = [
-    "DEGENERATE_RTOL", "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "mean_value_laplacian",
-    "uniform_laplacian", "boundary_loop",
+    "DEGENERATE_RTOL", "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "quad_centre_weights",
+    "mean_value_laplacian", "uniform_laplacian", "boundary_loop",
 ]
 
 
@@ -288,6 +288,27 @@ def quad_cotangent_laplacian(V, F) -> tuple[csr_matrix, np.ndarray]:
     InvalidMeshError
         ``bad_array`` / ``bad_index`` for malformed input.
     """
+    n, Ft, nxt, a, sc = _quad_cotan(V, F)
+    d = sc.sum(axis=0)
+    r = np.zeros_like(sc)
+    np.divide(sc, d, out=r, where=d != 0)
+    adjacent = a + r * sc[nxt]                                      # pair (j, j+1), j = 0..3
+    diagonal = r[:2] * sc[2:]                                       # pair (j, j+2), j = 0, 1
+    pa = np.concatenate([Ft.ravel(), Ft[:2].ravel()])
+    pb = np.concatenate([Ft[nxt].ravel(), Ft[2:].ravel()])
+    S = _assemble_pairs(n, pa, pb, np.concatenate([adjacent.ravel(), diagonal.ravel()]))
+    return S, np.ascontiguousarray(sc.T)
+
+
+def quad_centre_weights(V, F) -> np.ndarray:
+    """``s`` of :func:`quad_cotangent_laplacian` alone, ``(m, 4) float64`` (the same bits), for a
+    patch with no unknown but its centres (every vertex on the boundary)."""
+    return np.ascontiguousarray(_quad_cotan(V, F)[4].T)
+
+
+def _quad_cotan(V, F):
+    """The per-face terms of :func:`quad_cotangent_laplacian`: ``(n, Ft, nxt, a, sc)``, ``a`` the
+    half-cotangents at the centres and ``sc`` the corner-centre weights, each ``(4, m)``."""
     V = as_vertices(V)
     n = len(V)
     Ft = np.ascontiguousarray(as_cells(F, 4, n, "F").T)            # (4, m)
@@ -311,15 +332,7 @@ def quad_cotangent_laplacian(V, F) -> tuple[csr_matrix, np.ndarray]:
     np.divide(sq_e + sq_r - sq_r1, dbl4, out=p, where=ok)
     np.divide(sq_e + sq_r1 - sq_r, dbl4, out=q, where=ok)
     sc = q + p[[3, 0, 1, 2]]                                        # corner j - centre: triangles j and j-1
-    d = sc.sum(axis=0)
-    r = np.zeros_like(sc)
-    np.divide(sc, d, out=r, where=d != 0)
-    adjacent = a + r * sc[nxt]                                      # pair (j, j+1), j = 0..3
-    diagonal = r[:2] * sc[2:]                                       # pair (j, j+2), j = 0, 1
-    pa = np.concatenate([Ft.ravel(), Ft[:2].ravel()])
-    pb = np.concatenate([Ft[nxt].ravel(), Ft[2:].ravel()])
-    s = np.ascontiguousarray(sc.T)
-    return _assemble_pairs(n, pa, pb, np.concatenate([adjacent.ravel(), diagonal.ravel()])), s
+    return n, Ft, nxt, a, sc
 
 
 def mean_value_laplacian(V, T) -> csr_matrix:
