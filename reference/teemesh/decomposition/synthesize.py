@@ -297,7 +297,7 @@ class Synthesis:
         """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
         face owners and kinds, and its new vertices to ``j`` in :attr:`born`."""
         ext = np.concatenate([res.cap_faces, res.loop.faces])
-        self.owner = np.r_[self.owner, np.full(len(res.loop.faces), -1, dtype=np.int64)]
+        self.owner = np.concatenate((self.owner, np.full(len(res.loop.faces), -1, dtype=np.int64)))
         was = self.owner[ext]
         for p, c in zip(*(a.tolist() for a in np.unique(was[was >= 0], return_counts=True))):
             self.owned[p] -= c
@@ -317,11 +317,11 @@ class Synthesis:
                 self.size.append(c)
             else:
                 self.history[k].add(j)
-        self.kind = np.r_[self.kind, np.full(len(res.loop.faces), len(self.history), dtype=np.int64)]
+        self.kind = np.concatenate((self.kind, np.full(len(res.loop.faces), len(self.history), dtype=np.int64)))
         self.history.append({j})
         self.size.append(len(res.loop.faces))
-        self.born = np.r_[self.born, np.full(len(res.cap_rail), j, dtype=np.int64)]
-        self.copied = np.r_[self.copied, res.outer_rail]
+        self.born = np.concatenate((self.born, np.full(len(res.cap_rail), j, dtype=np.int64)))
+        self.copied = np.concatenate((self.copied, res.outer_rail))
 
 
 def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: bool,

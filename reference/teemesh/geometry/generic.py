@@ -92,7 +92,7 @@ def quantize_loops(uv) -> list[np.ndarray]:
     snapped = np.where(d[:, 0] == d[:, 1], nn.min(axis=1), nn[:, 0]).reshape(k, L)
     out = []
     for ids in snapped:
-        ids = ids[np.r_[True, ids[1:] != ids[:-1]]]
+        ids = ids[np.concatenate(([True], ids[1:] != ids[:-1]))]
         while len(ids) > 1 and ids[-1] == ids[0]:
             ids = ids[:-1]
         out.append(ids)

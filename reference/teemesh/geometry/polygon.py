@@ -174,6 +174,16 @@ def _pairs(L: int) -> tuple[np.ndarray, np.ndarray]:
     return i[keep], j[keep]
 
 
+@lru_cache(maxsize=256)
+def _ring(L: int) -> tuple[np.ndarray, np.ndarray]:
+    """The previous and next point of each point of a loop of ``L`` (read-only ``(L,)`` int64)."""
+    nxt = np.roll(np.arange(L, dtype=np.int64), -1)
+    prv = np.roll(np.arange(L, dtype=np.int64), 1)
+    nxt.setflags(write=False)
+    prv.setflags(write=False)
+    return prv, nxt
+
+
 def _pairs_rows(L: int, r0: int, r1: int):
     """Non-adjacent pairs with first edge in ``[r0, r1)``, lexicographic."""
     i = np.repeat(np.arange(r0, r1), L)
@@ -249,8 +259,8 @@ def first_crossings(points: np.ndarray, lengths) -> list[tuple[int, int] | None]
 def _first_crossing(P: np.ndarray) -> tuple[int, int] | None:
     """:func:`first_crossings` of the single loop ``P (L, 2)`` (``L >= 3``, distinct points)."""
     L = len(P)
-    nxt = np.r_[1:L, 0]
-    fold = np.flatnonzero(folds(P[np.r_[L - 1, 0:L - 1]], P, P[nxt]))
+    prv, nxt = _ring(L)
+    fold = np.flatnonzero(folds(P[prv], P, P[nxt]))
     if fold.size:
         t = int(fold[0])
         return (t - 1, t) if t > 0 else (0, L - 1)

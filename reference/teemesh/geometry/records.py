@@ -326,7 +326,7 @@ def _first_best(row: np.ndarray, k: int, score: np.ndarray, eps: float) -> np.nd
 
 def _blend_frames(record: ExtrusionRecord, theta: np.ndarray) -> np.ndarray:
     """Record frame field at angles ``theta (q,)``: ``(q, 3, 3)`` linear blends."""
-    a = np.r_[record.angles, 2 * np.pi]
+    a = np.append(record.angles, 2 * np.pi)
     j = np.clip(np.searchsorted(a, theta, side="right") - 1, 0, len(record.angles) - 1)
     t = (theta - a[j]) / (a[j + 1] - a[j])
     R = record.frames

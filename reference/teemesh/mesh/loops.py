@@ -130,7 +130,7 @@ def _trace(mesh: QuadMesh, k: int, first_pass: int) -> FaceLoop:
     hs = np.asarray(hs, dtype=np.int64)
     tails = mesh.F.ravel()[hs]
     heads = mesh.F.ravel()[next_he(hs)]
-    return FaceLoop(k, hs // 4, np.r_[tails[-1:], tails[:-1]], np.r_[heads[-1:], heads[:-1]], hs)
+    return FaceLoop(k, hs // 4, np.concatenate((tails[-1:], tails[:-1])), np.concatenate((heads[-1:], heads[:-1])), hs)
 
 
 def face_loops(mesh: QuadMesh) -> FaceLoops:
