@@ -28,11 +28,11 @@ from teemesh.geometry import harmonic
 from teemesh.geometry.harmonic import combinatorial_map, parametrize_disk, parametrize_patch
 from teemesh.geometry.patches import smooth_interior, submesh
 from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
-from teemesh.errors import SelectionError
+from teemesh.errors import NotDiskError, SelectionError
 from teemesh.mesh import QuadMesh, catmull_clark, grow, patch_boundary
 from teemesh.errors import InvalidMeshError
 from teemesh.mesh import face_loops
-from teemesh.mesh.extrude import _distinct, _stitched_twin, collapse_maps
+from teemesh.mesh.extrude import _disk_boundary, _distinct, _stitched_twin, collapse_maps
 from teemesh.mesh.shapes import random_disk_patch
 from teemesh.tee.execute import remember_rows
 
@@ -346,6 +346,28 @@ def test_repeated_id_test_is_check_loops(ids, close):
     if len(near) >= 3:
         assert encode._simple(near) == passes_check_loop(near)
 
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.integers(1, 30))
+def test_remembered_disks_are_the_computed_ones(seed, k):
+    """``patch_boundary`` answers a patch asked about again from the mesh's memo: the same arrays
+    as computing it (fresh copies each time), errors computed again, and copies share it."""
+    rng = np.random.default_rng(seed)
+    mesh = grow(int(rng.integers(5, 40)), seed % 1000).mesh
+    patches = [random_disk_patch(mesh, rng, max_faces=int(rng.integers(1, 12))) for _ in range(k)]
+    for faces in patches + patches[::-1]:                # the second half: from the memo (up to its size)
+        want = _disk_boundary(mesh, np.unique(faces))
+        got = patch_boundary(mesh, rng.permutation(faces))
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        got[1][:] = -1                                  # the caller's copy: the memo is not touched
+    again = patch_boundary(mesh.copy_with(mesh.V * 2.0), patches[-1])
+    assert np.array_equal(again[1], _disk_boundary(mesh, np.unique(patches[-1]))[1])
+    assert len(mesh.connectivity_memo()) <= 16
+    whole = np.arange(mesh.n_faces)
+    for _ in range(2):
+        with pytest.raises(NotDiskError):
+            patch_boundary(mesh, whole)
 
 @given(st.lists(st.integers(0, 99), max_size=50), st.integers(100, 5000))
 def test_distinct_count_is_uniques(ids, n):

@@ -105,6 +105,24 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
         if len(sorted_faces) != len(faces):
             raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
         faces = sorted_faces
+    memo = mesh.connectivity_memo()
+    key = ("disk", faces.tobytes())
+    if key in memo:                                    # a patch asked about again (by another step)
+        return faces, memo[key].copy()
+    faces, bnd = _disk_boundary(mesh, faces)
+    if len(memo) >= _MEMO_DISKS:
+        memo.pop(next(k for k in memo if k[0] == "disk"), None)
+    memo[key] = bnd
+    return faces, bnd.copy()
+
+
+#: How many recent disks :func:`patch_boundary` remembers per mesh connectivity.
+_MEMO_DISKS = 16
+
+
+def _disk_boundary(mesh: QuadMesh, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`patch_boundary` of sorted, distinct, valid face ids."""
+    m = mesh.n_faces
     he = (4 * faces[:, None] + np.arange(4)).ravel()
     tw = mesh.twin[he]
     across = np.where(tw >= 0, tw // 4, 0)

@@ -156,6 +156,7 @@ class QuadMesh:
         self._build_twins(n, m)
         self._face_components = None
         self._pass_loops = None
+        self._memo = None
         if closed:
             # Splitting every non-manifold vertex into its fans gives closed surfaces,
             # each with Euler characteristic <= 2, and one more vertex per extra fan;
@@ -185,7 +186,7 @@ class QuadMesh:
         mesh.F = np.ascontiguousarray(F, dtype=np.int64)
         mesh.closed, mesh.twin = True, np.asarray(twin, dtype=np.int64)
         mesh._he_edge = mesh._edges = None
-        mesh._face_components, mesh._pass_loops = components, None
+        mesh._face_components, mesh._pass_loops, mesh._memo = components, None, None
         return mesh
 
     # -- construction -------------------------------------------------------
@@ -344,6 +345,13 @@ class QuadMesh:
                 adj = self.face_adjacency()
                 self._face_components = cycle_components(np.where(adj >= 0, adj, np.arange(len(adj))[:, None]))
         return self._face_components
+
+    def connectivity_memo(self) -> dict:
+        """A dict kept with this mesh's connectivity (and shared with its :meth:`copy_with` copies), in
+        which functions of the connectivity alone keep recent results (each bounds its own entries)."""
+        if self._memo is None:
+            self._memo = {}
+        return self._memo
 
     def pass_loops(self) -> np.ndarray:
         """``(2m,) int64``: the face loop of each pass ``2f + d`` (closed meshes; cached).
