@@ -7,8 +7,10 @@ all edge pairs, the clearance per segment against the clearance of the loop, and
 scalar triangle, segment and simplicity tests against :func:`points_in_loop`, the array
 clearance and the full simplicity test; the map of a known disk against the map that checks the
 disk, the smoothing's direct layout against SciPy's slicing, the repeated-id test against
-:func:`check_loop`, the vertex count by mask against :func:`numpy.unique`, and the stitched twins
-of a collapse (and its refusals) against a full :class:`QuadMesh` build.
+:func:`check_loop`, the vertex count by mask against :func:`numpy.unique`, the stitched twins
+of a collapse (and its refusals) against a full :class:`QuadMesh` build, the memoised
+combinatorial maps and disk boundaries against computing them, the map of an all-boundary patch
+against the solver, and the traced face loops against the plain walk.
 """
 
 import numpy as np
@@ -32,6 +34,7 @@ from teemesh.errors import NotDiskError, SelectionError
 from teemesh.mesh import QuadMesh, catmull_clark, grow, patch_boundary
 from teemesh.errors import InvalidMeshError
 from teemesh.mesh import face_loops
+from teemesh.mesh.halfedge import next_he, opposite_he
 from teemesh.mesh.extrude import _disk_boundary, _distinct, _stitched_twin, collapse_maps
 from teemesh.mesh.shapes import random_disk_patch
 from teemesh.tee.execute import remember_rows
@@ -368,6 +371,33 @@ def test_remembered_disks_are_the_computed_ones(seed, k):
     for _ in range(2):
         with pytest.raises(NotDiskError):
             patch_boundary(mesh, whole)
+
+
+def _walked_loop(mesh, k, pass_loop):
+    """Loop ``k`` by the plain walk: from its lowest pass, to the opposite halfedge across each twin."""
+    p0 = int(np.flatnonzero(pass_loop == k)[0])
+    h0 = 4 * (p0 // 2) + p0 % 2
+    hs, h = [h0], int(opposite_he(mesh.twin[h0]))
+    while h != h0:
+        hs.append(h)
+        h = int(opposite_he(mesh.twin[h]))
+    return np.array(hs)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seeds, st.integers(1, 40), st.integers(0, 2))
+def test_traced_loops_are_the_walks(seed, n, kind):
+    from meshes import quad_pyramid
+    mesh = (grow(n, seed % 1000).mesh if kind == 0 else catmull_clark(grow(max(1, n // 4), seed % 1000).mesh)
+            if kind == 1 else QuadMesh(*quad_pyramid()))        # kind 2: a self-intersecting loop
+    loops = face_loops(mesh)
+    for k in range(len(loops)):
+        lp, hs = loops.loop(k), _walked_loop(mesh, k, loops.pass_loop)
+        assert np.array_equal(lp.halfedges, hs) and np.array_equal(lp.faces, hs // 4)
+        tails, heads = mesh.F.ravel()[hs], mesh.F.ravel()[next_he(hs)]
+        assert np.array_equal(lp.rail_a, np.roll(tails, 1)) and np.array_equal(lp.rail_b, np.roll(heads, 1))
+    if kind == 2:
+        assert len(loops.self_intersecting())
 
 @given(st.lists(st.integers(0, 99), max_size=50), st.integers(100, 5000))
 def test_distinct_count_is_uniques(ids, n):

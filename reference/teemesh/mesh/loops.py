@@ -114,20 +114,23 @@ class FaceLoops:
         if not 0 <= k < len(self.lengths):
             raise IndexError(f"loop {k} out of range [0, {len(self.lengths)})")
         if k not in self._cache:
-            self._cache[k] = _trace(self.mesh, k, int(np.flatnonzero(self.pass_loop == k)[0]))
+            self._cache[k] = _trace(self.mesh, k, np.flatnonzero(self.pass_loop == k))
         return self._cache[k]
 
 
-def _trace(mesh: QuadMesh, k: int, first_pass: int) -> FaceLoop:
-    f, d = divmod(first_pass, 2)
-    h0 = 4 * f + d
-    twin = mesh.twin
-    hs = [h0]
-    h = int(opposite_he(twin[h0]))
-    while h != h0:
-        hs.append(h)
-        h = int(opposite_he(twin[h]))
-    hs = np.asarray(hs, dtype=np.int64)
+def _trace(mesh: QuadMesh, k: int, passes: np.ndarray) -> FaceLoop:
+    """Loop ``k`` from its passes ``(L,)`` (sorted): the walk from the lowest one, each step to the
+    opposite halfedge across the twin, over a successor table of the loop's own halfedges."""
+    f, d = passes // 2, passes % 2
+    cand = np.sort(np.concatenate((4 * f + d, 4 * f + d + 2)))     # the halfedges a walk can enter by
+    nxt = np.searchsorted(cand, opposite_he(mesh.twin[cand])).tolist()
+    start = i = int(np.searchsorted(cand, 4 * f[0] + d[0]))
+    order = [i]
+    i = nxt[i]
+    while i != start:
+        order.append(i)
+        i = nxt[i]
+    hs = cand[order]
     tails = mesh.F.ravel()[hs]
     heads = mesh.F.ravel()[next_he(hs)]
     return FaceLoop(k, hs // 4, np.concatenate((tails[-1:], tails[:-1])), np.concatenate((heads[-1:], heads[:-1])), hs)
