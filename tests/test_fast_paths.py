@@ -373,6 +373,17 @@ def test_remembered_disks_are_the_computed_ones(seed, k):
             patch_boundary(mesh, whole)
 
 
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.integers(0, 40), st.booleans())
+def test_cross3_is_numpys_cross(seed, n, broadcast):
+    from teemesh.geometry.vectors import cross3
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-8, 8, size=(n, 1))
+    b = rng.normal(size=(1, 3) if broadcast else (n, 3))
+    assert np.array_equal(cross3(a, b).view(np.int64), np.cross(a, b).view(np.int64))
+    assert np.array_equal(cross3(a[:, None], b[None]).view(np.int64), np.cross(a[:, None], b[None]).view(np.int64))
+
 def _walked_loop(mesh, k, pass_loop):
     """Loop ``k`` by the plain walk: from its lowest pass, to the opposite halfedge across each twin."""
     p0 = int(np.flatnonzero(pass_loop == k)[0])

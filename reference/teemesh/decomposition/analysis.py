@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
+from ..geometry.vectors import cross3
 from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
@@ -51,7 +52,7 @@ def quad_areas(mesh: QuadMesh, faces: np.ndarray | None = None) -> np.ndarray:
     """Areas ``(m,) float64`` of the quads (of ``faces`` only, when given: the same bits) from their
     diagonals."""
     Q = mesh.V[mesh.F if faces is None else mesh.F[faces]]
-    return 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
+    return 0.5 * np.linalg.norm(cross3(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1)
 
 
 def _check_order(order: str) -> None:

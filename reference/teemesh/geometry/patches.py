@@ -11,6 +11,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
+from .vectors import cross3
+
 __all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
 
 
@@ -93,7 +95,7 @@ def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     P = V[boundary]
     t = np.concatenate((P[1:], P[:1])) - np.concatenate((P[-1:], P[:-1]))
     t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-    fn = np.cross(V[F[:, 2]] - V[F[:, 0]], V[F[:, 3]] - V[F[:, 1]])
+    fn = cross3(V[F[:, 2]] - V[F[:, 0]], V[F[:, 3]] - V[F[:, 1]])
     vn = np.zeros_like(V)
     for i in range(4):
         np.add.at(vn, F[:, i], fn)
@@ -106,9 +108,9 @@ def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
         alt = mean - (t[weak] @ mean)[:, None] * t[weak]
         pick = np.where(np.abs(t[weak, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
         bad = np.linalg.norm(alt, axis=1) <= 1e-12
-        alt[bad] = np.cross(t[weak][bad], pick[bad])
+        alt[bad] = cross3(t[weak][bad], pick[bad])
         nrm[weak] = alt
         length = np.linalg.norm(nrm, axis=1)
     nrm /= length[:, None]
-    b = np.cross(nrm, t)
+    b = cross3(nrm, t)
     return np.stack([t, nrm, b], axis=2)
