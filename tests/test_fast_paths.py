@@ -180,6 +180,26 @@ def test_thinning_scalar_tests_are_the_array_tests(seed):
 
 
 
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.floats(0.05, 0.9))
+def test_pieces_are_scipys_components(seed, keep):
+    from scipy.sparse.csgraph import connected_components
+    pi = _patch_index(seed)
+    rng = np.random.default_rng(seed)
+    local = np.flatnonzero(rng.uniform(size=len(pi.rem.F)) < keep)
+    if not len(local):
+        return
+    adj = pi.mesh.face_adjacency()[local]                # the patch's own edge adjacency
+    pos = np.searchsorted(local, adj)
+    inside = (adj >= 0) & (local[np.minimum(pos, len(local) - 1)] == adj)
+    rows = np.repeat(np.arange(len(local)), 4)[inside.ravel()]
+    g = coo_matrix((np.ones(len(rows)), (rows, pos[inside])), shape=(len(local), len(local)))
+    _, lab = connected_components(g, directed=False)
+    want = [local[lab == c] for c in np.unique(lab)]
+    got = pi.components(rng.permutation(local))
+    assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
+
 @settings(max_examples=200, deadline=None)
 @given(seeds, st.integers(5, 120), st.integers(0, 2), st.integers(0, 10**6))
 def test_scalar_removal_test_is_the_full_test(seed, L, kind, t):

@@ -43,14 +43,13 @@ from bisect import bisect_left, bisect_right
 from math import sqrt
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..mesh.extrude import patch_boundary
+from ..mesh.halfedge import graph_components
 from ..tee.execute import Remembered
 
 __all__ = ["SHRINK", "MAX_ZOOM", "CLEARANCE", "PatchIndex", "encode_faces"]
@@ -181,10 +180,9 @@ class PatchIndex:
         pos = np.minimum(np.searchsorted(local, nb), len(local) - 1)
         keep = (nb >= 0) & (local[pos] == nb)
         p = len(local)
-        rows = np.repeat(np.arange(p), 4)[keep]
-        _, lab = connected_components(coo_matrix((np.ones(len(rows)), (rows, pos[keep])), shape=(p, p)),
-                                      directed=False)
-        return [local[lab == c] for c in np.unique(lab)]
+        count, lab = graph_components(p, np.repeat(np.arange(p), 4)[keep], pos[keep])   # numbered by lowest face
+        order = np.argsort(lab, kind="stable")
+        return np.split(local[order], np.cumsum(np.bincount(lab, minlength=count))[:-1])
 
 
 def _boundary(pi: PatchIndex, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
