@@ -248,11 +248,20 @@ def _frame(c: np.ndarray, r: float, m: np.ndarray, rho: float):
     return None
 
 
-def _try(pi: PatchIndex, prefix: list, ids: tuple, need: np.ndarray, allowed: np.ndarray):
-    """The faces the selection ``prefix + [ids]`` picks if it is valid and fits ``need``/``allowed``."""
+def _placer(prefix: list):
+    """``ids -> zoom_points(prefix + [ids])``, the prefix's window computed once."""
+    if not prefix:
+        return ids_to_points
+    c, r = window(zoom_points(prefix))
+    return lambda ids: c + r * ids_to_points(ids)
+
+
+def _try(pi: PatchIndex, pts: np.ndarray, ids: tuple, need: np.ndarray, allowed: np.ndarray):
+    """The faces a selection whose last loop ``ids`` lies at ``pts (L, 2)`` picks, if it is valid
+    and fits ``need``/``allowed``."""
     if len(ids) < 3:
         return None
-    got = _selects(pi, zoom_points(prefix + [ids]), need, allowed)   # the cheaper test first
+    got = _selects(pi, pts, need, allowed)          # the cheaper test first
     if got is None or not _simple(ids):
         return None
     try:
@@ -273,14 +282,18 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
     bit for bit. The other points keep their placed coordinates and every segment of the loop
     keeps ``floor`` (the loop's clearance is the least of its segments'), so only the new segment
     is measured."""
+    place = _placer(prefix)
     while len(ids) > 3:
-        if len(ids[::2]) < 3 or pi.clearance(zoom_points(prefix + [ids[::2]])) < floor:
-            break                                    # (the cheaper test first)
-        half = _try(pi, prefix, ids[::2], need, allowed)
+        if len(ids[::2]) < 3:
+            break
+        pts = place(ids[::2])
+        if pi.clearance(pts) < floor:                # (the cheaper test first)
+            break
+        half = _try(pi, pts, ids[::2], need, allowed)
         if half is None:
             break
         ids, got = ids[::2], half
-    flat = zoom_points(prefix + [ids]).tolist()
+    flat = place(ids).tolist()
     P = ids_to_points(ids).tolist()
     t = 0
     while t < len(ids) and len(ids) > 3:
@@ -320,18 +333,20 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
     c, r = np.zeros(2), 1.0
     best = None                                      # (clearance, frames, ids, faces) of the best exact loop
     for _ in range(MAX_ZOOM + 1):
+        place = _placer(prefix)
         for snapped in quantize_loops(np.stack([((1 - t) * loop + t * pull - c) / r for t in SHRINK])):
             ids = tuple(snapped.tolist())
             if len(ids) < 3:
                 continue
+            pts = place(ids)
             # a loop replaces the best one only with a larger clearance: once there is a best
             # loop, that (cheaper) test comes first
-            x = None if best is None else pi.clearance(zoom_points(prefix + [ids]))
+            x = None if best is None else pi.clearance(pts)
             if x is not None and x <= best[0]:
                 continue
-            got = _try(pi, prefix, ids, need, allowed)
+            got = _try(pi, pts, ids, need, allowed)
             if got is not None:
-                best = (pi.clearance(zoom_points(prefix + [ids])) if x is None else x, list(prefix), ids, got)
+                best = (pi.clearance(pts) if x is None else x, list(prefix), ids, got)
         if best is not None and best[0] >= CLEARANCE:
             break
         fr = _frame(c, r, m, rho)
