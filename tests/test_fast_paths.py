@@ -290,7 +290,8 @@ def test_memoised_combinatorial_map_is_the_computed_one(seed, m):
     for r in (None, ref, np.int32(ref)):
         got = combinatorial_map(Fp.astype(np.int32), ref=r)
         again = combinatorial_map(Fp.copy(), ref=r)                  # the memo, for small patches
-        want = harmonic._combinatorial_map(Fp, r, "splu")          # never memoised
+        want, mesh = harmonic._combinatorial_map(Fp, r, "splu")    # never memoised
+        assert np.array_equal(mesh.F, Fp) and not mesh.closed and not mesh.V.any()
         assert got.weights == want.weights == "uniform"
         for f in ("uv", "uv_centres", "triangles", "boundary"):
             assert np.array_equal(getattr(got, f), getattr(want, f)), f
@@ -298,6 +299,11 @@ def test_memoised_combinatorial_map_is_the_computed_one(seed, m):
             assert getattr(got, f).dtype == getattr(want, f).dtype and not getattr(got, f).flags.writeable
     if len(Fp) <= harmonic._MEMO_FACES:
         assert combinatorial_map(Fp, ref=ref) is combinatorial_map(Fp.copy(), ref=ref)
+    # the remembered patch's open mesh is a copy of the one the map validated: the mesh built anew
+    rem = remember_rows(np.arange(len(Fp)), Fp + 7, ref + 7)
+    fresh = QuadMesh(np.c_[rem.uv, np.zeros(len(rem.uv))], rem.F, closed=False)
+    assert rem.mesh is not None and np.array_equal(rem.patch.V, fresh.V) and np.array_equal(rem.patch.twin, fresh.twin)
+    assert np.array_equal(rem.patch.F, fresh.F) and not rem.patch.closed
 
 
 def test_memoised_combinatorial_map_still_checks_its_reference():

@@ -65,7 +65,7 @@ from .solver import SOLVERS, HarmonicSolver
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",
-    "harmonic_map", "parametrize_patch", "parametrize_disk", "combinatorial_map",
+    "harmonic_map", "parametrize_patch", "parametrize_disk", "combinatorial_map", "combinatorial_patch",
 ]
 
 #: Laplacian weights, in the order of the injectivity fallback.
@@ -501,6 +501,12 @@ def combinatorial_map(F, ref=None, *, solver: str = "splu") -> PatchMap:
     ValueError
         ``ref`` not a boundary vertex id; unknown ``solver``.
     """
+    return combinatorial_patch(F, ref, solver=solver)[0]
+
+
+def combinatorial_patch(F, ref=None, *, solver: str = "splu") -> tuple[PatchMap, QuadMesh]:
+    """:func:`combinatorial_map` and the patch as an open :class:`~teemesh.mesh.QuadMesh` with zero
+    positions (the disk is validated once; ``copy_with`` gives it any positions)."""
     check_choice(solver, SOLVERS, "solver")
     F = np.asarray(F)
     if F.ndim != 2 or F.shape[1:] != (4,) or not np.issubdtype(F.dtype, np.integer) or F.size == 0:
@@ -517,11 +523,11 @@ _MEMO_FACES = 64
 
 
 @lru_cache(maxsize=1024)
-def _memo_map(rows: bytes, m: int, ref: int | None, solver: str) -> PatchMap:
+def _memo_map(rows: bytes, m: int, ref: int | None, solver: str) -> tuple[PatchMap, QuadMesh]:
     return _combinatorial_map(np.frombuffer(rows, dtype=np.int64).reshape(m, 4), ref, solver)
 
 
-def _combinatorial_map(F: np.ndarray, ref, solver: str) -> PatchMap:
+def _combinatorial_map(F: np.ndarray, ref, solver: str) -> tuple[PatchMap, QuadMesh]:
     n = int(F.max()) + 1 if F.min() >= 0 else 0
     mesh, Vt, T, boundary = _patch_cycle(np.zeros((n, 3)), F, ref)
     b = len(boundary)
@@ -530,4 +536,4 @@ def _combinatorial_map(F: np.ndarray, ref, solver: str) -> PatchMap:
     m = mesh.n_faces
     uv = harmonic_map(Vt, T, boundary, buv, weights="uniform", solver=solver,
                       eliminate=np.arange(n, n + m, dtype=np.int64))
-    return _patch_map(uv, n, T, boundary, "uniform")
+    return _patch_map(uv, n, T, boundary, "uniform"), mesh

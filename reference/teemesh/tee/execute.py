@@ -26,7 +26,7 @@ diagnostic points at the step's ``E<k>`` token (or the selection).
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -34,7 +34,7 @@ import numpy as np
 from ..checksums import sha256_hex, sha256_tag
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
-from ..geometry.harmonic import combinatorial_map, parametrize_patch
+from ..geometry.harmonic import combinatorial_patch, parametrize_patch
 from ..geometry.records import ExtrusionRecord, place_record, placed_result, prepare_placement
 from ..geometry.selection import largest_filled_component, select_faces
 from ..mesh.extrude import ExtrusionRails, patch_boundary
@@ -137,12 +137,14 @@ class Remembered:
     F: np.ndarray
     uv: np.ndarray
     uv_centres: np.ndarray
+    mesh: QuadMesh | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def patch(self) -> QuadMesh:
         """The patch as an open :class:`QuadMesh` at ``(u, v, 0)`` (built once; selections read its
-        connectivity)."""
-        return QuadMesh(np.c_[self.uv, np.zeros(len(self.uv))], self.F, closed=False)
+        connectivity): a copy of :attr:`mesh`, the patch the map validated, when it is given."""
+        V = np.c_[self.uv, np.zeros(len(self.uv))]
+        return QuadMesh(V, self.F, closed=False) if self.mesh is None else self.mesh.copy_with(V)
 
 
 def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str = "combinatorial") -> Remembered:
@@ -188,13 +190,14 @@ def remember_rows(faces: np.ndarray, rows: np.ndarray, ref: int, *, positions=No
     ids, local = np.unique(rows, return_inverse=True)
     Fp = local.reshape(len(faces), 4).astype(np.int64)
     r = int(np.searchsorted(ids, ref))
+    mesh = None
     if selection_map == "combinatorial":
-        pm = combinatorial_map(Fp, ref=r)
+        pm, mesh = combinatorial_patch(Fp, ref=r)
     elif selection_map == "harmonic":
         pm = parametrize_patch(np.asarray(positions, dtype=np.float64), Fp, ref=r)
     else:
         raise ValueError(f"selection_map must be one of {sorted(set(SELECTION_MAPS.values()))}, got {selection_map!r}")
-    return Remembered(faces, ids, Fp, np.asarray(pm.uv), np.asarray(pm.uv_centres))
+    return Remembered(faces, ids, Fp, np.asarray(pm.uv), np.asarray(pm.uv_centres), mesh)
 
 
 @dataclass(frozen=True)
