@@ -130,6 +130,8 @@ class Remembered:
         Local quads.
     uv : (k, 2) float64
     uv_centres : (q, 2) float64
+    mesh : QuadMesh, optional
+        The open patch (any positions) that its map validated, when the map built one.
     """
 
     faces: np.ndarray
