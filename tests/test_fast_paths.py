@@ -436,6 +436,18 @@ def test_traced_loops_are_the_walks(seed, n, kind):
     if kind == 2:
         assert len(loops.self_intersecting())
 
+
+@given(st.lists(st.integers(-2**40, 2**40), max_size=80), st.sampled_from([np.int64, np.int32, np.uint8]),
+       st.booleans())
+def test_unique_ints_is_numpys_unique(values, dtype, square):
+    from teemesh.arrays import unique_ints
+    a = np.array(values, dtype=np.int64).astype(dtype)
+    a = a[: len(a) // 4 * 4].reshape(-1, 4) if square else a          # flattened, as np.unique does
+    got, want = unique_ints(a), np.unique(a)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    f = np.array([1.0, np.nan, 1.0, np.nan, -0.0, 0.0])                 # other dtypes: np.unique itself
+    assert np.array_equal(unique_ints(f), np.unique(f), equal_nan=True)
+
 @given(st.lists(st.integers(0, 99), max_size=50), st.integers(100, 5000))
 def test_distinct_count_is_uniques(ids, n):
     ids = np.array(ids, dtype=np.int64)

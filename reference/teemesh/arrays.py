@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import InvalidMeshError
 
-__all__ = ["as_vertices", "as_cells", "as_ids", "check_choice"]
+__all__ = ["as_vertices", "as_cells", "as_ids", "check_choice", "unique_ints"]
 
 
 def as_vertices(V) -> np.ndarray:
@@ -72,7 +72,7 @@ def as_ids(ids, n: int, name: str) -> np.ndarray:
     a = a.astype(np.int64)
     if a.size and (a.min() < 0 or a.max() >= n):
         raise ValueError(f"{name} has ids outside 0..{n - 1}")
-    if len(np.unique(a)) != len(a):
+    if len(unique_ints(a)) != len(a):
         raise ValueError(f"{name} repeats an id")
     return a
 
@@ -82,3 +82,14 @@ def check_choice(value, choices, name: str) -> str:
     if value not in choices:
         raise ValueError(f"{name} must be one of {choices}, got {value!r}")
     return value
+
+
+def unique_ints(a) -> np.ndarray:
+    """``np.unique(a)`` (the sorted distinct values of ``a``, flattened) for an integer array, by a
+    sort and a mask: NumPy 2's unique (a hash table) is several times slower on integers. Other
+    dtypes go to ``np.unique``."""
+    a = np.asarray(a)
+    if not np.issubdtype(a.dtype, np.integer):
+        return np.unique(a)
+    s = np.sort(a, axis=None)
+    return s[np.concatenate(([True], s[1:] != s[:-1]))] if s.size else s

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from ..geometry.vectors import cross3
 from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
@@ -96,11 +97,11 @@ def leaf_loops(mesh: QuadMesh, order: str = "area") -> list[Leaf]:
             sides = loop_sides(mesh, lp)
         except InvalidMeshError:
             continue
-        crossing = np.unique(fl[lp.faces])
+        crossing = unique_ints(fl[lp.faces])
         for name, S in zip("ab", sides):
             if len(S) == 0:
                 continue
-            if np.isin(np.unique(fl[S]), crossing).all():
+            if np.isin(unique_ints(fl[S]), crossing).all():
                 a = float(area[S].sum())
                 out.append(Leaf(a, lp, name, S, a if order == "area" else float(len(S))))
     out.sort(key=lambda c: c.key)

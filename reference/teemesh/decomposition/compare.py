@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..mesh.halfedge import QuadMesh
 from .analysis import Collapse
 
@@ -43,13 +44,13 @@ def compare_meshes(a: QuadMesh, b: QuadMesh, vertex_map, face_map=None, *, rtol:
     """
     vm = np.asarray(vertex_map, dtype=np.int64)
     ok = (a.n_vertices == b.n_vertices and a.n_faces == b.n_faces and len(vm) == a.n_vertices
-          and vm.min() >= 0 and vm.max() < b.n_vertices and len(np.unique(vm)) == len(vm))
+          and vm.min() >= 0 and vm.max() < b.n_vertices and len(unique_ints(vm)) == len(vm))
     err = float("inf")
     if ok:
         ok = match_rows(vm[a.F], b.F) is not None
         if ok and face_map is not None:
             fm = np.asarray(face_map, dtype=np.int64)
-            ok = (len(fm) == a.n_faces and len(np.unique(fm)) == len(fm) and fm.min() >= 0
+            ok = (len(fm) == a.n_faces and len(unique_ints(fm)) == len(fm) and fm.min() >= 0
                   and fm.max() < b.n_faces and np.array_equal(canonical_rows(vm[a.F]), canonical_rows(b.F[fm])))
         diag = float(np.linalg.norm(a.V.max(axis=0) - a.V.min(axis=0))) or 1.0
         err = float(np.linalg.norm(b.V[vm] - a.V, axis=1).max()) / diag
@@ -74,7 +75,7 @@ def step_correspondence(first: bool, col: Collapse, res, B: QuadMesh, psi: np.nd
     hit = res.outer_rail[by_rail[at]] == psi_n[gone]
     psi_n[gone] = np.where(hit, res.cap_rail[by_rail[at]], -1)
     if first:
-        if (psi_n < 0).any() or len(np.unique(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
+        if (psi_n < 0).any() or len(unique_ints(psi_n)) != len(psi_n) or len(psi_n) != Bn.n_vertices:
             return None, None
         return psi_n, match_rows(psi_n[D.F], Bn.F)
     if len(psi_n) != Bn.n_vertices or not np.array_equal(np.sort(psi_n[gone]), np.arange(B.n_vertices, Bn.n_vertices)):

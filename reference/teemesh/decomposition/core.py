@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..checksums import sha256_hex
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from ..geometry.records import records_checksum
@@ -107,9 +108,9 @@ def _replay(mesh: QuadMesh, order, label: np.ndarray, cap_ref: dict) -> list:
         want = np.sort(np.flatnonzero(label[ids] == k))
         loops = face_loops(cur)
         lp = None
-        for i in np.unique(loops.face_loops[want[0]]) if len(want) else ():
+        for i in unique_ints(loops.face_loops[want[0]]) if len(want) else ():
             cand = loops.loop(int(i))
-            if np.array_equal(np.unique(cand.faces), want) and len(cand.faces) == len(want):
+            if np.array_equal(unique_ints(cand.faces), want) and len(cand.faces) == len(want):
                 lp = cand
                 break
         if lp is None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..checksums import sha256_hex
 from ..errors import InvalidMeshError, NotDiskError, SelectionError, TeemeshError
 from ..geometry.generic import ids_to_points
@@ -131,7 +132,7 @@ class Synthesis:
 
     def keep_state(self, p: int, faces: np.ndarray, r: int) -> None:
         """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference vertex ``r``)."""
-        pos = self.B.V[np.unique(self.B.F[faces])] if self.smap == "harmonic" else None
+        pos = self.B.V[unique_ints(self.B.F[faces])] if self.smap == "harmonic" else None
         self.states[p] = (faces, r, pos)
 
     def remembered(self, p: int) -> _ex.Remembered:
@@ -264,7 +265,7 @@ class Synthesis:
             raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
         # the first extrusion's base is the seed's start patch: its parent is the seed
         parents = (0,) if j == 1 else tuple(sorted(set().union(
-            *(self.history[k] for k in np.unique(self.kind[base]).tolist()))))
+            *(self.history[k] for k in unique_ints(self.kind[base]).tolist()))))
         inv_psi = np.full(self.B.n_vertices, -1, dtype=np.int64)
         inv_psi[self.psi] = np.arange(len(self.psi))
         best_err, tried = np.inf, 0

@@ -33,7 +33,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, depth_first_order
 
 from ..errors import InvalidMeshError
-from ..arrays import as_cells, as_vertices
+from ..arrays import as_cells, as_vertices, unique_ints
 
 __all__ = [
     "DEGENERATE_RTOL", "triangulate_quads", "cotangent_laplacian", "quad_cotangent_laplacian", "quad_centre_weights",
@@ -405,7 +405,7 @@ def uniform_laplacian(T, n) -> csr_matrix:
     a = T.ravel()
     b = T[:, [1, 2, 0]].ravel()
     keep = a != b                       # a repeated corner is no edge
-    key = np.unique(np.concatenate([a[keep] * n + b[keep], b[keep] * n + a[keep]]))
+    key = unique_ints(np.concatenate([a[keep] * n + b[keep], b[keep] * n + a[keep]]))
     rows, cols = key // n, key % n      # the directed neighbour pairs, sorted by (row, column)
     counts = np.bincount(rows, minlength=n)
     ids = np.arange(n, dtype=np.int64)

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
+from ..arrays import unique_ints
 from .vectors import cross3
 
 __all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
@@ -55,7 +56,7 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
         return Vs
     a = F.ravel()
     b = F[:, [1, 2, 3, 0]].ravel()
-    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))       # each edge once
+    key = unique_ints(np.minimum(a, b) * n + np.maximum(a, b))       # each edge once
     i, j = key // n, key % n
     deg = np.bincount(np.concatenate((i, j)), minlength=n).astype(np.float64)
     pos = np.cumsum(~on_boundary) - 1                                 # interior id -> row

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..errors import SelectionError
 
 __all__ = [
@@ -235,7 +236,7 @@ def first_crossings(points: np.ndarray, lengths) -> list[tuple[int, int] | None]
             folded[n] = True
     # non-adjacent pairs, grouped by loop length
     todo = np.flatnonzero(~folded & (lengths > 3))
-    for L in np.unique(lengths[todo]).tolist():
+    for L in unique_ints(lengths[todo]).tolist():
         group = todo[lengths[todo] == L]
         pi, pj = _pairs(L) if (L - 1) * (L - 2) // 2 <= _BATCH else (None, None)
         if pi is None:

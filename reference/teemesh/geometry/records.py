@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..arrays import unique_ints
 from .._files import atomic_write
 from ..checksums import sha256_tag
 from ..errors import InvalidMeshError, NotDiskError, TeemeshError
@@ -299,7 +300,7 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         row = np.concatenate([np.repeat(np.arange(k), found), np.repeat(np.flatnonzero(fin), len(ill)),
                               np.repeat(every, n)])
         cand = np.concatenate(parts + [np.tile(ill, int(fin.sum())), np.tile(np.arange(n), len(every))])
-        key = np.unique(row * n + cand)
+        key = unique_ints(row * n + cand)
         row, near = key // n, key % n
         lam_q = bary(near, points[miss][row])
         t = _first_best(row, k, lam_q.min(axis=1), eps)

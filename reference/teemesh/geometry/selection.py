@@ -27,6 +27,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ..arrays import unique_ints
 from ..errors import InvalidMeshError, NotDiskError, SelectionError
 from ..mesh import QuadMesh, patch_boundary
 from .polygon import check_loop, point_segment_distance, signed_area
@@ -279,7 +280,7 @@ def largest_filled_component(mesh, faces) -> np.ndarray:
         F = np.asarray(mesh, dtype=np.int64)
         mesh = QuadMesh(np.zeros((int(F.max()) + 1 if F.size else 0, 3)), F, closed=False)
     m = mesh.n_faces
-    faces = np.unique(np.asarray(faces, dtype=np.int64))
+    faces = unique_ints(np.asarray(faces, dtype=np.int64))
     inside = np.zeros(m, dtype=bool)
     inside[faces] = True
     _, lab = _face_labels(mesh, inside)
@@ -290,7 +291,7 @@ def largest_filled_component(mesh, faces) -> np.ndarray:
         border = np.flatnonzero(mesh.twin < 0) // 4
         if border.size:
             border = border[~keep[border]]
-            outside = np.isin(lab, np.unique(lab[border])) & ~keep
+            outside = np.isin(lab, unique_ints(lab[border])) & ~keep
         else:
             outside = lab == _first_largest(lab, rest)
         keep = keep | ~outside

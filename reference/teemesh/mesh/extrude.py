@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
 from .halfedge import QuadMesh, cycle_components, graph_components
 from .loops import FaceLoop
@@ -101,7 +102,7 @@ def patch_boundary(mesh: QuadMesh, faces) -> tuple[np.ndarray, np.ndarray]:
         bad = int(faces[(faces < 0) | (faces >= m)][0])
         raise NotDiskError("bad_face", f"face {bad} does not exist (the mesh has {m} faces)", where={"face": bad})
     if not (faces[1:] > faces[:-1]).all():            # not given sorted: sort, and find repeats
-        sorted_faces = np.unique(faces)
+        sorted_faces = unique_ints(faces)
         if len(sorted_faces) != len(faces):
             raise NotDiskError("duplicate_face", "a face id is given twice", where={"faces": faces.tolist()})
         faces = sorted_faces
@@ -178,7 +179,7 @@ def _distinct(ids: np.ndarray, n: int) -> int:
     """How many distinct values ``ids`` (ints in ``[0, n)``) holds: a mask of ``n`` when that is
     cheaper than sorting."""
     if 16 * ids.size < n:
-        return len(np.unique(ids))
+        return len(unique_ints(ids))
     seen = np.zeros(n, dtype=bool)
     seen[ids] = True
     return int(np.count_nonzero(seen))
@@ -249,7 +250,7 @@ def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:
     loop_F = np.stack([v, v[nxt], c[nxt], c], axis=1)
     V = np.vstack([mesh.V, mesh.V[v]])
     if offset:
-        cap = np.unique(F[faces])
+        cap = unique_ints(F[faces])
         V[cap] += offset * cap_normal(mesh.V, mesh.F[faces])
     loop_faces = m + np.arange(L, dtype=np.int64)
     # twins updated locally: loop face k's halfedge 0 (v[k] -> v[k+1]) meets the outside across the
@@ -322,12 +323,12 @@ def collapse(mesh: QuadMesh, loop: FaceLoop, *, keep: str = "a") -> CollapseResu
     faces = np.asarray(loop.faces)
     if len(faces) < 1 or faces.min() < 0 or faces.max() >= m:
         raise CollapseError("bad_loop", "the loop refers to faces the mesh does not have", where=where)
-    if len(np.unique(faces)) == m:
+    if len(unique_ints(faces)) == m:
         raise CollapseError("no_sides", f"loop {loop.id} covers the whole mesh; nothing would be left", where=where)
-    if len(np.unique(faces)) != len(faces):
+    if len(unique_ints(faces)) != len(faces):
         raise CollapseError("self_intersecting", f"loop {loop.id} passes through a face twice", where=where)
     for name, rail in (("a", loop.rail_a), ("b", loop.rail_b)):
-        if len(np.unique(rail)) != len(rail):
+        if len(unique_ints(rail)) != len(rail):
             raise CollapseError("rail_repeats_vertex", f"rail {name} of loop {loop.id} visits a vertex twice",
                                 where=where, hint="the loop touches itself at a vertex")
     if np.intersect1d(kept, gone).size:
@@ -388,7 +389,7 @@ def _stitched_twin(mesh: QuadMesh, loop: FaceLoop, merged: np.ndarray, face_map:
     tail, head = F.ravel()[hn], F.ravel()[(hn & ~3) | ((hn + 1) & 3)]
     at = is_merged[tail] | is_merged[head]
     hn, tail, head = hn[at], tail[at], head[at]
-    if len(np.unique(tail * n + head)) != len(hn):
+    if len(unique_ints(tail * n + head)) != len(hn):
         return None                                   # a directed edge used twice
     tw = twin[hn]
     Ft = F.ravel()

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..errors import InvalidMeshError
 from .halfedge import QuadMesh, graph_components, next_he, opposite_he, prev_he
 
@@ -55,7 +56,7 @@ class FaceLoop:
 
     @property
     def self_intersecting(self) -> bool:
-        return len(np.unique(self.faces)) != len(self.faces)
+        return len(unique_ints(self.faces)) != len(self.faces)
 
     def reversed_rails(self) -> "FaceLoop":
         """The same loop with the roles of ``rail_a`` and ``rail_b`` swapped."""
@@ -96,7 +97,7 @@ class FaceLoops:
     def self_intersecting(self) -> np.ndarray:
         """Sorted ids of loops that pass through some face twice."""
         fl = self.face_loops
-        return np.unique(fl[fl[:, 0] == fl[:, 1], 0])
+        return unique_ints(fl[fl[:, 0] == fl[:, 1], 0])
 
     def self_adjacent(self) -> np.ndarray:
         """``(j, 2) int64`` halfedge pairs ``(h, twin)`` with ``h < twin`` whose
@@ -174,7 +175,7 @@ def loop_sides(mesh: QuadMesh, loop: FaceLoop) -> tuple[np.ndarray, np.ndarray]:
     # (a[k] -> a[k+1]) and next(h_k) (b[k+1] -> b[k]).
     across_a = mesh.twin[prev_he(loop.halfedges)] // 4
     across_b = mesh.twin[next_he(loop.halfedges)] // 4
-    la, lb = np.unique(label[across_a]), np.unique(label[across_b])
+    la, lb = unique_ints(label[across_a]), unique_ints(label[across_b])
     if in_loop[across_a].any() or in_loop[across_b].any() or len(la) != 1 or len(lb) != 1 or la[0] == lb[0]:
         raise InvalidMeshError("loop_not_separating", f"loop {loop.id} does not split the mesh into two sides",
                                where={"loop": loop.id, "faces": loop.faces.tolist()})

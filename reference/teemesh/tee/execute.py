@@ -31,6 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..checksums import sha256_hex, sha256_tag
 from ..errors import TeemeshError
 from ..geometry.generic import zoom_points
@@ -171,7 +172,7 @@ def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str 
     """
     faces = np.sort(np.asarray(faces, dtype=np.int64))
     rows = mesh.F[faces]
-    return remember_rows(faces, rows, ref, positions=mesh.V[np.unique(rows)] if selection_map == "harmonic" else None,
+    return remember_rows(faces, rows, ref, positions=mesh.V[unique_ints(rows)] if selection_map == "harmonic" else None,
                          selection_map=selection_map)
 
 
@@ -270,7 +271,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
             raise _fail("TEE-E090", f"gp P{sel.pref} sv ...: {e.message}", sel.pos or pos,
                         "the loop must enclose the centres of a disk of faces of that extrusion") from None
         chosen.append(rem.faces[local])
-    faces = np.unique(np.concatenate(chosen))
+    faces = unique_ints(np.concatenate(chosen))
     try:
         faces, bnd = patch_boundary(mesh, faces)
     except TeemeshError:
@@ -279,7 +280,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
         except TeemeshError as e:
             raise _fail("TEE-E091", f"the selected faces are not a disk: {e.message}", pos,
                         "the selections must not cover the whole mesh") from None
-    boundary = np.unique(mesh.tail(bnd))
+    boundary = unique_ints(mesh.tail(bnd))
     for sel in selections:
         rem = memory[sel.pref]
         cand = boundary[np.isin(boundary, rem.ids)]
