@@ -343,8 +343,8 @@ def loop_clearance(centres, sizes, loop_uv, *, cap: float = 1.0, by_x=None) -> f
     clearance : float, in ``[0, cap]``.
     """
     P = np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
-    per = segment_clearances(centres, sizes, P, np.concatenate((P[1:], P[:1])), cap=cap, by_x=by_x)
-    return min(float(cap), float(per.min())) if len(per) else float(cap)
+    _, ratio = _pair_clearances(centres, sizes, P, np.concatenate((P[1:], P[:1])), cap, by_x)
+    return min(float(cap), float(ratio.min())) if len(ratio) else float(cap)
 
 
 def segment_clearances(centres, sizes, A, B, *, cap: float = 1.0, by_x=None) -> np.ndarray:
@@ -362,13 +362,22 @@ def segment_clearances(centres, sizes, A, B, *, cap: float = 1.0, by_x=None) -> 
     cap, by_x
         As :func:`loop_clearance` (the reach is ``cap * max(sizes)``).
     """
+    A = np.asarray(A, dtype=np.float64).reshape(-1, 2)
+    seg, ratio = _pair_clearances(centres, sizes, A, B, cap, by_x)
+    out = np.full(len(A), np.inf)
+    np.minimum.at(out, seg, ratio)
+    return out
+
+
+def _pair_clearances(centres, sizes, A, B, cap: float, by_x) -> tuple[np.ndarray, np.ndarray]:
+    """The (segment, face) pairs within reach (:func:`segment_clearances`): each pair's segment
+    ``(p,) int64`` and ``dist(c_f, A_i B_i) / size_f`` ``(p,) float64``."""
     c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
     s = np.asarray(sizes, dtype=np.float64).reshape(-1)
     A = np.asarray(A, dtype=np.float64).reshape(-1, 2)
     B = np.asarray(B, dtype=np.float64).reshape(-1, 2)
-    out = np.full(len(A), np.inf)
     if not len(c):
-        return out
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
     reach = cap * float(s.max())
     by_x = np.argsort(c[:, 0], kind="stable") if by_x is None else np.asarray(by_x)
     xs = c[by_x, 0]
@@ -379,8 +388,7 @@ def segment_clearances(centres, sizes, A, B, *, cap: float = 1.0, by_x=None) -> 
     y = c[face, 1]
     near = (y >= np.minimum(A[seg, 1], B[seg, 1]) - reach) & (y <= np.maximum(A[seg, 1], B[seg, 1]) + reach)
     seg, face = seg[near], face[near]
-    np.minimum.at(out, seg, point_segment_distance(c[face], A[seg], B[seg]) / s[face])
-    return out
+    return seg, point_segment_distance(c[face], A[seg], B[seg]) / s[face]
 
 
 def selection_boundary_uv(uv, F, faces, uv_centres=None, *, check: bool = True) -> np.ndarray:
