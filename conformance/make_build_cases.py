@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import shutil
 import sys
 import tempfile
@@ -41,10 +43,11 @@ sys.path.insert(0, str(HERE.parent / "reference"))
 
 import teemesh.tee.execute as execute  # noqa: E402
 from teemesh.geometry.generic import ids_to_points, quantize_loop, window, zoom_points  # noqa: E402
-from teemesh.geometry.records import record_extrusion, records_checksum, records_to_json  # noqa: E402
+from teemesh.geometry.records import record_extrusion, records_checksum, records_from_json, records_to_json  # noqa: E402
 from teemesh.errors import NotDiskError  # noqa: E402
 from teemesh.geometry.polygon import first_crossings  # noqa: E402
 from teemesh.geometry.selection import points_in_loop, select_faces, selection_boundary_uv  # noqa: E402
+from teemesh.geometry.vectors import circle_points, norm, rows_times  # noqa: E402
 from teemesh.mesh.extrude import patch_boundary  # noqa: E402
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E402
 from teemesh.mesh.io import write_mesh  # noqa: E402
@@ -81,7 +84,7 @@ def block(mesh: QuadMesh, k: int, n: int, i0: int = 0, j0: int = 0) -> np.ndarra
 
 def _normal(V, F):
     n = np.cross(V[F[:, 2]] - V[F[:, 0]], V[F[:, 3]] - V[F[:, 1]]).sum(axis=0)
-    return n / np.linalg.norm(n)
+    return n / norm(n)
 
 
 def make_record(mesh: QuadMesh, faces, offset: float, *, scale: float = 1.0, angle: float = 0.0,
@@ -99,9 +102,9 @@ def make_record(mesh: QuadMesh, faces, offset: float, *, scale: float = 1.0, ang
     n = _normal(V, Fc)
     c = V[cap].mean(axis=0)
     K = np.array([[0, -n[2], n[1]], [n[2], 0, -n[0]], [-n[1], n[0], 0]])
-    R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    R = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * rows_times(K, K.T)
     d = V[cap] - c
-    V[cap] = c + scale * (d @ R.T) + np.asarray(lean, dtype=np.float64)
+    V[cap] = c + scale * rows_times(d, R) + np.asarray(lean, dtype=np.float64)
     if dome:
         r2 = (d ** 2).sum(axis=1)
         V[cap] += dome * (1.0 - r2 / r2.max())[:, None] * n
@@ -258,14 +261,14 @@ class Maker:
 
         if shape == "keyhole":
             a, b = np.linspace(0.1, 2 * np.pi - 0.1, 200), np.linspace(2 * np.pi - 0.3, 0.3, 200)
-            ids = quantize_loop(np.vstack([0.8 * np.c_[np.cos(a), np.sin(a)], 0.2 * np.c_[np.cos(b), np.sin(b)]]))
+            ids = quantize_loop(np.vstack([0.8 * circle_points(a), 0.2 * circle_points(b)]))
             found = selects(ids)
         else:
             rng = np.random.default_rng(SEED)
             for _ in range(20000):
                 k = int(rng.integers(5, 10))
                 c, ang, rad = rng.uniform(-0.5, 0.5, 2), np.sort(rng.uniform(0, 2 * np.pi, k)), rng.uniform(0.05, 1, k)
-                ids = quantize_loop(np.clip(c + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)], -0.99, 0.99))
+                ids = quantize_loop(np.clip(c + rad[:, None] * circle_points(ang), -0.99, 0.99))
                 if found := selects(ids):
                     break
         if not found:
@@ -524,6 +527,47 @@ def _files(root: Path) -> dict:
     return out
 
 
+#: How far a coordinate made here may be from the stored one (relative to ``max(1, |x|)``): the
+#: harmonic maps' SuperLU calls BLAS, whose kernel OpenBLAS picks by the CPU, so another machine
+#: can round the last bits differently (``np.linalg`` is not used; SPEC.md section 10.1).
+FLOAT_TOLERANCE = 1e-9
+_FLOAT = re.compile(rb"-?(?:\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)")
+_TAG = re.compile(rb"sha256:[0-9a-f]{64}")
+
+
+def _numbers_close(old: bytes, new: bytes) -> bool:
+    """Whether two files are the same text (checksums included) but for floating-point literals
+    within :data:`FLOAT_TOLERANCE`."""
+    if _TAG.findall(old) != _TAG.findall(new):
+        return False
+    old, new = b"#".join(_TAG.split(old)), b"#".join(_TAG.split(new))
+    if _FLOAT.sub(b"#", old) != _FLOAT.sub(b"#", new):
+        return False
+    a = np.array([float(x) for x in _FLOAT.findall(old)])
+    b = np.array([float(x) for x in _FLOAT.findall(new)])
+    return bool((np.abs(a - b) <= FLOAT_TOLERANCE * np.maximum(1.0, np.abs(a))).all())
+
+
+def differing(old: dict, new: dict) -> list[str]:
+    """Paths of ``new`` (path -> bytes) that ``old`` lacks or holds otherwise: not the same bytes, nor
+    the same within :data:`FLOAT_TOLERANCE` -- where a codebook differs only so, the TEE files may
+    name it by its new checksum (``%codebook sha256:...``) in place of the stored one's."""
+    tags = {}
+    for p in sorted(new):
+        if p.startswith(DATA + "/") and p.endswith(".json") and old.get(p) not in (None, new[p]) \
+                and _numbers_close(old[p], new[p]):
+            tags[records_checksum(records_from_json(new[p].decode())).encode()] = \
+                records_checksum(records_from_json(old[p].decode())).encode()
+    out = []
+    for p in sorted(new):
+        if old.get(p) == new[p]:
+            continue
+        text = _TAG.sub(lambda m: tags.get(m.group(0), m.group(0)), new[p])
+        if p not in old or not _numbers_close(old[p], text):
+            out.append(p)
+    return out
+
+
 def _merged_manifest(suite: Path, fields: dict) -> dict:
     manifest = json.loads((suite / MANIFEST).read_text(encoding="utf-8"))
     cases = [c for c in manifest["cases"] if c.get("category") != CATEGORY or c["name"] in fields]
@@ -554,7 +598,7 @@ def main(argv=None) -> int:
         fields = generate(tmp)
         new = _files(tmp)
         old = _files(suite)
-        problems = [f"{p}: differs" for p in sorted(new) if old.get(p) != new[p]]
+        problems = [f"{p}: differs" for p in differing(old, new)]
         problems += [f"{p}: not made by this script" for p in sorted(set(old) - set(new))]
         manifest = _merged_manifest(suite, fields)
         current = json.loads((suite / MANIFEST).read_text(encoding="utf-8"))

@@ -415,6 +415,47 @@ def test_build_cases_cover_the_language():
     assert {c.seed.name for c in BUILD if c.seed is not None} >= {"seed-grid3.obj", "seed-box.obj"}
 
 
+def _make_build_cases():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("make_build_cases", ROOT / "conformance" / "make_build_cases.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod                       # (its dataclasses look their module up)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_reproduction_allows_last_bits_only():
+    """The suite's reproduction check lets a coordinate's last bits differ (another CPU's BLAS
+    kernels in SuperLU) and a codebook checksum follow its codebook, and nothing else."""
+    mbc = _make_build_cases()
+    suite = ROOT / "conformance" / "tee-1.1"
+    cb = (suite / "data" / "codebook-main.json").read_bytes()
+    tee = next(c.path for c in BUILD if c.valid and "%codebook sha256:" in c.path.read_text()
+               and c.codebook is not None and c.codebook.name == "codebook-main.json")
+    obj = next(c.expected for c in BUILD if c.valid and c.expected is not None)
+    old = {"data/codebook-main.json": cb, "t.tee": tee.read_bytes(), "m.obj": obj.read_bytes()}
+    lit = mbc._FLOAT.findall(cb)[5]
+    cb2 = cb.replace(lit, repr(float(np.nextafter(float(lit), 2.0))).encode(), 1)           # one ulp
+    tag, tag2 = (records_checksum(records_from_json(c.decode())) for c in (cb, cb2))
+    assert tag != tag2
+    assert tag.encode() in old["t.tee"]
+    lines = obj.read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("v "))
+    x = [float(t) for t in lines[k].split()[1:]]
+
+    def moved(dx):
+        v = lines[:k] + ["v " + " ".join(repr(c + dx if j == 0 else c) for j, c in enumerate(x))] + lines[k + 1:]
+        return ("\n".join(v) + "\n").encode()
+
+    new = {"data/codebook-main.json": cb2, "t.tee": old["t.tee"].replace(tag.encode(), tag2.encode()),
+           "m.obj": moved(1e-15)}
+    assert mbc.differing(old, new) == []
+    assert mbc.differing(old, dict(new, **{"m.obj": moved(1e-6)})) == ["m.obj"]
+    assert mbc.differing(old, dict(new, **{"t.tee": old["t.tee"].replace(tag.encode(), b"sha256:" + b"0" * 64)})) == ["t.tee"]
+    assert mbc.differing(old, dict(new, **{"t.tee": old["t.tee"] + b"E0\n"})) == ["t.tee"]
+    assert mbc.differing(old, dict(new, extra=b"x")) == ["extra"]
+
+
 def test_make_build_cases_reproduces_the_suite():
     proc = subprocess.run([sys.executable, str(ROOT / "conformance" / "make_build_cases.py")],
                           capture_output=True, text=True, timeout=300)

@@ -48,6 +48,7 @@ from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
+from ..geometry.vectors import circle_points, norm
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import graph_components
 from ..tee.execute import Remembered
@@ -237,13 +238,13 @@ def _frame(c: np.ndarray, r: float, m: np.ndarray, rho: float):
     within :data:`_FILL`, and that window; ``None`` when none is found."""
     mL, rhoL = (m - c) / r, rho / r
     ang = np.pi / 4 + np.pi / 2 * np.arange(4)
-    square = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    square = circle_points(ang)
     snapped = quantize_loops(np.stack([mL + (rhoL / _FILL * 1.05 + grow) * square for grow in _GROW]))
     for ids in snapped:
         if len(ids) < 3:
             continue
         c2, r2 = window(c + r * ids_to_points(ids))
-        if np.linalg.norm(m - c2) + rho <= _FILL * r2 and _simple(tuple(ids.tolist())):
+        if norm(m - c2) + rho <= _FILL * r2 and _simple(tuple(ids.tolist())):
             return tuple(int(i) for i in ids), c2, r2
     return None
 

@@ -26,6 +26,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .vectors import circle_points
+
 __all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "quantize_loops", "window",
            "zoom_points"]
 
@@ -38,7 +40,7 @@ def _points() -> np.ndarray:
     pts = [np.zeros((1, 2))]
     for k in range(1, RINGS + 1):
         a = 2.0 * np.pi * np.arange(8 * k) / (8 * k)
-        pts.append((k / RINGS) * np.stack([np.cos(a), np.sin(a)], axis=1))
+        pts.append((k / RINGS) * circle_points(a))
     P = np.vstack(pts)
     P.setflags(write=False)
     return P

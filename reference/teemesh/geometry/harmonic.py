@@ -62,6 +62,7 @@ from .laplacian import (
 )
 from .polygon import signed_area
 from .solver import SOLVERS, HarmonicSolver
+from .vectors import circle_points
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",
@@ -138,7 +139,7 @@ def circle_boundary(V, boundary, ref=None) -> np.ndarray:
                                hint="merge or move coincident boundary vertices")
     s = np.concatenate([[0.0], np.cumsum(seg[:-1])])
     theta = (2.0 * np.pi) * (s / seg.sum())
-    uv_cyc = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    uv_cyc = circle_points(theta)
     uv = np.empty((b, 2))
     uv[(np.arange(b) + r) % b] = uv_cyc
     return uv
@@ -532,7 +533,7 @@ def _combinatorial_map(F: np.ndarray, ref, solver: str) -> tuple[PatchMap, QuadM
     mesh, Vt, T, boundary = _patch_cycle(np.zeros((n, 3)), F, ref)
     b = len(boundary)
     theta = (2.0 * np.pi / b) * np.arange(b)
-    buv = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    buv = circle_points(theta)
     m = mesh.n_faces
     uv = harmonic_map(Vt, T, boundary, buv, weights="uniform", solver=solver,
                       eliminate=np.arange(n, n + m, dtype=np.int64))

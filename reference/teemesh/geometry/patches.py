@@ -12,7 +12,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
 from ..arrays import unique_ints
-from .vectors import cross3
+from .vectors import cross3, rows_times
 
 __all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
 
@@ -106,7 +106,7 @@ def boundary_frames(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     length = np.linalg.norm(nrm, axis=1)
     weak = length <= 1e-12 * max(np.abs(nrm).max(), 1e-300)
     if weak.any():
-        alt = mean - (t[weak] @ mean)[:, None] * t[weak]
+        alt = mean - rows_times(t[weak], mean)[:, None] * t[weak]
         pick = np.where(np.abs(t[weak, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
         bad = np.linalg.norm(alt, axis=1) <= 1e-12
         alt[bad] = cross3(t[weak][bad], pick[bad])

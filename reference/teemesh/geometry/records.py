@@ -43,6 +43,7 @@ from ..mesh.loops import FaceLoop, loop_sides
 from ..mesh.scale import SCALE_RANGE
 from .harmonic import parametrize_disk
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
+from .vectors import polar_angles, rows_times
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
            "Placement", "prepare_placement", "place_record", "placed_result",
@@ -133,7 +134,7 @@ def _rotate_to(boundary: np.ndarray, ref: int) -> np.ndarray:
 
 
 def _boundary_angles(uv: np.ndarray, boundary: np.ndarray) -> np.ndarray:
-    a = np.mod(np.arctan2(uv[boundary, 1], uv[boundary, 0]), 2 * np.pi)
+    a = np.mod(polar_angles(uv[boundary, 1], uv[boundary, 0]), 2 * np.pi)
     a[0] = 0.0
     return a
 
@@ -389,7 +390,7 @@ def place_record(placement: Placement, record: ExtrusionRecord, tree: cKDTree | 
     M = np.einsum("qij,qkj->ik", placement.frames, _blend_frames(record, placement.theta)) / len(placement.theta)
     tri, lam = locate(record.uv, record.triangles, placement.uv, tree)
     d = np.einsum("qk,qkc->qc", lam, record.displacement[record.triangles[tri]])
-    return placement.smoothed + placement.scale * (d @ M.T)
+    return placement.smoothed + placement.scale * rows_times(d, M)
 
 
 def placed_result(placement: Placement, positions: np.ndarray) -> ExtrusionResult:

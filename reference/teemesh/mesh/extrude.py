@@ -208,8 +208,8 @@ def cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     d1 = V[F[:, 2]] - V[F[:, 0]]
     d2 = V[F[:, 3]] - V[F[:, 1]]
     n = np.cross(d1, d2).sum(axis=0)
-    norm = np.linalg.norm(n)
-    return n / norm if norm > 0 else np.zeros(3)
+    length = float(np.sqrt((n * n).sum()))           # (np.linalg.norm would call BLAS)
+    return n / length if length > 0 else np.zeros(3)
 
 
 def extrude(mesh: QuadMesh, faces, *, offset: float = 0.0) -> ExtrusionResult:

@@ -175,7 +175,8 @@ def _translatable(mesh: QuadMesh, faces: np.ndarray) -> bool:
         return False
     _, bnd = patch_boundary(mesh, faces)
     e = mesh.V[mesh.head(bnd)] - mesh.V[mesh.tail(bnd)]
-    cos = np.abs(e @ n) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)
+    along = e[:, 0] * n[0] + e[:, 1] * n[1] + e[:, 2] * n[2]          # e @ n, without BLAS
+    cos = np.abs(along) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)
     return bool(cos.max() < 0.7)
 
 
