@@ -1,16 +1,17 @@
 """The decomposition's fast paths give the results of the general code they stand in for.
 
-Each fast path (issue 14) is checked against the general computation on random input: the
-numpy assembly of the quad cotangent and uniform Laplacians against SciPy's COO sums, the
-quad boundary cycle against the centre split's, the box sweep of the simplicity test against
-all edge pairs, the clearance per segment against the clearance of the loop, and thinning's
-scalar triangle, segment and simplicity tests against :func:`points_in_loop`, the array
-clearance and the full simplicity test; the map of a known disk against the map that checks the
-disk, the smoothing's direct layout against SciPy's slicing, the repeated-id test against
-:func:`check_loop`, the vertex count by mask against :func:`numpy.unique`, the stitched twins
-of a collapse (and its refusals) against a full :class:`QuadMesh` build, the memoised
-combinatorial maps and disk boundaries against computing them, the map of an all-boundary patch
-against the solver, and the traced face loops against the plain walk.
+Each fast path (issue 14) is checked against the general computation on random input: the numpy
+assembly of the quad cotangent and uniform Laplacians against SciPy's COO sums, the quad
+boundary cycle against the centre split's, the box sweep of the simplicity test against all
+edge pairs, the clearance per segment against the clearance of the loop, and thinning's scalar
+triangle, segment (over the banded index of centres) and simplicity tests against
+:func:`points_in_loop`, the array clearance and the full simplicity test; the map of a known
+disk against the map that checks the disk, the smoothing's direct layout against SciPy's
+slicing, the repeated-id test against :func:`check_loop`, the vertex count by mask against
+:func:`numpy.unique`, the stitched twins of a collapse (and its refusals) against a full
+:class:`QuadMesh` build, the memoised combinatorial maps and disk boundaries against computing
+them, the map of an all-boundary patch against the solver, and the traced face loops against
+the plain walk.
 """
 
 import numpy as np
@@ -170,6 +171,8 @@ def test_thinning_scalar_tests_are_the_array_tests(seed):
         k = rng.integers(len(c), size=3)
         tri = c[k] + rng.normal(scale=rng.choice([0.0, 1e-3, 0.05]), size=(3, 2))
         tri[0] = c[k[0]] if rng.uniform() < 0.3 else tri[0]     # a centre on a corner
+        if rng.uniform() < 0.3:                                   # corners on the index's band edges
+            tri[:, 1] = pi._y0 + pi._h * np.floor((tri[:, 1] - pi._y0) / pi._h + rng.integers(0, 2, size=3))
         box = pi.in_box(tri.min(axis=0), tri.max(axis=0))
         assert pi.centre_in_triangle(tri.tolist()) == bool(box.size and points_in_loop(c[box], tri).any())
         a, b = tri[0], tri[1]

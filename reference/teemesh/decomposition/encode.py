@@ -40,13 +40,13 @@ from __future__ import annotations
 
 from array import array
 from bisect import bisect_left, bisect_right
-from math import sqrt
+from math import floor, sqrt
 
 import numpy as np
 
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
-from ..geometry.polygon import check_loop, point_segment_distance, removal_keeps_simple
+from ..geometry.polygon import check_loop, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
 from ..geometry.vectors import circle_points, norm
 from ..mesh.extrude import patch_boundary
@@ -86,9 +86,37 @@ class PatchIndex:
         self._xs = rem.uv_centres[self._by_x, 0]
         self._ys = rem.uv_centres[self._by_x, 1]
         self._sizes_by_x = self.sizes[self._by_x]
-        # ``*_f``: the same, as sequences that index to Python floats (the scalar tests; 8 bytes an entry)
-        self._xs_f, self._ys_f, self._sizes_f = (array("d", a) for a in (self._xs, self._ys, self._sizes_by_x))
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
+        self._bands()
+
+    def _bands(self):
+        """The scalar tests' index: the centres in horizontal bands of height ``h`` (twice the median
+        face size), each band sorted by u, as sequences that index to Python floats (8 bytes an
+        entry): a query box visits its bands and, in each, the run of its u range, so it meets the
+        centres near the box rather than a whole vertical strip of the patch."""
+        c = self.rem.uv_centres
+        if not len(c):
+            self._y0, self._h, self._ptr = 0.0, 1.0, [0, 0]
+            self._bx = self._by = self._bs = array("d")
+            self._band_reach = [0.0]
+            return
+        self._y0 = float(c[:, 1].min())
+        self._h = max(2.0 * float(np.median(self.sizes)), 1e-300)
+        band = self._band(c[:, 1])
+        order = np.lexsort((c[:, 0], band))
+        count = np.bincount(band)
+        self._ptr = [0] + np.cumsum(count).tolist()
+        self._bx, self._by, self._bs = (array("d", a) for a in (c[order, 0], c[order, 1], self.sizes[order]))
+        top = np.zeros(len(count))
+        np.maximum.at(top, band, self.sizes)
+        self._band_reach = top.tolist()
+
+    def _band(self, y):
+        """Band of each height ``y`` (floats or an array): ``floor((y - y0) / h)``, clamped to the bands
+        (one formula for centres and queries, monotone in ``y``)."""
+        if isinstance(y, np.ndarray):
+            return np.floor((y - self._y0) / self._h).astype(np.int64)
+        return min(max(floor((y - self._y0) / self._h), 0), len(self._ptr) - 2)
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
@@ -102,24 +130,25 @@ class PatchIndex:
         rule of :func:`~teemesh.geometry.selection.points_in_loop` (the same binary64 operations, on
         Python floats: the few centres in the triangle's box are cheaper tested one by one)."""
         (x0, y0), (x1, y1), (x2, y2) = tri
-        lo_y, hi_y = min(y0, y1, y2), max(y0, y1, y2)
-        xs, ys = self._xs_f, self._ys_f
+        lo_x, hi_x, lo_y, hi_y = min(x0, x1, x2), max(x0, x1, x2), min(y0, y1, y2), max(y0, y1, y2)
+        xs, ys, ptr = self._bx, self._by, self._ptr
         edges = []
         for (ax, ay), (bx, by) in (((x0, y0), (x1, y1)), ((x1, y1), (x2, y2)), ((x2, y2), (x0, y0))):
             if ay <= by:
                 edges.append((ax, ay, bx - ax, by - ay, by))
             else:
                 edges.append((bx, by, ax - bx, ay - by, ay))
-        for k in range(bisect_left(xs, min(x0, x1, x2)), bisect_right(xs, max(x0, x1, x2))):
-            y = ys[k]
-            if not lo_y <= y <= hi_y:
-                continue
-            x, odd = xs[k], False
-            for lx, ly, dx, dy, hy in edges:
-                if ly <= y < hy and dx * (y - ly) - (x - lx) * dy > 0:
-                    odd = not odd
-            if odd:
-                return True
+        for b in range(self._band(lo_y), self._band(hi_y) + 1):
+            for k in range(bisect_left(xs, lo_x, ptr[b], ptr[b + 1]), bisect_right(xs, hi_x, ptr[b], ptr[b + 1])):
+                y = ys[k]
+                if not lo_y <= y <= hi_y:
+                    continue
+                x, odd = xs[k], False
+                for lx, ly, dx, dy, hy in edges:
+                    if ly <= y < hy and dx * (y - ly) - (x - lx) * dy > 0:
+                        odd = not odd
+                if odd:
+                    return True
         return False
 
     def clears(self, a: list, b: list, floor: float) -> bool:
@@ -131,28 +160,24 @@ class PatchIndex:
         if floor <= 0.0:
             return True
         (ax, ay), (bx, by) = a, b
-        xs, reach = self._xs_f, floor * self._reach * (1 + 1e-9)
-        k0, k1 = bisect_left(xs, min(ax, bx) - reach), bisect_right(xs, max(ax, bx) + reach)
-        y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
-        if k1 - k0 > 64:                             # the strip's centres as arrays
-            y = self._ys[k0:k1]
-            near = np.flatnonzero((y >= y_lo) & (y <= y_hi)) + k0
-            c = np.stack([self._xs[near], self._ys[near]], axis=1)
-            d = point_segment_distance(c, np.array([ax, ay]), np.array([bx, by]))
-            return not (d / self._sizes_by_x[near] < floor).any()
-        ys, sizes = self._ys_f, self._sizes_f
+        xs, ys, sizes, ptr = self._bx, self._by, self._bs, self._ptr
+        reach = floor * self._reach * (1 + 1e-9)
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0
-        for k in range(k0, k1):
-            y = ys[k]
-            if not y_lo <= y <= y_hi:
-                continue
-            x = xs[k]
-            t = min(max(((x - ax) * abx + (y - ay) * aby) / den, 0.0), 1.0)
-            qx, qy = x - (ax + t * abx), y - (ay + t * aby)
-            if sqrt(qx * qx + qy * qy) / sizes[k] < floor:
-                return False
+        for band in range(self._band(min(ay, by) - reach), self._band(max(ay, by) + reach) + 1):
+            r = floor * self._band_reach[band] * (1 + 1e-9)     # no centre of this band is farther off
+            y_lo, y_hi = min(ay, by) - r, max(ay, by) + r
+            for k in range(bisect_left(xs, min(ax, bx) - r, ptr[band], ptr[band + 1]),
+                           bisect_right(xs, max(ax, bx) + r, ptr[band], ptr[band + 1])):
+                y = ys[k]
+                if not y_lo <= y <= y_hi:
+                    continue
+                x = xs[k]
+                t = min(max(((x - ax) * abx + (y - ay) * aby) / den, 0.0), 1.0)
+                qx, qy = x - (ax + t * abx), y - (ay + t * aby)
+                if sqrt(qx * qx + qy * qy) / sizes[k] < floor:
+                    return False
         return True
 
     def clearance(self, pts: np.ndarray) -> float:
