@@ -3,15 +3,15 @@
 Each fast path (issue 14) is checked against the general computation on random input: the numpy
 assembly of the quad cotangent and uniform Laplacians against SciPy's COO sums, the quad
 boundary cycle against the centre split's, the box sweep of the simplicity test against all
-edge pairs, the clearance per segment against the clearance of the loop, and thinning's scalar
-triangle, segment (over the banded index of centres) and simplicity tests against
-:func:`points_in_loop`, the array clearance and the full simplicity test; the map of a known
-disk against the map that checks the disk, the smoothing's direct layout against SciPy's
-slicing, the repeated-id test against :func:`check_loop`, the vertex count by mask against
-:func:`numpy.unique`, the stitched twins of a collapse (and its refusals) against a full
-:class:`QuadMesh` build, the memoised combinatorial maps and disk boundaries against computing
-them, the map of an all-boundary patch against the solver, and the traced face loops against
-the plain walk.
+edge pairs, the clearance per segment and the loop's early-exit clearance test against the
+clearance of the loop, and thinning's scalar triangle, segment (over the banded index of
+centres) and simplicity tests against :func:`points_in_loop`, the array clearance and the full
+simplicity test; the map of a known disk against the map that checks the disk, the smoothing's
+direct layout against SciPy's slicing, the repeated-id test against :func:`check_loop`, the
+vertex count by mask against :func:`numpy.unique`, the stitched twins of a collapse (and its
+refusals) against a full :class:`QuadMesh` build, the memoised combinatorial maps and disk
+boundaries against computing them, the map of an all-boundary patch against the solver, and the
+traced face loops against the plain walk.
 """
 
 import numpy as np
@@ -202,6 +202,22 @@ def test_pieces_are_scipys_components(seed, keep):
     want = [local[lab == c] for c in np.unique(lab)]
     got = pi.components(rng.permutation(local))
     assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
+
+@settings(max_examples=60, deadline=None)
+@given(seeds)
+def test_loop_clears_is_the_clearance_test(seed):
+    """The segment-by-segment test with early exit against the loop's clearance, at its value."""
+    pi = _patch_index(seed)
+    rng = np.random.default_rng(seed)
+    c = pi.rem.uv_centres
+    for _ in range(10):
+        k = rng.integers(len(c), size=int(rng.integers(3, 12)))
+        pts = c[k] + rng.normal(scale=rng.choice([1e-3, 0.02, 0.2]), size=(len(k), 2))
+        x = pi.clearance(pts)
+        for floor in (0.0, 0.1, 0.25, 1.0, x, np.nextafter(x, 0), np.nextafter(x, 2)):
+            if floor <= 1.0:
+                assert pi.loop_clears(pts, float(floor)) == (x >= floor)
+
 
 @settings(max_examples=200, deadline=None)
 @given(seeds, st.integers(5, 120), st.integers(0, 2), st.integers(0, 10**6))

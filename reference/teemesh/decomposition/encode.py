@@ -180,6 +180,13 @@ class PatchIndex:
                     return False
         return True
 
+    def loop_clears(self, pts: np.ndarray, floor: float) -> bool:
+        """Whether the placed loop ``pts (L, 2)`` keeps ``floor`` (in ``[0, 1]``): :meth:`clearance`
+        ``>= floor``, segment by segment (:meth:`clears`), stopping at the first that does not (a
+        pair closer than ``floor`` times its face's size is within both tests' reach)."""
+        P = pts.tolist()
+        return all(self.clears(P[t - 1], P[t], floor) for t in range(len(P)))
+
     def clearance(self, pts: np.ndarray) -> float:
         """:func:`teemesh.geometry.selection.loop_clearance` of the placed loop ``pts (L, 2)``."""
         return loop_clearance(self.rem.uv_centres, self.sizes, pts, by_x=self._by_x)
@@ -313,7 +320,7 @@ def _thin(pi: PatchIndex, prefix: list, ids: tuple, got: np.ndarray, need: np.nd
         if len(ids[::2]) < 3:
             break
         pts = place(ids[::2])
-        if pi.clearance(pts) < floor:                # (the cheaper test first)
+        if not pi.loop_clears(pts, floor):            # (the cheaper test first)
             break
         half = _try(pi, pts, ids[::2], need, allowed)
         if half is None:
@@ -367,12 +374,11 @@ def _zoom_encode(pi: PatchIndex, loop: np.ndarray, pull: np.ndarray, need: np.nd
             pts = place(ids)
             # a loop replaces the best one only with a larger clearance: once there is a best
             # loop, that (cheaper) test comes first
-            x = None if best is None else pi.clearance(pts)
-            if x is not None and x <= best[0]:
+            if best is not None and (best[0] >= 1.0 or not pi.loop_clears(pts, float(np.nextafter(best[0], 2.0)))):
                 continue
             got = _try(pi, pts, ids, need, allowed)
             if got is not None:
-                best = (pi.clearance(pts) if x is None else x, list(prefix), ids, got)
+                best = (pi.clearance(pts), list(prefix), ids, got)
         if best is not None and best[0] >= CLEARANCE:
             break
         fr = _frame(c, r, m, rho)
