@@ -38,9 +38,10 @@ the patch; the synthesis then runs the executor's own
 
 from __future__ import annotations
 
+import math
 from array import array
 from bisect import bisect_left, bisect_right
-from math import floor, sqrt
+from math import sqrt
 
 import numpy as np
 
@@ -111,12 +112,10 @@ class PatchIndex:
         np.maximum.at(top, band, self.sizes)
         self._band_reach = top.tolist()
 
-    def _band(self, y):
-        """Band of each height ``y`` (floats or an array): ``floor((y - y0) / h)``, clamped to the bands
-        (one formula for centres and queries, monotone in ``y``)."""
-        if isinstance(y, np.ndarray):
-            return np.floor((y - self._y0) / self._h).astype(np.int64)
-        return min(max(floor((y - self._y0) / self._h), 0), len(self._ptr) - 2)
+    def _band(self, y: np.ndarray) -> np.ndarray:
+        """Band of each height ``y (m,)``: ``floor((y - y0) / h)`` (the scalar tests compute their
+        query's bands by the same formula, clamped to the bands: monotone in ``y``)."""
+        return np.floor((y - self._y0) / self._h).astype(np.int64)
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
@@ -138,7 +137,9 @@ class PatchIndex:
                 edges.append((ax, ay, bx - ax, by - ay, by))
             else:
                 edges.append((bx, by, ax - bx, ay - by, ay))
-        for b in range(self._band(lo_y), self._band(hi_y) + 1):
+        top, base, h = len(ptr) - 2, self._y0, self._h             # the bands of _band, inline
+        b0, b1 = math.floor((lo_y - base) / h), math.floor((hi_y - base) / h)
+        for b in range(0 if b0 < 0 else (top if b0 > top else b0), (0 if b1 < 0 else (top if b1 > top else b1)) + 1):
             for k in range(bisect_left(xs, lo_x, ptr[b], ptr[b + 1]), bisect_right(xs, hi_x, ptr[b], ptr[b + 1])):
                 y = ys[k]
                 if not lo_y <= y <= hi_y:
@@ -154,27 +155,32 @@ class PatchIndex:
     def clears(self, a: list, b: list, floor: float) -> bool:
         """Whether the segment ``a b`` (two ``(u, v)`` pairs) keeps at least ``floor`` (in ``[0, 1]``)
         of each face's size from its centre: :meth:`segment_clearances` ``>= floor``. Only the
-        centres within ``floor`` times the largest size can be closer (the reach box is widened by
-        a relative ``1e-9`` for rounding); they are measured with the same binary64 operations, in
-        Python floats when few."""
+        centres of a band within ``floor`` times its largest size can be closer (the reach is
+        widened by a relative ``1e-9`` for rounding); they are measured with the same binary64
+        operations, in Python floats."""
         if floor <= 0.0:
             return True
         (ax, ay), (bx, by) = a, b
-        xs, ys, sizes, ptr = self._bx, self._by, self._bs, self._ptr
+        x_lo, x_hi = (ax, bx) if ax <= bx else (bx, ax)
+        y_lo, y_hi = (ay, by) if ay <= by else (by, ay)
+        xs, ys, sizes, ptr, band_reach = self._bx, self._by, self._bs, self._ptr, self._band_reach
         reach = floor * self._reach * (1 + 1e-9)
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0
-        for band in range(self._band(min(ay, by) - reach), self._band(max(ay, by) + reach) + 1):
-            r = floor * self._band_reach[band] * (1 + 1e-9)     # no centre of this band is farther off
-            y_lo, y_hi = min(ay, by) - r, max(ay, by) + r
-            for k in range(bisect_left(xs, min(ax, bx) - r, ptr[band], ptr[band + 1]),
-                           bisect_right(xs, max(ax, bx) + r, ptr[band], ptr[band + 1])):
+        top, base, h = len(ptr) - 2, self._y0, self._h             # the bands of _band, inline
+        b0, b1 = math.floor((y_lo - reach - base) / h), math.floor((y_hi + reach - base) / h)
+        for band in range(0 if b0 < 0 else (top if b0 > top else b0), (0 if b1 < 0 else (top if b1 > top else b1)) + 1):
+            r = floor * band_reach[band] * (1 + 1e-9)     # no centre of this band is farther off
+            lo, hi = y_lo - r, y_hi + r
+            for k in range(bisect_left(xs, x_lo - r, ptr[band], ptr[band + 1]),
+                           bisect_right(xs, x_hi + r, ptr[band], ptr[band + 1])):
                 y = ys[k]
-                if not y_lo <= y <= y_hi:
+                if not lo <= y <= hi:
                     continue
                 x = xs[k]
-                t = min(max(((x - ax) * abx + (y - ay) * aby) / den, 0.0), 1.0)
+                t = ((x - ax) * abx + (y - ay) * aby) / den
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
                 qx, qy = x - (ax + t * abx), y - (ay + t * aby)
                 if sqrt(qx * qx + qy * qy) / sizes[k] < floor:
                     return False
