@@ -342,11 +342,12 @@ def removal_keeps_simple(P, t: int) -> bool:
         j = (k + 2 + np.arange(n - 3)) % n             # the edges not adjacent to the new one
         return not segments_meet(R[k][None], R[(k + 1) % n][None], R[j], R[(j + 1) % n]).any()
     x0, x1, y0, y1 = min(ax, bx) - EPS, max(ax, bx) + EPS, min(ay, by) - EPS, max(ay, by) + EPS
-    for i in range(n - 3):
-        j = (k + 2 + i) % n
-        (cx, cy), (dx, dy) = Q[j], Q[(j + 1) % n]
-        if (max(cx, dx) + EPS < x0 or min(cx, dx) - EPS > x1 or max(cy, dy) + EPS < y0
-                or min(cy, dy) - EPS > y1):
+    s = (k + 2) % n
+    R = (Q[s:] + Q[:s])[:n - 2]                        # the edges R[i] -> R[i + 1] not adjacent to the new one
+    for (cx, cy), (dx, dy) in zip(R, R[1:]):
+        # the box test max(cx, dx) + EPS < x0 or ..., one end at a time (fl(c + EPS) is monotone in c)
+        if ((cx + EPS < x0 and dx + EPS < x0) or (cx - EPS > x1 and dx - EPS > x1)
+                or (cy + EPS < y0 and dy + EPS < y0) or (cy - EPS > y1 and dy - EPS > y1)):
             continue
         if _scalar_meet(ax, ay, bx, by, cx, cy, dx, dy):
             return False
