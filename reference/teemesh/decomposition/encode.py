@@ -84,9 +84,8 @@ class PatchIndex:
         self.mesh = rem.patch
         self.sizes = face_sizes_uv(rem.uv, rem.F)
         self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
-        self._xs = rem.uv_centres[self._by_x, 0]
-        self._ys = rem.uv_centres[self._by_x, 1]
-        self._sizes_by_x = self.sizes[self._by_x]
+        self._by_y = np.argsort(rem.uv_centres[:, 1], kind="stable")
+        self._ys_v = rem.uv_centres[self._by_y, 1]
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
         self._bands()
 
@@ -118,11 +117,12 @@ class PatchIndex:
         return np.floor((y - self._y0) / self._h).astype(np.int64)
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Local faces whose centre lies in the closed box ``[lo, hi]`` (sorted)."""
-        a, b = np.searchsorted(self._xs, lo[0], side="left"), np.searchsorted(self._xs, hi[0], side="right")
-        cand = self._by_x[a:b]
-        y = self.rem.uv_centres[cand, 1]
-        return np.sort(cand[(y >= lo[1]) & (y <= hi[1])])
+        """Local faces whose centre lies in the closed box ``[lo, hi]``, in order of v (then of id):
+        the order :func:`points_in_loop` sorts its points into, so its sort finds them sorted."""
+        a, b = np.searchsorted(self._ys_v, lo[1], side="left"), np.searchsorted(self._ys_v, hi[1], side="right")
+        cand = self._by_y[a:b]
+        x = self.rem.uv_centres[cand, 0]
+        return cand[(x >= lo[0]) & (x <= hi[0])]
 
     def centre_in_triangle(self, tri: list) -> bool:
         """Whether some face centre is inside the triangle ``tri`` (three ``(u, v)`` pairs) by the
@@ -249,7 +249,7 @@ def _selects(pi: PatchIndex, pts: np.ndarray, need: np.ndarray, allowed: np.ndar
     ``need`` face (sorted local ids) and only ``allowed`` faces (a boolean mask), else ``None``."""
     c = pi.rem.uv_centres
     box = pi.in_box(pts.min(axis=0), pts.max(axis=0))
-    got = box[points_in_loop(c[box], pts)]
+    got = np.sort(box[points_in_loop(c[box], pts)])
     if len(got) < len(need) or not allowed[got].all() or not np.isin(need, got, assume_unique=True).all():
         return None
     return got

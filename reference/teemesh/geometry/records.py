@@ -267,7 +267,8 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
 
     k = min(16, len(triangles))
-    _, cand = (centroid_tree(uv, triangles) if tree is None else tree).query(points, k=k)
+    tree = centroid_tree(uv, triangles) if tree is None else tree      # (built once: the misses search it too)
+    _, cand = tree.query(points, k=k)
     cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
     lam = bary(cand, points[:, None, :])
     score = lam.min(axis=2)
@@ -288,7 +289,6 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         size = np.sqrt(np.max([((X - G) ** 2).sum(axis=1) for X in (A, B, C)], axis=0))
         ill = np.flatnonzero(~(np.abs(det) >= 1e-6 * (2 * size) ** 2))
         reach = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * float(size.max()) * (1 + 1e-9) + 1e-12
-        tree = centroid_tree(uv, triangles) if tree is None else tree
         # every missed point's candidates at once: (row, triangle) pairs, sorted (as np.union1d sorts)
         n, k = len(triangles), len(miss)
         fin = np.isfinite(reach)
