@@ -180,8 +180,13 @@ def test_thinning_scalar_tests_are_the_array_tests(seed):
         for floor in (0.0, 0.1, 0.25, exact, np.nextafter(exact, 0), np.nextafter(exact, 1)):
             if floor <= 0.25:
                 assert pi.clears(a.tolist(), b.tolist(), floor) == (exact >= floor)
-
-
+        # the loop's test with early exit against its clearance, at the clearance's own value
+        pts = c[rng.integers(len(c), size=int(rng.integers(3, 12)))]
+        pts = pts + rng.normal(scale=rng.choice([1e-3, 0.02, 0.2]), size=pts.shape)
+        x = pi.clearance(pts)
+        for floor in (0.0, 0.1, 0.25, 1.0, x, np.nextafter(x, 0), np.nextafter(x, 2)):
+            if floor <= 1.0:
+                assert pi.loop_clears(pts, float(floor)) == (x >= floor)
 
 
 @settings(max_examples=30, deadline=None)
@@ -202,21 +207,6 @@ def test_pieces_are_scipys_components(seed, keep):
     want = [local[lab == c] for c in np.unique(lab)]
     got = pi.components(rng.permutation(local))
     assert len(got) == len(want) and all(np.array_equal(a, b) for a, b in zip(got, want))
-
-@settings(max_examples=60, deadline=None)
-@given(seeds)
-def test_loop_clears_is_the_clearance_test(seed):
-    """The segment-by-segment test with early exit against the loop's clearance, at its value."""
-    pi = _patch_index(seed)
-    rng = np.random.default_rng(seed)
-    c = pi.rem.uv_centres
-    for _ in range(10):
-        k = rng.integers(len(c), size=int(rng.integers(3, 12)))
-        pts = c[k] + rng.normal(scale=rng.choice([1e-3, 0.02, 0.2]), size=(len(k), 2))
-        x = pi.clearance(pts)
-        for floor in (0.0, 0.1, 0.25, 1.0, x, np.nextafter(x, 0), np.nextafter(x, 2)):
-            if floor <= 1.0:
-                assert pi.loop_clears(pts, float(floor)) == (x >= floor)
 
 
 @settings(max_examples=200, deadline=None)
