@@ -8,10 +8,11 @@ clearance of the loop, and thinning's scalar triangle, segment (over the banded 
 centres) and simplicity tests against :func:`points_in_loop`, the array clearance and the full
 simplicity test; the map of a known disk against the map that checks the disk, the smoothing's
 direct layout against SciPy's slicing, the repeated-id test against :func:`check_loop`, the
-vertex count by mask against :func:`numpy.unique`, the stitched twins of a collapse (and its
-refusals) against a full :class:`QuadMesh` build, the memoised combinatorial maps and disk
-boundaries against computing them, the map of an all-boundary patch against the solver, and the
-traced face loops against the plain walk.
+vertex count by mask against :func:`numpy.unique`, a piece's pull targets by bincount against
+:func:`numpy.add.at`, the stitched twins of a collapse (and its refusals) against a full
+:class:`QuadMesh` build, the memoised combinatorial maps and disk boundaries against computing
+them, the map of an all-boundary patch against the solver, and the traced face loops against
+the plain walk.
 """
 
 import numpy as np
@@ -187,6 +188,28 @@ def test_thinning_scalar_tests_are_the_array_tests(seed):
         for floor in (0.0, 0.1, 0.25, 1.0, x, np.nextafter(x, 0), np.nextafter(x, 2)):
             if floor <= 1.0:
                 assert pi.loop_clears(pts, float(floor)) == (x >= floor)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.integers(1, 60))
+def test_pull_targets_are_the_add_at_means(seed, size):
+    """A piece's pull targets (each boundary vertex's mean of its faces' centres, by bincount)
+    against np.unique and np.add.at, bit for bit."""
+    pi = _patch_index(seed)
+    rng = np.random.default_rng(seed)
+    piece = pi.components(rng.choice(len(pi.rem.F), size=min(size, len(pi.rem.F)), replace=False))[0]
+    try:
+        loop, pull = encode._boundary(pi, piece)
+    except encode.SelectionError:
+        return
+    rem = pi.rem
+    uniq, inv = np.unique(rem.F[piece].ravel(), return_inverse=True)
+    acc = np.zeros((len(uniq), 2))
+    np.add.at(acc, inv.ravel(), np.repeat(rem.uv_centres[piece], 4, axis=0))
+    verts = np.array([int(np.flatnonzero((rem.uv == p).all(axis=1))[0]) for p in loop])
+    at = np.searchsorted(uniq, verts)
+    want = acc[at] / np.bincount(inv.ravel(), minlength=len(uniq))[at, None]
+    assert np.array_equal(pull.view(np.int64), want.view(np.int64))
 
 
 @settings(max_examples=30, deadline=None)

@@ -45,6 +45,7 @@ from math import sqrt
 
 import numpy as np
 
+from ..arrays import unique_ints
 from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, removal_keeps_simple
@@ -235,13 +236,17 @@ def _boundary(pi: PatchIndex, local: np.ndarray) -> tuple[np.ndarray, np.ndarray
     loop = rem.uv[verts]
     Q = np.concatenate((loop[1:], loop[:1]))
     if np.sum(loop[:, 0] * Q[:, 1] - Q[:, 0] * loop[:, 1]) < 0:
-        verts = np.r_[verts[:1], verts[:0:-1]]
+        verts = np.concatenate((verts[:1], verts[:0:-1]))
         loop = rem.uv[verts]
-    uniq, inv = np.unique(rem.F[local].ravel(), return_inverse=True)
-    acc = np.zeros((len(uniq), 2))
-    np.add.at(acc, inv.ravel(), np.repeat(rem.uv_centres[local], 4, axis=0))
+    # each vertex's mean of its selected faces' centres, summed corner by corner in order (as np.add.at)
+    corner = rem.F[local].ravel()
+    uniq = unique_ints(corner)
+    inv = np.searchsorted(uniq, corner)
+    n = len(uniq)
+    acc = np.stack([np.bincount(inv, weights=np.repeat(rem.uv_centres[local, k], 4), minlength=n) for k in (0, 1)],
+                   axis=1)
     at = np.searchsorted(uniq, verts)
-    return loop, acc[at] / np.bincount(inv.ravel(), minlength=len(uniq))[at, None]
+    return loop, acc[at] / np.bincount(inv, minlength=n)[at, None]
 
 
 def _selects(pi: PatchIndex, pts: np.ndarray, need: np.ndarray, allowed: np.ndarray) -> np.ndarray | None:
