@@ -388,6 +388,9 @@ def _smooth_by_slicing(V, F, boundary):
 def test_smoothing_is_the_sliced_systems(seed, m):
     Vp, Fp, bnd = _local_disk(seed, m)
     assert np.array_equal(smooth_interior(Vp, Fp, bnd).view(np.int64), _smooth_by_slicing(Vp, Fp, bnd).view(np.int64))
+    # its kept factorisation, with other positions on the same connectivity
+    V2 = Vp + np.random.default_rng(seed).normal(scale=0.1, size=Vp.shape)
+    assert np.array_equal(smooth_interior(V2, Fp, bnd).view(np.int64), _smooth_by_slicing(V2, Fp, bnd).view(np.int64))
 
 
 @settings(max_examples=300, deadline=None)

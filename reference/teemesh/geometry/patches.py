@@ -7,6 +7,8 @@ outward normal, i.e. the direction of the faces' own orientation).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
@@ -41,19 +43,50 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     the mean of its edge neighbours. One factorisation, three right-hand sides.
     The system (degrees on the diagonal, ``-1`` per edge: exact integers) is
     laid out in canonical CSC directly, and the right-hand side sums each
-    interior vertex's boundary neighbours in increasing id order.
+    interior vertex's boundary neighbours in increasing id order. The system
+    depends on ``F`` and ``boundary`` only: the last :data:`_SMOOTHING_MEMO`
+    factorisations are kept (a decomposition step smooths its base patch to
+    record the extrusion and again to apply the record, often with the same
+    local connectivity), and a kept one gives the same bits.
 
     Returns
     -------
     Vs : (n, 3) float64, boundary rows equal to ``V[boundary]``.
     """
-    n = len(V)
     Vs = np.array(V, dtype=np.float64)
+    F, boundary = np.asarray(F, dtype=np.int64), np.asarray(boundary, dtype=np.int64)
+    interior, lu, L_IB = _smoothing_system(len(V), F, boundary)
+    if lu is not None:
+        Vs[interior] = lu.solve(-(L_IB @ Vs))
+    return Vs
+
+
+#: How many smoothing systems :func:`smooth_interior` keeps (the most recently used).
+_SMOOTHING_MEMO = 2
+_systems: OrderedDict = OrderedDict()
+
+
+def _smoothing_system(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
+    """``(interior ids, SuperLU factors of L_II or None, L_IB)`` of the uniform smoothing system
+    (kept for the next calls with the same ``n``, ``F`` and ``boundary``)."""
+    key = (n, F.tobytes(), boundary.tobytes())
+    hit = _systems.get(key)
+    if hit is not None:
+        _systems.move_to_end(key)
+        return hit
+    hit = _assemble_smoothing(n, F, boundary)
+    _systems[key] = hit
+    if len(_systems) > _SMOOTHING_MEMO:
+        _systems.popitem(last=False)
+    return hit
+
+
+def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     on_boundary = np.zeros(n, dtype=bool)
     on_boundary[boundary] = True
     interior = np.flatnonzero(~on_boundary)
     if len(interior) == 0:
-        return Vs
+        return interior, None, None
     a = F.ravel()
     b = F[:, [1, 2, 3, 0]].ravel()
     key = unique_ints(np.minimum(a, b) * n + np.maximum(a, b))       # each edge once
@@ -70,8 +103,7 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     inner = np.where(on_boundary[i[one]], j[one], i[one])
     outer = np.where(on_boundary[i[one]], i[one], j[one])
     L_IB = coo_matrix((-np.ones(len(inner)), (pos[inner], outer)), shape=(k, n)).tocsr()
-    Vs[interior] = splu(A, permc_spec="MMD_AT_PLUS_A").solve(-(L_IB @ Vs))
-    return Vs
+    return interior, splu(A, permc_spec="MMD_AT_PLUS_A"), L_IB
 
 
 def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:
