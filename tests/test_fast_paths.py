@@ -265,8 +265,8 @@ def test_locate_outside_its_candidates_is_the_search_over_all_triangles(seed):
     from teemesh.geometry.harmonic import parametrize_patch
     from teemesh.geometry.records import centroid_tree, locate
     rng = np.random.default_rng(seed)
-    whole = grow(40, seed % 1000).mesh
-    faces = random_disk_patch(whole, rng, max_faces=int(rng.integers(2, 40)))
+    whole = grow(80, seed % 1000).mesh
+    faces = random_disk_patch(whole, rng, max_faces=int(rng.integers(2, 150)))   # (many size classes)
     used, F = np.unique(whole.F[faces], return_inverse=True)
     pm = parametrize_patch(whole.V[used], F.reshape(-1, 4))
     uv = np.vstack([pm.uv, pm.uv_centres])

@@ -282,24 +282,29 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
     miss = np.flatnonzero(~found)
     if len(miss):
         # A triangle whose score reaches s (< 0) holds the point in its copy scaled by 1 + 3 |s| about
-        # its centroid: only those within that reach of the point (and the ill-shaped ones, whose
-        # rounding is not bounded so) can beat the best candidate's score; they are scored as a
-        # search over all triangles would score them.
+        # its centroid: only those within that reach of the point, in units of their own size (and
+        # the ill-shaped ones, whose rounding is not bounded so), can beat the best candidate's
+        # score; they are scored as a search over all triangles would score them. The triangles
+        # are searched by size class (sizes within a factor of 4), each as far as its largest.
         G = (A + B + C) / 3.0
         size = np.sqrt(np.max([((X - G) ** 2).sum(axis=1) for X in (A, B, C)], axis=0))
         ill = np.flatnonzero(~(np.abs(det) >= 1e-6 * (2 * size) ** 2))
-        reach = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * float(size.max()) * (1 + 1e-9) + 1e-12
+        grow = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * (1 + 1e-9)
         # every missed point's candidates at once: (row, triangle) pairs, sorted (as np.union1d sorts)
         n, k = len(triangles), len(miss)
-        fin = np.isfinite(reach)
-        balls = np.empty(k, dtype=object)
-        balls[fin] = tree.query_ball_point(points[miss[fin]], reach[fin]) if fin.any() else []
-        found = np.array([len(b) if f else 0 for b, f in zip(balls, fin)], dtype=np.int64)
+        fin = np.isfinite(grow * float(size.max()))
+        rows, parts = [], []
+        for members in _size_classes(size):
+            sub = cKDTree(G[members])
+            balls = sub.query_ball_point(points[miss[fin]], grow[fin] * float(size[members].max()) + 1e-12)
+            got = np.array([len(b) for b in balls], dtype=np.int64)
+            rows.append(np.repeat(np.flatnonzero(fin), got))
+            parts.append(members[np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])] if got.sum()
+                         else np.zeros(0, dtype=np.int64))
+        found = np.bincount(np.concatenate(rows), minlength=k) if rows else np.zeros(k, dtype=np.int64)
         # an unbounded reach (or, never seen, an empty one): every triangle
         every = np.flatnonzero(~fin | ((found == 0) & (len(ill) == 0)))
-        parts = [np.concatenate([np.asarray(b, dtype=np.int64) for b in balls[fin]])] if fin.any() else []
-        row = np.concatenate([np.repeat(np.arange(k), found), np.repeat(np.flatnonzero(fin), len(ill)),
-                              np.repeat(every, n)])
+        row = np.concatenate(rows + [np.repeat(np.flatnonzero(fin), len(ill)), np.repeat(every, n)])
         cand = np.concatenate(parts + [np.tile(ill, int(fin.sum())), np.tile(np.arange(n), len(every))])
         key = unique_ints(row * n + cand)
         row, near = key // n, key % n
@@ -309,6 +314,18 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
     out = np.clip(out, 0.0, None)
     out /= out.sum(axis=1, keepdims=True)
     return tri.astype(np.int64), out
+
+
+def _size_classes(size: np.ndarray) -> list[np.ndarray]:
+    """Triangles (ids, ascending) by size class: ``(top / 4^(c+1), top / 4^c]`` for ``c = 0 .. 5``
+    (``top`` the largest size), the last class open below (zero and non-finite sizes included)."""
+    top = float(size.max())
+    if not (np.isfinite(top) and top > 0):
+        return [np.arange(len(size))]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        _, e = np.frexp(top / size)
+    c = np.where(np.isfinite(size) & (size > 0), np.minimum((e - 1) // 2, 5), 5)
+    return [m for m in (np.flatnonzero(c == j) for j in range(6)) if len(m)]
 
 
 def _first_best(row: np.ndarray, k: int, score: np.ndarray, eps: float) -> np.ndarray:
