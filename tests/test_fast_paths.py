@@ -393,6 +393,21 @@ def test_smoothing_is_the_sliced_systems(seed, m):
     assert np.array_equal(smooth_interior(V2, Fp, bnd).view(np.int64), _smooth_by_slicing(V2, Fp, bnd).view(np.int64))
 
 
+def test_large_smoothing_is_the_sliced_system_to_rounding():
+    """Above patches._MMD_UNKNOWNS the system is ordered by COLAMD: the same solution to rounding."""
+    from teemesh.geometry import patches
+    k = 70                                                 # 69^2 = 4,761 interior vertices
+    idx = np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
+    F = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
+    y, x = np.divmod(np.arange((k + 1) ** 2), k + 1)
+    rng = np.random.default_rng(0)
+    V = np.stack([x, y, rng.normal(size=len(x))], axis=1).astype(np.float64)
+    bnd = np.concatenate([idx[0, :-1], idx[:-1, -1], idx[-1, :0:-1], idx[:0:-1, 0]])
+    assert (k - 1) ** 2 > patches._MMD_UNKNOWNS
+    got, want = smooth_interior(V, F, bnd), _smooth_by_slicing(V, F, bnd)
+    assert np.allclose(got, want, rtol=0, atol=1e-12) and np.array_equal(got[bnd], V[bnd])
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.integers(0, N_IDS - 1) | st.sampled_from(range(0, N_IDS, 331)), min_size=3, max_size=12),
        st.booleans())

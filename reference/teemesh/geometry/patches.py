@@ -43,7 +43,8 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     the mean of its edge neighbours. One factorisation, three right-hand sides.
     The system (degrees on the diagonal, ``-1`` per edge: exact integers) is
     laid out in canonical CSC directly, and the right-hand side sums each
-    interior vertex's boundary neighbours in increasing id order. The system
+    interior vertex's boundary neighbours in increasing id order; SuperLU orders
+    it by minimum degree, or by COLAMD above :data:`_MMD_UNKNOWNS` unknowns. The system
     depends on ``F`` and ``boundary`` only: the last :data:`_SMOOTHING_MEMO`
     factorisations are kept (a decomposition step smooths its base patch to
     record the extrusion and again to apply the record, often with the same
@@ -63,6 +64,11 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
 
 #: How many smoothing systems :func:`smooth_interior` keeps (the most recently used).
 _SMOOTHING_MEMO = 2
+#: Smoothing systems of more unknowns than this are ordered by COLAMD, not SuperLU's multiple minimum
+#: degree: on these quad-edge graphs MMD's ordering time explodes (5,181 unknowns: 22 ms against
+#: 10 ms; 31,661: 3.9 s against 0.13 s; 63,527: 53 s against 0.34 s), smaller ones keep MMD (and so
+#: their bits).
+_MMD_UNKNOWNS = 4096
 _systems: OrderedDict = OrderedDict()
 
 
@@ -103,7 +109,7 @@ def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     inner = np.where(on_boundary[i[one]], j[one], i[one])
     outer = np.where(on_boundary[i[one]], i[one], j[one])
     L_IB = coo_matrix((-np.ones(len(inner)), (pos[inner], outer)), shape=(k, n)).tocsr()
-    return interior, splu(A, permc_spec="MMD_AT_PLUS_A"), L_IB
+    return interior, splu(A, permc_spec="MMD_AT_PLUS_A" if k <= _MMD_UNKNOWNS else "COLAMD"), L_IB
 
 
 def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:
