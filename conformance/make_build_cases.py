@@ -43,7 +43,8 @@ sys.path.insert(0, str(HERE.parent / "reference"))
 
 import teemesh.tee.execute as execute  # noqa: E402
 from teemesh.geometry.generic import ids_to_points, quantize_loop, window, zoom_points  # noqa: E402
-from teemesh.geometry.records import record_extrusion, records_checksum, records_from_json, records_to_json  # noqa: E402
+from teemesh.geometry.records import record_extrusion, records_checksum  # noqa: E402
+from teemesh.geometry.records import records_from_json, records_to_json  # noqa: E402
 from teemesh.errors import NotDiskError  # noqa: E402
 from teemesh.geometry.polygon import first_crossings  # noqa: E402
 from teemesh.geometry.selection import points_in_loop, select_faces, selection_boundary_uv  # noqa: E402
