@@ -103,7 +103,7 @@ class PatchIndex:
             return
         self._y0 = float(c[:, 1].min())
         self._h = max(2.0 * float(np.median(self.sizes)), 1e-300)
-        band = self._band(c[:, 1])
+        band = np.floor((c[:, 1] - self._y0) / self._h).astype(np.int64)
         order = np.lexsort((c[:, 0], band))
         count = np.bincount(band)
         self._ptr = [0] + np.cumsum(count).tolist()
@@ -112,10 +112,11 @@ class PatchIndex:
         np.maximum.at(top, band, self.sizes)
         self._band_reach = top.tolist()
 
-    def _band(self, y: np.ndarray) -> np.ndarray:
-        """Band of each height ``y (m,)``: ``floor((y - y0) / h)`` (the scalar tests compute their
-        query's bands by the same formula, clamped to the bands: monotone in ``y``)."""
-        return np.floor((y - self._y0) / self._h).astype(np.int64)
+    def _bands_between(self, lo: float, hi: float) -> range:
+        """The bands that heights ``lo <= hi`` span: ``floor((y - y0) / h)``, the centres' formula,
+        clamped to the bands (monotone in ``y``, so every centre between them is in one)."""
+        top, b0, b1 = len(self._ptr) - 2, math.floor((lo - self._y0) / self._h), math.floor((hi - self._y0) / self._h)
+        return range(0 if b0 < 0 else (top if b0 > top else b0), (0 if b1 < 0 else (top if b1 > top else b1)) + 1)
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]``, in order of v (then of id):
@@ -138,9 +139,7 @@ class PatchIndex:
                 edges.append((ax, ay, bx - ax, by - ay, by))
             else:
                 edges.append((bx, by, ax - bx, ay - by, ay))
-        top, base, h = len(ptr) - 2, self._y0, self._h             # the bands of _band, inline
-        b0, b1 = math.floor((lo_y - base) / h), math.floor((hi_y - base) / h)
-        for b in range(0 if b0 < 0 else (top if b0 > top else b0), (0 if b1 < 0 else (top if b1 > top else b1)) + 1):
+        for b in self._bands_between(lo_y, hi_y):
             for k in range(bisect_left(xs, lo_x, ptr[b], ptr[b + 1]), bisect_right(xs, hi_x, ptr[b], ptr[b + 1])):
                 y = ys[k]
                 if not lo_y <= y <= hi_y:
@@ -169,9 +168,7 @@ class PatchIndex:
         abx, aby = bx - ax, by - ay
         den = abx * abx + aby * aby
         den = den if den > 0 else 1.0
-        top, base, h = len(ptr) - 2, self._y0, self._h             # the bands of _band, inline
-        b0, b1 = math.floor((y_lo - reach - base) / h), math.floor((y_hi + reach - base) / h)
-        for band in range(0 if b0 < 0 else (top if b0 > top else b0), (0 if b1 < 0 else (top if b1 > top else b1)) + 1):
+        for band in self._bands_between(y_lo - reach, y_hi + reach):
             r = floor * band_reach[band] * (1 + 1e-9)     # no centre of this band is farther off
             lo, hi = y_lo - r, y_hi + r
             for k in range(bisect_left(xs, x_lo - r, ptr[band], ptr[band + 1]),
