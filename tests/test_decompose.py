@@ -298,7 +298,7 @@ def test_orders_share_one_codebook_and_seed_even_when_a_record_differs():
 
 # -- thousands of faces: zoom selections, incremental analysis ---------------------------------
 
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from teemesh.decomposition.analysis import LoopBook, _leaves, _start, search
@@ -570,3 +570,26 @@ def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, held_faces):
         assert max(chain.held, default=0) < len(chain)
     finally:
         levels.HELD_FACES = kept
+
+
+# -- pass 2 keeps a remembered patch only until its last selection (issue 14) ------------
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(5, 40), st.integers(0, 50), st.integers(0, 2))
+def test_remembered_patches_are_kept_exactly_until_their_last_selection(n, s, level):
+    from teemesh.decomposition.synthesize import last_selections
+    mesh = grow(n, s).mesh
+    for _ in range(level):
+        mesh = catmull_clark(mesh)
+    cols, stuck = search(mesh, 64)
+    assume(stuck is None)
+    dec = decompose(mesh)                          # it would fail on a patch dropped too early
+    last = last_selections(list(cols)[::-1])
+    used: dict[int, int] = {}
+    for e in dec.extrusions:
+        for p, _ in e.selections:
+            used[p] = max(used.get(p, 0), e.number)
+            assert last[p] >= e.number              # kept while selected on
+    for p, j in last.items():                      # and the last step named does select on it,
+        e = dec.extrusions[j - 1]                  # unless it continues the one before instead
+        assert e.continuation or used.get(p) == j, (p, j)

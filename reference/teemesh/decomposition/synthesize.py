@@ -31,7 +31,7 @@ from .compare import compare_meshes, step_correspondence
 from .encode import PatchIndex, encode_faces
 from .result import Decomposition, DecompositionError, Extrusion, error_message
 
-__all__ = ["DRIFT", "Synthesis", "synthesize", "seed_problem", "seed_from"]
+__all__ = ["DRIFT", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
 
 #: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
 DRIFT = 1e-10
@@ -71,6 +71,26 @@ def seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
             np.arange(mesh.n_faces))
 
 
+def last_selections(chain: list) -> dict[int, int]:
+    """Extrusion ``p`` (0: the seed rest) -> the last extrusion whose base patch holds a face that
+    ``p``'s extended base patch was the last to take: the last step that may select on ``p``.
+    Extrusions absent are never selected on. Computed from the collapses alone (``chain``, build
+    order: ``chain[j - 1]`` is extrusion ``j``), in the analysed meshes' face numbering, which the
+    rebuilt mesh's follows (:class:`Synthesis` keeps the same owners in the rebuilt numbering)."""
+    first = chain[0]
+    owner = np.zeros(first.sizes[1] - len(first.loop.faces), dtype=np.int64)
+    owner[first.base_faces] = -1                     # the start patch: extrusion 1's base, no parent
+    last: dict[int, int] = {}
+    for j, col in enumerate(chain, start=1):
+        if j > 1:
+            last.update(dict.fromkeys(unique_ints(owner[col.base_faces]).tolist(), j))
+        fmap = col.face_map                          # the mesh with extrusion j -> the one before it
+        owner = owner[np.maximum(fmap, 0)]
+        owner[col.cap_faces] = j
+        owner[col.loop.faces] = j
+    return last
+
+
 class Synthesis:
     """The rebuilt mesh and its bookkeeping while the extrusions are synthesised one by one.
 
@@ -98,14 +118,20 @@ class Synthesis:
         For lazy remembering, without the meshes: extrusion -> (sorted extended base patch,
         reference vertex, positions of its vertices for the harmonic map); its rows then are
         those of the rebuilt mesh taken back through the rail copies made since (extrusion
-        only renumbers a cap's boundary vertices to their copies). An extrusion that owns no
-        face is never selected on again: dropped.
+        only renumbers a cap's boundary vertices to their copies). Kept, with what is computed
+        from it (:attr:`memory`, :attr:`index`), only for the extrusions of ``last`` and until
+        the step ``last`` names (:func:`last_selections`).
     records, steps, extrusions : lists
         One ``ExtrusionRecord``, tuple of ``Selection`` and ``Extrusion`` per step so far.
     """
 
-    def __init__(self, mesh: QuadMesh, seed: _ex.Seed, psi: np.ndarray, phi: np.ndarray, version: str):
+    def __init__(self, mesh: QuadMesh, seed: _ex.Seed, psi: np.ndarray, phi: np.ndarray, version: str,
+                 last: dict[int, int]):
         self.mesh, self.seed, self.psi, self.phi = mesh, seed, psi, phi
+        self.last = last
+        self.retire: dict[int, list[int]] = {}
+        for p, j in last.items():
+            self.retire.setdefault(j, []).append(p)
         self.B = B = seed.mesh
         self.start, _ = patch_boundary(B, np.asarray(seed.faces, dtype=np.int64))
         rest = np.setdiff1d(np.arange(B.n_faces), self.start)
@@ -118,7 +144,6 @@ class Synthesis:
         self.smap = _ex.SELECTION_MAPS[version]
         self.born = np.zeros(B.n_vertices, dtype=np.int64)
         self.copied = np.full(B.n_vertices, -1, dtype=np.int64)
-        self.owned = {0: len(rest)}
         self.states: dict = {}
         self.memory: dict[int, _ex.Remembered] = {}
         self.index: dict[int, PatchIndex] = {}
@@ -131,7 +156,10 @@ class Synthesis:
         self.prev_ref = None
 
     def keep_state(self, p: int, faces: np.ndarray, r: int) -> None:
-        """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference vertex ``r``)."""
+        """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference
+        vertex ``r``) if a later step may select on it."""
+        if p not in self.last:
+            return
         pos = self.B.V[unique_ints(self.B.F[faces])] if self.smap == "harmonic" else None
         self.states[p] = (faces, r, pos)
 
@@ -293,21 +321,17 @@ class Synthesis:
         self.prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
         self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b)
+        for p in self.retire.get(j, ()):              # no later step selects on these
+            self.states.pop(p, None)
+            self.memory.pop(p, None)
+            self.index.pop(p, None)
 
     def take(self, j: int, res) -> None:
         """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
         face owners and kinds, and its new vertices to ``j`` in :attr:`born`."""
         ext = np.concatenate([res.cap_faces, res.loop.faces])
         self.owner = np.concatenate((self.owner, np.full(len(res.loop.faces), -1, dtype=np.int64)))
-        was = self.owner[ext]
-        for p, c in zip(*(a.tolist() for a in np.unique(was[was >= 0], return_counts=True))):
-            self.owned[p] -= c
-            if not self.owned[p]:
-                del self.owned[p], self.states[p]
-                self.memory.pop(p, None)
-                self.index.pop(p, None)
         self.owner[ext] = j
-        self.owned[j] = len(ext)
         cap = np.asarray(res.cap_faces)
         kinds, inside = np.unique(self.kind[cap], return_counts=True)
         for k, c in zip(kinds.tolist(), inside.tolist()):
@@ -353,7 +377,7 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
         _, bnd = patch_boundary(first.after, first.base_faces)
         ref0 = int(first.after.tail(bnd[0]))
     seed_obj, psi, phi = seed_from(first.after, first.base_faces, ref0, complete)
-    syn = Synthesis(mesh, seed_obj, psi, phi, version)
+    syn = Synthesis(mesh, seed_obj, psi, phi, version, last_selections(chain))
     for j, col in enumerate(progress(chain, desc="extrusions", unit="ext"), start=1):
         syn.step(j, col.stage())                 # its meshes and maps, read once
 
