@@ -48,7 +48,7 @@ from teemesh.geometry.records import records_from_json, records_to_json  # noqa:
 from teemesh.errors import NotDiskError  # noqa: E402
 from teemesh.geometry.polygon import first_crossings  # noqa: E402
 from teemesh.geometry.selection import points_in_loop, select_faces, selection_boundary_uv  # noqa: E402
-from teemesh.geometry.vectors import circle_points, norm, rows_times  # noqa: E402
+from teemesh.vectors import circle_points, norm, rows_times  # noqa: E402
 from teemesh.mesh.extrude import patch_boundary  # noqa: E402
 from teemesh.mesh import QuadMesh, check_feq, cube, extrude, pillow  # noqa: E402
 from teemesh.mesh.io import write_mesh  # noqa: E402

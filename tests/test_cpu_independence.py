@@ -3,7 +3,7 @@
 NumPy picks vector versions of ``cos``, ``sin`` and ``atan2`` by the CPU (SVML-derived on
 AVX-512 machines) whose last bits differ from the C library's; the generic extrusion, the
 unit-circle boundaries of the maps and the recorded angles use :mod:`math` instead
-(:mod:`teemesh.geometry.vectors`), and the small dense products avoid BLAS. Checked here against
+(:mod:`teemesh.vectors`), and the small dense products avoid BLAS. Checked here against
 the scalar functions and, on a machine with AVX-512, against a run with NumPy's AVX-512 paths
 switched off (``NPY_DISABLE_CPU_FEATURES``).
 """
@@ -19,7 +19,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teemesh.geometry.vectors import circle_points, norm, polar_angles, rows_times
+from teemesh.vectors import circle_points, norm, polar_angles, rows_times
 
 ROOT = Path(__file__).resolve().parent.parent
 floats = st.floats(-1e3, 1e3, allow_nan=False)

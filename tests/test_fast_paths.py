@@ -453,7 +453,7 @@ def test_remembered_disks_are_the_computed_ones(seed, k):
 @settings(max_examples=60, deadline=None)
 @given(seeds, st.integers(0, 40), st.booleans())
 def test_cross3_is_numpys_cross(seed, n, broadcast):
-    from teemesh.geometry.vectors import cross3
+    from teemesh.vectors import cross3
     rng = np.random.default_rng(seed)
     a = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-8, 8, size=(n, 1))
     b = rng.normal(size=(1, 3) if broadcast else (n, 3))

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..arrays import unique_ints
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from ..geometry.vectors import cross3
+from ..vectors import cross3
 from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides

@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .vectors import circle_points
+from ..vectors import circle_points
 
 __all__ = ["RINGS", "N_IDS", "generic_points", "ids_to_points", "quantize_loop", "quantize_loops", "window",
            "zoom_points"]

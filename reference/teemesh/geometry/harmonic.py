@@ -62,7 +62,7 @@ from .laplacian import (
 )
 from .polygon import signed_area
 from .solver import SOLVERS, HarmonicSolver
-from .vectors import circle_points
+from ..vectors import circle_points
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",

@@ -14,7 +14,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
 from ..arrays import unique_ints
-from .vectors import cross3, rows_times
+from ..vectors import cross3, rows_times
 
 __all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
 

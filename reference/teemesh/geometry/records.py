@@ -43,7 +43,7 @@ from ..mesh.loops import FaceLoop, loop_sides
 from ..mesh.scale import SCALE_RANGE
 from .harmonic import parametrize_disk
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
-from .vectors import polar_angles, rows_times
+from ..vectors import polar_angles, rows_times
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
            "Placement", "prepare_placement", "place_record", "placed_result",

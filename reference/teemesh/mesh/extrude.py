@@ -8,6 +8,7 @@ import numpy as np
 
 from ..arrays import unique_ints
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
+from ..vectors import norm
 from .halfedge import QuadMesh, cycle_components, graph_components
 from .loops import FaceLoop
 
@@ -208,7 +209,7 @@ def cap_normal(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     d1 = V[F[:, 2]] - V[F[:, 0]]
     d2 = V[F[:, 3]] - V[F[:, 1]]
     n = np.cross(d1, d2).sum(axis=0)
-    length = float(np.sqrt((n * n).sum()))           # (np.linalg.norm would call BLAS)
+    length = norm(n)
     return n / length if length > 0 else np.zeros(3)
 
 

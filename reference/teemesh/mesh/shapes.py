@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NotDiskError
+from ..vectors import rows_times
 from .extrude import ExtrusionResult, cap_normal, extrude, patch_boundary
 from .halfedge import QuadMesh
 
@@ -175,7 +176,7 @@ def _translatable(mesh: QuadMesh, faces: np.ndarray) -> bool:
         return False
     _, bnd = patch_boundary(mesh, faces)
     e = mesh.V[mesh.head(bnd)] - mesh.V[mesh.tail(bnd)]
-    along = e[:, 0] * n[0] + e[:, 1] * n[1] + e[:, 2] * n[2]          # e @ n, without BLAS
+    along = rows_times(e, n)
     cos = np.abs(along) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)
     return bool(cos.max() < 0.7)
 

@@ -1,5 +1,6 @@
 """Small vector operations: on ``(..., 3)`` arrays, for the per-step paths where NumPy's general
-forms cost more in call overhead than in arithmetic, and the circle functions of the maps.
+forms cost more in call overhead than in arithmetic, and the circle functions of the maps (in the
+base layer, so that the mesh engine and the geometry round alike).
 
 :func:`circle_points` and :func:`polar_angles` evaluate ``cos``, ``sin`` and ``atan2`` with the C
 library's scalar functions (:mod:`math`), one element at a time: NumPy may dispatch vector
