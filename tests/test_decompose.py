@@ -593,3 +593,19 @@ def test_remembered_patches_are_kept_exactly_until_their_last_selection(n, s, le
     for p, j in last.items():                      # and the last step named does select on it,
         e = dec.extrusions[j - 1]                  # unless it continues the one before instead
         assert e.continuation or used.get(p) == j, (p, j)
+
+
+def test_the_collapses_a_search_returns_keep_meshes_not_its_loop_book():
+    import gc
+    from teemesh.decomposition.analysis import LoopBook
+    mesh = catmull_clark(grow(12, 3).mesh)
+    cols, stuck = search(mesh, 64)
+    assert stuck is None
+    gc.collect()
+    assert not [o for o in gc.get_objects() if isinstance(o, LoopBook)]      # its (L, m) labels are let go
+    chain = cols[0].chain
+    assert all(isinstance(chain.state(k), QuadMesh) for k in (0, len(chain) // 2, len(chain)))
+    for c in cols[::-1]:                                                     # pass 2's walk, backwards
+        step = collapse(c.before, c.loop, keep=c.keep)
+        assert np.array_equal(step.mesh.F, c.after.F) and np.array_equal(step.mesh.V, c.after.V)
+        assert np.array_equal(step.mesh.twin, c.after.twin)

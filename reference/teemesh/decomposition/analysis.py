@@ -37,7 +37,7 @@ from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_bou
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
-from .chain import Chain, ChainStep, Undo, mesh_chain, uncollapse, undo_of
+from .chain import Chain, ChainStep, Undo, mesh_chain, meshes_of, uncollapse, undo_of
 
 __all__ = ["ORDERS", "LIVE_LEVELS", "Leaf", "kept_side", "Collapse", "Stage", "LoopBook", "side_labels", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
@@ -501,6 +501,9 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
 
         def mesh_of(st):
             return st.mesh
+
+        def release(ch):
+            return meshes_of(ch, mesh_of, lambda undo: undo[0])
     else:
         def moves(st, root, why, start):
             return _valid_collapses(st, why, order, root, start)
@@ -510,6 +513,9 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
 
         def mesh_of(st):
             return st
+
+        def release(ch):
+            return ch
     chain = new_chain()
 
     def kept(st, root, why, start=0):
@@ -522,7 +528,13 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         own = new_chain()
         for c in cols:
             own.extend(ChainStep(c.loop, c.keep))
-        return [replace(c, chain=own) for c in cols]
+        return released(cols, own)
+
+    def released(cols: list, ch: Chain) -> list:
+        """``cols`` on ``ch`` walked as meshes alone: the search's bookkeeping (the loop book's
+        ``(L, m)`` labels and each held level's counts) is let go with the search."""
+        meshes = release(ch)
+        return [replace(c, chain=meshes) for c in cols]
 
     root = None if keep is None else int(keep)
     path: list = []                            # per level: [Collapse, its search or None, why, root, leaf index]
@@ -567,5 +579,5 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
         why = []
         gen = kept(state, root, why)
     bar.close()
-    return [p[0] for p in path], None
+    return released([p[0] for p in path], chain), None
 
