@@ -207,6 +207,26 @@ def test_save_is_deterministic_and_checksummed(tmp_path):
     assert records_checksum(recs) != records_checksum(recs[::-1])
 
 
+def test_integer_fields_are_int32_in_memory_and_int64_in_files_and_checksums(tmp_path):
+    from teemesh.geometry.records import records_checksum
+    recs = [box_record(0.2), box_record(0.4)]
+    assert all(r.triangles.dtype == np.int32 and r.extended_F.dtype == np.int32 for r in recs)
+    wide = [ExtrusionRecord(r.uv, r.triangles.astype(np.int64), r.displacement, r.frames, r.angles, r.scale,
+                            r.extended_V, r.extended_F.astype(np.int64)) for r in recs]
+    assert records_checksum(wide) == records_checksum(recs)
+    a, b = tmp_path / "a.npz", tmp_path / "b.npz"
+    save_records(a, recs)
+    save_records(b, wide)
+    assert a.read_bytes() == b.read_bytes()                     # the file's integers are int64 either way
+    with np.load(a, allow_pickle=False) as z:
+        assert z["triangles"].dtype == np.int64 and z["extended_F"].dtype == np.int64
+    back, _ = load_records(a)
+    assert all(r.triangles.dtype == np.int32 and r.extended_F.dtype == np.int32 for r in back)
+    doc = records_to_json(recs).replace('"triangles": [[', '"triangles": [[2147483648, 0, 0], [', 1)
+    with pytest.raises(RecordError, match="beyond int32"):
+        records_from_json(doc)
+
+
 def test_frame_normal_fallback_is_the_spec_vector():
     # SPEC 10.4: a patch of zero area has no vertex or summed normal: n = t x e,
     # e = (1, 0, 0) if |t.x| < 0.9 else (0, 1, 0)

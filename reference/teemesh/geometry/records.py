@@ -67,8 +67,10 @@ class ExtrusionRecord:
     ----------
     uv : (N, 2) float64
         Disk domain: base-patch vertices, then face centres.
-    triangles : (T, 3) int64
-        Counter-clockwise triangles over ``uv`` (``T = 4m``).
+    triangles : (T, 3) int32
+        Counter-clockwise triangles over ``uv`` (``T = 4m``). The integer fields are held as int32
+        (a decomposition of 10^6 faces holds 4 x 10^7 base faces of records); files and
+        :func:`records_checksum` write them as int64.
     displacement : (N, 3) float64
         Cap minus smoothed base position, divided by ``scale``.
     frames : (B, 3, 3) float64
@@ -78,7 +80,7 @@ class ExtrusionRecord:
     scale : float
         Boundary perimeter / 2 pi of the base patch.
     extended_V : (k, 3) float64
-    extended_F : (p, 4) int64
+    extended_F : (p, 4) int32
         The extended base patch as it was (cap faces, then loop faces).
     """
 
@@ -216,13 +218,13 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     d = np.vstack([cap_V - Vs, cap_centres - Vs[Fp].mean(axis=1)]) / s
     rec = ExtrusionRecord(
         uv=np.vstack([pm.uv, pm.uv_centres]),
-        triangles=np.asarray(pm.triangles, dtype=np.int64),
+        triangles=np.asarray(pm.triangles, dtype=np.int32),
         displacement=d,
         frames=boundary_frames(Vs, Fp, pm.boundary),
         angles=_boundary_angles(pm.uv, pm.boundary),
         scale=s,
         extended_V=ext_V,
-        extended_F=ext_F,
+        extended_F=ext_F.astype(np.int32),
     )
     return rec, col, base_faces, ref_new
 
@@ -484,6 +486,8 @@ def save_records(path, records: list[ExtrusionRecord], *, meta: dict | None = No
         parts = [getattr(r, f) for r in records]
         arrays[f + "_offsets"] = np.r_[0, np.cumsum([len(p) for p in parts])].astype(np.int64)
         arrays[f] = np.concatenate(parts) if parts else np.zeros((0,))
+        if f in _INT_FIELDS and parts:
+            arrays[f] = arrays[f].astype(np.int64)         # the file's integers are int64
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         for name, arr in arrays.items():
@@ -501,14 +505,15 @@ _SHAPES = {"uv": (-1, 2), "triangles": (-1, 3), "displacement": (-1, 3), "frames
 
 
 def _as_field(name: str, values) -> np.ndarray:
-    """A field as float64 / int64 of its record shape; ``ValueError`` for anything else."""
+    """A field as float64 / int32 of its record shape; ``ValueError`` for anything else."""
     a = np.asarray(values)
     if a.dtype.kind not in ("iu" if name in _INT_FIELDS and a.size else "iuf") or a.dtype.hasobject:
         raise ValueError(f"{name} must hold {'integers' if name in _INT_FIELDS else 'real numbers'}, "
                          f"got dtype {a.dtype}")
-    if a.dtype.kind == "u" and a.size and int(a.max()) > np.iinfo(np.int64).max:
-        raise ValueError(f"{name} holds integers beyond int64")
-    return a.astype(np.int64 if name in _INT_FIELDS else np.float64).reshape(_SHAPES[name])
+    i32 = np.iinfo(np.int32)
+    if name in _INT_FIELDS and a.size and not i32.min <= int(a.min()) <= int(a.max()) <= i32.max:
+        raise ValueError(f"{name} holds integers beyond int32")
+    return a.astype(np.int32 if name in _INT_FIELDS else np.float64).reshape(_SHAPES[name])
 
 
 def load_records(path, *, data: bytes | None = None) -> tuple[list[ExtrusionRecord], dict]:
