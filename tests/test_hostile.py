@@ -393,6 +393,25 @@ def test_sigkill_then_rerun_gives_the_same_bytes(tmp_path):
     assert _folder_bytes(a) == _folder_bytes(b)
 
 
+def test_a_rerun_removes_the_partial_files_of_a_killed_run_and_nothing_else(tmp_path):
+    from teemesh.codebook import decompose_dataset
+    from teemesh.datasets import generate_dataset
+
+    d = tmp_path / "d"
+    generate_dataset("trees", 2, 0, d)
+    partial, mine = d / ".trees_0001.obj.k3j_x9q2.tmp", d / ".notes.tmp"
+    partial.write_bytes(b"v 0 0")                 # what a SIGKILL inside atomic_write leaves
+    mine.write_text("mine\n")
+    generate_dataset("trees", 2, 0, d, force=True)
+    assert not partial.exists() and mine.read_text() == "mine\n"
+    out = d / "decomposed"
+    out.mkdir()
+    left = out / ".trees_0000.json.a1b2c3d4.tmp"
+    left.write_bytes(b"{")
+    decompose_dataset(d)
+    assert not left.exists() and not list(out.glob(".*"))
+
+
 def test_force_with_a_smaller_n_leaves_no_stale_meshes(tmp_path):
     from teemesh.datasets import generate_dataset, load_manifest
 

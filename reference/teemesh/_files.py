@@ -9,12 +9,16 @@ Problems raise :class:`teemesh.errors.OutputFileError`.
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
 
 from teemesh.errors import OutputFileError
 
-__all__ = ["atomic_write", "check_target", "new_file_mode", "exists_error"]
+__all__ = ["atomic_write", "check_target", "new_file_mode", "exists_error", "remove_partial_writes"]
+
+#: The temporary files of :func:`atomic_write` (``.<name>.<8 random characters>.tmp``).
+_PARTIAL = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
 
 
 def _umask() -> int:
@@ -123,6 +127,23 @@ def atomic_write(path, payload: bytes, overwrite: bool) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def remove_partial_writes(directory) -> list[str]:
+    """Remove the temporary files that :func:`atomic_write` left in ``directory`` when its process
+    was killed before the rename (regular files named ``.<name>.<8 characters>.tmp``); returns
+    their names, sorted. For a folder only this process writes to (a rerun with ``--force``, a
+    resumed run)."""
+    gone = []
+    try:
+        entries = sorted(os.scandir(directory), key=lambda e: e.name)
+    except OSError:
+        return gone
+    for e in entries:
+        if _PARTIAL.fullmatch(e.name) and e.is_file(follow_symlinks=False):
+            _remove_quietly(e.path)
+            gone.append(e.name)
+    return gone
 
 
 def _remove_quietly(name: str) -> None:

@@ -11,7 +11,8 @@ A task gets the mesh arrays and returns the programs, records and seed mesh;
 only the calling process reads and writes the dataset folder, so workers need
 no shared file system. Each mesh's status file is written last, so an
 interrupted run resumes where it stopped: a mesh whose status matches the
-input file's sha256, ``orders`` and ``seed`` is skipped.
+input file's sha256, ``orders`` and ``seed`` is skipped, and the files a killed
+run was writing are removed.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import remove_partial_writes
 from ..errors import TeemeshError
 from ..progress import progress
 from .store import decomposed_dir, read_manifest, read_status
@@ -177,6 +179,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
     manifest = read_manifest(data_dir)
     data = Path(data_dir)
     decomposed_dir(data).mkdir(exist_ok=True)
+    remove_partial_writes(decomposed_dir(data))             # a killed run's unfinished writes
     todo, skipped = [], 0
     for m in manifest["meshes"]:
         path = data / m["file"]

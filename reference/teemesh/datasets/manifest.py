@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .._files import atomic_write, remove_partial_writes
 from ..errors import TeemeshError
 from ..inputs import InputFileError, read_json
 
@@ -151,7 +151,8 @@ def _listed_files(out) -> set[str]:
 
 
 def prepare_out(out, force: bool) -> Path:
-    """Create the output folder; refuse an existing non-empty one without ``force``."""
+    """Create the output folder; refuse an existing non-empty one without ``force``. With
+    ``force``, the partial files of a run that was killed while writing there are removed."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise DatasetError(f"{out} exists and is not a folder", hint="choose another --out")
@@ -161,6 +162,8 @@ def prepare_out(out, force: bool) -> Path:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise DatasetError(f"cannot create {out}: {e.strerror}") from None
+    if force:
+        remove_partial_writes(out)
     return out
 
 
