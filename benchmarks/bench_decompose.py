@@ -10,7 +10,8 @@ faces, and level 7 of ``grow(12, 1)``: 1,015,808 faces).
 
 Each case runs in a fresh forked process, so its peak RSS is its own. For each
 mesh: the analysis time (pass 1, the collapse search, with the incremental
-loop bookkeeping), the whole decompose time (``decompose(mesh)`` as a user
+loop bookkeeping; run alone up to 10^5 faces, above that its share of the first
+decomposition, which runs it anyway), the whole decompose time (``decompose(mesh)`` as a user
 runs it: analysis, synthesis and verification; the median of ``--repeat``
 runs), its split into phases (analysis = the collapse search; records =
 ``record_extrusion`` and ``apply_extrusion``; encoding = the selections:
@@ -196,9 +197,11 @@ def run_case(spec, repeat: int, peers: bool) -> dict:
     """Measure one case (in its own process)."""
     mesh = make(spec)
     F = mesh.n_faces
-    t0 = time.perf_counter()
-    search(mesh, 64)
-    ta = time.perf_counter() - t0
+    ta = None
+    if F <= 10**5:                      # pass 1 alone; above, its share of the first run (minutes at 10^6)
+        t0 = time.perf_counter()
+        search(mesh, 64)
+        ta = time.perf_counter() - t0
     times = []
     try:
         for i in range(repeat):
@@ -212,6 +215,7 @@ def run_case(spec, repeat: int, peers: bool) -> dict:
     except DecompositionError as e:
         return {"faces": F, "failed": e.message[:90], "td": time.perf_counter() - t0}
     td = statistics.median(times)
+    ta = clock.t["analysis"] if ta is None else ta
     t0 = time.perf_counter()
     out = _ex.build(dec.program, dec.codebook, dec.seed, limits=BIG).mesh
     tb = time.perf_counter() - t0
