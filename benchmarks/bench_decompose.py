@@ -22,9 +22,13 @@ limits raised for the huge cases), the process's peak RSS, per-face cost of
 decompose and rebuild, the number of extrusions and of zoom loops, and TEE
 tokens (whitespace-separated words of the program text, header ``%`` lines and
 ``#`` comments excluded) per face and per triangle (2 per quad) -- peers:
-MeshXL 9 tokens per triangle, MeshAnything V2 about 4-5. The growth exponents
-are least-squares slopes of log time against log faces per family (meshes of
-at least 100 faces).
+MeshXL 9 tokens per triangle, MeshAnything V2 about 4-5. ``base/F`` is the size
+of the output: the base-patch faces the records hold, summed over the extrusions,
+per face of the mesh (it grows as F^0.5 over Catmull-Clark levels and grid boxes,
+so the records as F^1.5); ``us/base`` is the decomposition's time per recorded
+base face. The growth exponents are least-squares slopes of log time (or of the
+recorded base faces: ``base_exp_*``) against log faces per family (meshes of at
+least 100 faces).
 
 Before and after TEE 1.1 (SPEC.md 10.6): every mesh (below 10^5 faces) is also
 decomposed for the TEE 1.0 selection map (``version="1.0"``), and both programs
@@ -223,7 +227,8 @@ def run_case(spec, repeat: int, peers: bool) -> dict:
     tok = tee_tokens(dec.text)
     zoom = sum(len(sel.zoom) for stp in dec.program.steps for sel in stp.selections)
     row = dict(faces=F, ext=len(dec.extrusions), zoom=zoom, ta=ta, td=td, tb=tb, tok=tok, exact=exact,
-               sv=sv_words(dec.program) / len(dec.extrusions), phases={k: v / times[0] for k, v in clock.t.items()})
+               sv=sv_words(dec.program) / len(dec.extrusions), phases={k: v / times[0] for k, v in clock.t.items()},
+               base=sum(len(e.base_faces) for e in dec.extrusions))
     del dec, out
     if F < 10**5:
         old = decompose(mesh, version="1.0", verify=False)
@@ -265,7 +270,8 @@ def main(argv=None):
     rows, last = [], {}
     print(f"{'mesh':<18}{'faces':>8}{'ext':>6}{'zoom':>6}{'pass1 s':>9}{'dec s':>9}{'us/face':>9}{'build s':>9}"
           f"{'us/face':>9}{'RSS MB':>8}{'tokens':>8}{'tok/face':>9}{'tok/tri':>8}{'sv/ext':>8}{'1.0 sv/ext':>11}"
-          f"{'1.0 tok/face':>13}  {'phases a/r/e/v %':<17}{'pygel s':>8}  exact", flush=True)
+          f"{'1.0 tok/face':>13}{'base/F':>8}{'us/base':>8}  {'phases a/r/e/v %':<17}{'pygel s':>8}  exact",
+          flush=True)
     for fam, name, spec in cases(a.quick, a.huge):
         if a.only is not None and a.only not in name:
             continue
@@ -290,7 +296,8 @@ def main(argv=None):
         sv10 = f"{r['sv10']:>11.2f}{r['tok10'] / F:>13.3f}" if "sv10" in r else f"{'-':>11}{'-':>13}"
         print(f"{name:<18}{F:>8}{r['ext']:>6}{r['zoom']:>6}{r['ta']:>9.3f}{r['td']:>9.3f}{1e6 * r['td'] / F:>9.0f}"
               f"{r['tb']:>9.3f}{1e6 * r['tb'] / F:>9.0f}{r['rss_mb']:>8.0f}{r['tok']:>8}{r['tok'] / F:>9.3f}"
-              f"{r['tok'] / (2 * F):>8.3f}{r['sv']:>8.2f}{sv10}  {ph:<17}{pg}  {r['exact']}", flush=True)
+              f"{r['tok'] / (2 * F):>8.3f}{r['sv']:>8.2f}{sv10}{r['base'] / F:>8.2f}{1e6 * r['td'] / r['base']:>8.0f}"
+              f"  {ph:<17}{pg}  {r['exact']}", flush=True)
     if not rows:
         ap.error(f"no case name contains {a.only!r}")
     done = [r for r in rows if isinstance(r[2], dict)]
@@ -323,6 +330,9 @@ def main(argv=None):
         dec_exp_grow=slope(grs), dec_exp_cc=slope(ccs), dec_exp_grid=slope(gbs),
         pass1_exp_cc=slope(ccs, "ta"), pass1_exp_grid=slope(gbs, "ta"),
         build_exp_cc=slope(ccs, "tb"), build_exp_grid=slope(gbs, "tb"),
+        base_exp_cc=slope(ccs, "base"), base_exp_grid=slope(gbs, "base"),
+        max_faces_base_per_face=round(big[2]["base"] / big[1], 2),
+        max_faces_dec_us_per_base=round(1e6 * big[2]["td"] / big[2]["base"]),
         min_failed_faces=min(fail_faces) if fail_faces else "none",
         tok_per_face_grow=round(float(np.mean([r[2]["tok"] / r[1] for r in grs])), 3) if grs else "na",
         tok_per_tri_grow=round(float(np.mean([r[2]["tok"] / (2 * r[1]) for r in grs])), 3) if grs else "na",
