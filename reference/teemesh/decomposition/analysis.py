@@ -32,11 +32,11 @@ import numpy as np
 
 from ..arrays import unique_ints
 from ..errors import CollapseError, InvalidMeshError, NotDiskError
-from ..vectors import cross3
 from ..mesh.extrude import collapse, collapse_face_map, collapse_maps, patch_boundary
 from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
+from ..vectors import cross3
 from .chain import Chain, ChainStep, Undo, mesh_chain, meshes_of, uncollapse, undo_of
 
 __all__ = ["ORDERS", "LIVE_LEVELS", "Leaf", "kept_side", "Collapse", "Stage", "LoopBook", "side_labels", "leaf_loops",

@@ -50,10 +50,10 @@ from ..errors import NotDiskError, SelectionError
 from ..geometry.generic import ids_to_points, quantize_loops, window, zoom_points
 from ..geometry.polygon import check_loop, removal_keeps_simple
 from ..geometry.selection import face_sizes_uv, loop_clearance, points_in_loop, segment_clearances
-from ..vectors import circle_points, norm
 from ..mesh.extrude import patch_boundary
 from ..mesh.halfedge import graph_components
 from ..tee.execute import Remembered
+from ..vectors import circle_points, norm
 
 __all__ = ["SHRINK", "MAX_ZOOM", "CLEARANCE", "PatchIndex", "encode_faces"]
 

@@ -56,13 +56,13 @@ from ..errors import InvalidMeshError
 from ..mesh import QuadMesh
 from ..mesh.halfedge import graph_components
 from ..arrays import as_cells, as_ids, as_vertices, check_choice
+from ..vectors import circle_points
 from .laplacian import (
     cotangent_laplacian, mean_value_laplacian, quad_centre_weights, quad_cotangent_laplacian, triangulate_quads,
     uniform_laplacian,
 )
 from .polygon import signed_area
 from .solver import SOLVERS, HarmonicSolver
-from ..vectors import circle_points
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",

@@ -41,9 +41,9 @@ from ..mesh.extrude import ExtrusionResult, collapse, extrude, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..mesh.loops import FaceLoop, loop_sides
 from ..mesh.scale import SCALE_RANGE
+from ..vectors import polar_angles, rows_times
 from .harmonic import parametrize_disk
 from .patches import boundary_frames, patch_scale, smooth_interior, submesh
-from ..vectors import polar_angles, rows_times
 
 __all__ = ["RECORD_FORMAT", "ExtrusionRecord", "RecordError", "record_extrusion", "apply_extrusion",
            "Placement", "prepare_placement", "place_record", "placed_result",
