@@ -609,3 +609,24 @@ def test_the_collapses_a_search_returns_keep_meshes_not_its_loop_book():
         step = collapse(c.before, c.loop, keep=c.keep)
         assert np.array_equal(step.mesh.F, c.after.F) and np.array_equal(step.mesh.V, c.after.V)
         assert np.array_equal(step.mesh.twin, c.after.twin)
+
+
+@pytest.mark.parametrize("budget", [1, 300])
+def test_remembered_patches_let_go_are_remembered_again_with_the_same_bits(budget, monkeypatch):
+    from teemesh.decomposition import synthesize as syn
+    from teemesh.geometry.records import records_checksum
+    mesh = catmull_clark(grow(12, 1).mesh)
+    want = decompose(mesh, orders=2)
+    held, step = [], syn.Synthesis.step
+
+    def counted(self, j, col):
+        step(self, j, col)
+        held.append((self.held_faces, len(self.memory), sum(len(r.faces) for r in self.memory.values())))
+
+    monkeypatch.setattr(syn, "HELD_PATCH_FACES", budget)
+    monkeypatch.setattr(syn.Synthesis, "step", counted)
+    got = decompose(mesh, orders=2)
+    assert [v.program for v in got.variants] == [v.program for v in want.variants]
+    assert records_checksum(got.codebook) == records_checksum(want.codebook)
+    assert all(f == total and (f <= budget or n == 1) for f, n, total in held)      # one patch may exceed it
+    assert max(n for _, n, _ in held) >= 1

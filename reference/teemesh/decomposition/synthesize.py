@@ -11,6 +11,8 @@ the analysed mesh at each stage and the rebuilt one (see
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from ..arrays import unique_ints
@@ -31,12 +33,16 @@ from .compare import compare_meshes, step_correspondence
 from .encode import PatchIndex, encode_faces
 from .result import Decomposition, DecompositionError, Extrusion, error_message
 
-__all__ = ["DRIFT", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
+__all__ = ["DRIFT", "HELD_PATCH_FACES", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
 
 #: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
 DRIFT = 1e-10
 #: Vertex error (over the bbox diagonal) at which a step's reference vertex is accepted.
 TOL = 1e-6
+#: Faces of the remembered patches (maps and indexes, about 300 bytes a face) that pass 2 holds:
+#: beyond them the least recently used are let go, and remembered again from their state when a
+#: later step selects on them (the same bits). Below 10^5 faces a decomposition never reaches it.
+HELD_PATCH_FACES = 2 * 10**6
 
 
 def seed_problem(mesh: QuadMesh, start) -> str | None:
@@ -118,9 +124,12 @@ class Synthesis:
         For lazy remembering, without the meshes: extrusion -> (sorted extended base patch,
         reference vertex, positions of its vertices for the harmonic map); its rows then are
         those of the rebuilt mesh taken back through the rail copies made since (extrusion
-        only renumbers a cap's boundary vertices to their copies). Kept, with what is computed
-        from it (:attr:`memory`, :attr:`index`), only for the extrusions of ``last`` and until
-        the step ``last`` names (:func:`last_selections`).
+        only renumbers a cap's boundary vertices to their copies). Kept only for the extrusions
+        of ``last`` and until the step ``last`` names (:func:`last_selections`).
+    memory, index
+        The remembered patches and their :class:`PatchIndex`, computed from :attr:`states` when
+        read: at most :data:`HELD_PATCH_FACES` faces of them (:attr:`held_faces`), the least
+        recently read let go first.
     records, steps, extrusions : lists
         One ``ExtrusionRecord``, tuple of ``Selection`` and ``Extrusion`` per step so far.
     """
@@ -145,8 +154,9 @@ class Synthesis:
         self.born = np.zeros(B.n_vertices, dtype=np.int64)
         self.copied = np.full(B.n_vertices, -1, dtype=np.int64)
         self.states: dict = {}
-        self.memory: dict[int, _ex.Remembered] = {}
+        self.memory: OrderedDict[int, _ex.Remembered] = OrderedDict()     # least recently used first
         self.index: dict[int, PatchIndex] = {}
+        self.held_faces = 0
         self.keep_state(0, rest, seed.ref)
         self.diag = float(np.linalg.norm(mesh.V.max(axis=0) - mesh.V.min(axis=0))) or 1.0
         self.records: list[ExtrusionRecord] = []
@@ -164,31 +174,50 @@ class Synthesis:
         self.states[p] = (faces, r, pos)
 
     def remembered(self, p: int) -> _ex.Remembered:
-        """What the executor remembers of extrusion ``p`` (computed once)."""
-        if p not in self.memory:
-            faces, r, pos = self.states[p]
-            rows = self.B.F[faces]
+        """What the executor remembers of extrusion ``p`` (computed when first read, and again
+        after :data:`HELD_PATCH_FACES` let it go)."""
+        if p in self.memory:
+            self.memory.move_to_end(p)
+            return self.memory[p]
+        faces, r, pos = self.states[p]
+        rows = self.B.F[faces]
+        late = self.born[rows] > p
+        while late.any():
+            rows = np.where(late, self.copied[rows], rows)
             late = self.born[rows] > p
-            while late.any():
-                rows = np.where(late, self.copied[rows], rows)
-                late = self.born[rows] > p
-            try:
-                self.memory[p] = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=self.smap)
-            except TeemeshError as e:
-                raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
-                                         f"cannot be mapped): {error_message(e)}",
-                                         where={"extrusion": p, "faces": np.asarray(faces).tolist()}) from None
-        return self.memory[p]
+        try:
+            rem = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=self.smap)
+        except TeemeshError as e:
+            raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
+                                     f"cannot be mapped): {error_message(e)}",
+                                     where={"extrusion": p, "faces": np.asarray(faces).tolist()}) from None
+        while self.memory and self.held_faces + len(faces) > HELD_PATCH_FACES:
+            self.forget(next(iter(self.memory)))
+        self.memory[p] = rem
+        self.held_faces += len(faces)
+        return rem
+
+    def patch_index(self, p: int) -> PatchIndex:
+        """The :class:`PatchIndex` of :meth:`remembered` ``(p)`` (built once while it is held)."""
+        rem = self.remembered(p)
+        if p not in self.index:
+            self.index[p] = PatchIndex(rem)
+        return self.index[p]
+
+    def forget(self, p: int) -> None:
+        """Let go of the map and index of extrusion ``p`` (its state stays)."""
+        rem = self.memory.pop(p, None)
+        if rem is not None:
+            self.held_faces -= len(rem.faces)
+        self.index.pop(p, None)
 
     def encode(self, j: int, base: np.ndarray) -> tuple:
         """Selections ``(nodes, (p, faces))`` recovering ``base``, one per parent group."""
         nodes, faces_l = [], []
         for p in sorted({int(self.owner[f]) for f in base}, reverse=True):
             G = np.sort(base[self.owner[base] == p])
-            if p not in self.index:
-                self.index[p] = PatchIndex(self.remembered(p))
             try:
-                parts = encode_faces(self.index[p], G)
+                parts = encode_faces(self.patch_index(p), G)
             except (SelectionError, NotDiskError, InvalidMeshError) as e:
                 raise DecompositionError(
                     f"extrusion {j}: cannot encode the selection of faces {G.tolist()} on extrusion "
@@ -323,8 +352,7 @@ class Synthesis:
         self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b)
         for p in self.retire.get(j, ()):              # no later step selects on these
             self.states.pop(p, None)
-            self.memory.pop(p, None)
-            self.index.pop(p, None)
+            self.forget(p)
 
     def take(self, j: int, res) -> None:
         """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
