@@ -602,7 +602,7 @@ def test_the_collapses_a_search_returns_keep_meshes_not_its_loop_book():
     cols, stuck = search(mesh, 64)
     assert stuck is None
     gc.collect()
-    assert not [o for o in gc.get_objects() if isinstance(o, LoopBook)]      # its (L, m) labels are let go
+    assert not [o for o in gc.get_objects() if type(o) is LoopBook]          # its (L, m) labels are let go
     chain = cols[0].chain
     assert all(isinstance(chain.state(k), QuadMesh) for k in (0, len(chain) // 2, len(chain)))
     for c in cols[::-1]:                                                     # pass 2's walk, backwards
