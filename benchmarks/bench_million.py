@@ -1,0 +1,79 @@
+"""The 10^6-face round trip with its memory over time: decompose, rebuild, compare.
+
+    python benchmarks/bench_million.py            # Catmull-Clark 7 of grow(12, 1): 1,015,808 faces (about 2 hours)
+    python benchmarks/bench_million.py --quick    # level 4: 15,872 faces (seconds)
+
+The same calls as ``bench_decompose.py --huge --only "grow(12" --no-peers --repeat 1``
+(``decompose(mesh)``, ``execute.build`` of its program with the huge cases' limits,
+``compare_meshes``) in this process, with its RSS sampled every half second and printed, with
+the time, every ``--every`` extrusions of pass 2. There is no peer: PyGEL3D's loop collapse is
+infeasible at this size (``bench_decompose.py``). Ends with one ``RESULT key=value ...`` line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+import time
+
+from teemesh.decomposition import compare_meshes, decompose
+from teemesh.decomposition import synthesize as syn
+from teemesh.mesh import catmull_clark, grow
+from teemesh.tee import execute as _ex
+from teemesh.tee.limits import Limits
+
+#: As ``bench_decompose.BIG``: the defaults refuse builds of more than 2x10^7 face-steps.
+BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
+
+
+def rss_gb() -> float:
+    """This process's resident set (GB), from ``/proc/self/status``."""
+    with open("/proc/self/status") as fh:
+        return int(fh.read().split("VmRSS:")[1].split()[0]) / 1e6
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="Catmull-Clark level 4 instead of 7")
+    ap.add_argument("--every", type=int, default=50, help="extrusions between progress lines")
+    a = ap.parse_args(argv)
+    level = 4 if a.quick else 7
+    mesh = catmull_clark(grow(12, 1).mesh, level)
+    peak = [rss_gb()]
+
+    def watch():
+        while True:
+            peak[0] = max(peak[0], rss_gb())
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, daemon=True).start()
+    print(f"Catmull-Clark {level} of grow(12, 1): {mesh.n_faces} faces", flush=True)
+    t0 = time.perf_counter()
+    step = syn.Synthesis.step
+
+    def reported(self, j, col):
+        step(self, j, col)
+        if j % a.every == 0:
+            print(f"extrusion {j}: {time.perf_counter() - t0:.0f} s, RSS {rss_gb():.2f} GB (peak {peak[0]:.2f}), "
+                  f"{len(self.memory)} patches held", flush=True)
+
+    syn.Synthesis.step = reported
+    try:
+        dec = decompose(mesh)
+    finally:
+        syn.Synthesis.step = step
+    td, peak_dec = time.perf_counter() - t0, peak[0]
+    base = sum(len(e.base_faces) for e in dec.extrusions)
+    print(f"decompose {td:.1f} s, {len(dec.extrusions)} extrusions, peak RSS {peak_dec:.2f} GB", flush=True)
+    t0 = time.perf_counter()
+    out = _ex.build(dec.program, dec.codebook, dec.seed, limits=BIG).mesh
+    tb = time.perf_counter() - t0
+    exact = compare_meshes(mesh, out, dec.vertex_map, dec.face_map)["exact"]
+    print(f"rebuild {tb:.1f} s, exact {exact}, peak RSS {peak[0]:.2f} GB", flush=True)
+    print(f"RESULT faces={mesh.n_faces} extrusions={len(dec.extrusions)} base_faces={base} decompose_s={td:.1f} "
+          f"rebuild_s={tb:.1f} exact={int(exact)} peak_rss_decompose_gb={peak_dec:.2f} peak_rss_gb={peak[0]:.2f} "
+          f"tokens={len(dec.text.split())} us_per_base={1e6 * td / base:.0f}")
+
+
+if __name__ == "__main__":
+    main()
