@@ -16,14 +16,11 @@ import argparse
 import threading
 import time
 
+from bench_decompose import BIG                 # the huge cases' build limits (and the package path)
 from teemesh.decomposition import compare_meshes, decompose
 from teemesh.decomposition import synthesize as syn
 from teemesh.mesh import catmull_clark, grow
 from teemesh.tee import execute as _ex
-from teemesh.tee.limits import Limits
-
-#: As ``bench_decompose.BIG``: the defaults refuse builds of more than 2x10^7 face-steps.
-BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
 
 
 def rss_gb() -> float:

@@ -37,7 +37,7 @@ from ..mesh.halfedge import QuadMesh, prev_he
 from ..mesh.loops import FaceLoop, FaceLoops, face_loops, loop_sides
 from ..progress import progress
 from ..vectors import cross3
-from .chain import Chain, ChainStep, Undo, mesh_chain, meshes_of, uncollapse, undo_of
+from .chain import Chain, ChainStep, Undo, mesh_chain, uncollapse, undo_of
 
 __all__ = ["ORDERS", "LIVE_LEVELS", "Leaf", "kept_side", "Collapse", "Stage", "LoopBook", "side_labels", "leaf_loops",
            "search", "is_pillow", "quad_areas"]
@@ -503,7 +503,7 @@ def search(mesh: QuadMesh, max_backtracks: int, strict: bool = True, order: str 
             return st.mesh
 
         def release(ch):
-            return meshes_of(ch, mesh_of, lambda undo: undo[0])
+            return ch.as_meshes(mesh_of, lambda undo: undo[0])
     else:
         def moves(st, root, why, start):
             return _valid_collapses(st, why, order, root, start)

@@ -17,7 +17,7 @@ from ..mesh.extrude import collapse
 from ..mesh.halfedge import QuadMesh, next_he, prev_he
 from ..mesh.loops import FaceLoop
 
-__all__ = ["HELD", "HELD_FACES", "ChainStep", "Undo", "Chain", "undo_of", "uncollapse", "mesh_chain", "meshes_of"]
+__all__ = ["HELD", "HELD_FACES", "ChainStep", "Undo", "Chain", "undo_of", "uncollapse", "mesh_chain"]
 
 #: Levels of a collapse sequence a :class:`Chain` holds besides the first and the last: the ones read
 #: last, and more of those while they have at most :data:`HELD_FACES` faces in all (so a small mesh
@@ -112,16 +112,16 @@ class Chain:
             for k in [k for k in self._held if k >= n]:
                 self._faces -= self._mesh_of(self._held.pop(k)).n_faces
 
-    def mapped(self, state, undo, advance, retreat, undo_of, mesh_of=lambda st: st) -> "Chain":
-        """The same levels with each state it holds replaced by ``state(st)`` and each collapse's undo by
-        ``undo(u)``, walked with the functions given (as :class:`Chain` takes them): e.g. the meshes
-        alone of a chain of search states, so that what else the states needed is let go."""
-        out = Chain(state(self._first), advance, retreat, undo_of, mesh_of)
+    def as_meshes(self, mesh_of, undo) -> "Chain":
+        """The same levels as a :func:`mesh_chain` (the same steps and held levels, the same bits):
+        ``mesh_of(state)`` is a state's mesh and ``undo(u)`` the :class:`Undo` within a step's undo,
+        so that what else the states needed (a search's bookkeeping) is let go."""
+        out = Chain(mesh_of(self._first), *_mesh_walk())
         out._steps = [(step, undo(u)) for step, u in self._steps]
-        out._last = state(self._last)
+        out._last = mesh_of(self._last)
         for k, st in self._held.items():
-            out._held[k] = state(st)
-            out._faces += mesh_of(out._held[k]).n_faces
+            out._held[k] = mesh_of(st)
+            out._faces += out._held[k].n_faces
         return out
 
     def state(self, k: int):
@@ -214,8 +214,3 @@ def mesh_chain(mesh: QuadMesh) -> Chain:
     """A :class:`Chain` of meshes, from ``mesh``."""
     return Chain(mesh, *_mesh_walk())
 
-
-def meshes_of(chain: Chain, mesh_of, undo) -> Chain:
-    """``chain``'s levels as a :func:`mesh_chain` (the same steps and held levels, the same bits):
-    ``mesh_of(state)`` is a state's mesh and ``undo(u)`` the :class:`Undo` within a step's undo."""
-    return chain.mapped(mesh_of, undo, *_mesh_walk())
