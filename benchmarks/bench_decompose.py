@@ -14,7 +14,7 @@ loop bookkeeping; run alone up to 10^5 faces, above that its share of the first
 decomposition, which runs it anyway), the whole decompose time (``decompose(mesh)`` as a user
 runs it: analysis, synthesis and verification; the median of ``--repeat``
 runs), its split into phases (analysis = the collapse search; records =
-``record_extrusion`` and ``apply_extrusion``; encoding = the selections:
+``record_extrusion`` and the placement of the record; encoding = the selections:
 ``encode_faces``, the patch indexes, remembering and the executor's
 ``select``; verification = the correspondence checks and ``compare_meshes``;
 the rest is bookkeeping), the rebuild time (the executor on the program,
@@ -51,7 +51,9 @@ extrapolated from the previous case of its family (as faces^1.5), would exceed
     python benchmarks/bench_decompose.py --huge --only cc6 --no-peers   # one case
     python benchmarks/bench_decompose.py --huge --only "grow(12" --no-peers --repeat 1   # 10^6 faces
 
-The last line is ``RESULT key=value ...``.
+With ``TEEMESH_THREADS=2`` the package runs a record beside its placement and remembers a patch
+while the cap is placed, in a second thread (``teemesh.background``, opt-in; ``threads=2`` in the
+RESULT line). The last line is ``RESULT key=value ...``.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
+from teemesh import background  # noqa: E402
 from teemesh.decomposition import DecompositionError, compare_meshes, decompose  # noqa: E402
 from teemesh.decomposition import core as _core  # noqa: E402
 from teemesh.decomposition import synthesize as _synth  # noqa: E402
@@ -84,7 +87,9 @@ from teemesh.tee.limits import Limits  # noqa: E402
 BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
 #: Functions timed as each phase (they do not call one another): those :mod:`teemesh.decomposition.core`
 #: (``search``) and :mod:`teemesh.decomposition.synthesize` call, and two of the executor's (``_ex.``).
-PHASES = {"analysis": ("search",), "records": ("record_extrusion", "apply_extrusion"),
+#: A record made in the background thread beside its placement counts in full, so with the thread
+#: the shares can add up to more than 100%.
+PHASES = {"analysis": ("search",), "records": ("record_extrusion", "prepare_placement", "place_record"),
           "encoding": ("encode_faces", "PatchIndex", "_ex.remember_rows", "_ex.select"),
           "verification": ("compare_meshes", "step_correspondence")}
 
@@ -342,7 +347,7 @@ def main(argv=None):
         sv_per_ext_v10=_mean([r[2]["sv10"] for r in done if "sv10" in r[2]]),
         tok_per_face=round(float(np.mean([r[2]["tok"] / r[1] for r in done])), 3),
         tok_per_face_v10=_mean([r[2]["tok10"] / r[1] for r in done if "tok10" in r[2]]),
-        repeat=repeat,
+        repeat=repeat, threads=2 if background.enabled() else 1,
         hand_dec_s=round(fams["hand"][0][2]["td"], 3) if fams["hand"] else "na",
         dec_s_360=near(360), dec_s_1440=near(1440),
         peak_rss_mb_max=round(max(r[2]["rss_mb"] for r in done)),

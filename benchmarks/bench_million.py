@@ -17,6 +17,7 @@ import threading
 import time
 
 from bench_decompose import BIG                 # the huge cases' build limits (and the package path)
+from teemesh import background
 from teemesh.decomposition import compare_meshes, decompose
 from teemesh.decomposition import synthesize as syn
 from teemesh.mesh import catmull_clark, grow
@@ -69,7 +70,7 @@ def main(argv=None):
     print(f"rebuild {tb:.1f} s, exact {exact}, peak RSS {peak[0]:.2f} GB", flush=True)
     print(f"RESULT faces={mesh.n_faces} extrusions={len(dec.extrusions)} base_faces={base} decompose_s={td:.1f} "
           f"rebuild_s={tb:.1f} exact={int(exact)} peak_rss_decompose_gb={peak_dec:.2f} peak_rss_gb={peak[0]:.2f} "
-          f"tokens={len(dec.text.split())} us_per_base={1e6 * td / base:.0f}")
+          f"tokens={len(dec.text.split())} us_per_base={1e6 * td / base:.0f} threads={2 if background.enabled() else 1}")
 
 
 if __name__ == "__main__":

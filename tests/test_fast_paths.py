@@ -283,8 +283,11 @@ def test_locate_outside_its_candidates_is_the_search_over_all_triangles(seed):
     in_cand = np.array([(_locate_all(uv, pm.triangles[c], p[None])[1].min() >= -1e-12) for c, p in zip(cand, points)])
     miss = np.flatnonzero(~in_cand)
     assert np.array_equal(tri[miss], t0[miss]) and np.array_equal(lam[miss], lam0[miss])
-    for q in np.flatnonzero(in_cand):                  # found among the 16 nearest: a triangle holding it
-        assert _locate_all(uv, pm.triangles[[tri[q]]], points[[q]])[1].min() >= -1e-12
+    for q in np.flatnonzero(in_cand):                  # found among the 16 nearest: the first (by id) holding it
+        c = np.sort(cand[q])
+        t1, lam1 = _locate_all(uv, pm.triangles[c], points[[q]])
+        lam1 = np.clip(lam1, 0.0, None)
+        assert tri[q] == c[t1[0]] and lam[q].tobytes() == (lam1 / lam1.sum(axis=1, keepdims=True))[0].tobytes()
     assert len(miss) > 0
 
 

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1] / "reference" / "teemesh"
 
 #: Lowest first. A module may import from its own layer and from the layers before it.
 LAYERS = [
-    ("teemesh.errors", "teemesh.lazy", "teemesh.arrays", "teemesh.vectors", "teemesh.checksums", "teemesh._files", "teemesh.inputs", "teemesh.progress", "teemesh.entry"),
+    ("teemesh.errors", "teemesh.lazy", "teemesh.arrays", "teemesh.vectors", "teemesh.checksums", "teemesh._files", "teemesh.inputs", "teemesh.progress", "teemesh.entry", "teemesh.background"),
     ("teemesh.mesh",),
     ("teemesh.render",),
     ("teemesh.geometry",),

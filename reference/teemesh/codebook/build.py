@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import background
 from .._files import atomic_write
 from ..errors import MeshIOError
 from ..geometry.records import records_checksum, save_records
@@ -325,9 +326,11 @@ _JOB = None
 
 
 def _set_job(job) -> None:
-    """Pool initializer: the rewrite job with its codebook, sent once per worker."""
+    """Pool initializer: the rewrite job with its codebook, sent once per worker (whose process runs
+    its background jobs at once: the pool uses the CPUs)."""
     global _JOB
     _JOB = job
+    background.single_thread()
 
 
 def _run_job(m):

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import background
 from .._files import remove_partial_writes
 from ..errors import TeemeshError
 from ..progress import progress
@@ -195,7 +196,7 @@ def decompose_dataset(data_dir, *, executor: Executor | None = None, workers: in
             todo.append((m, sha))
     t0 = time.perf_counter()
     own = executor is None and workers > 1
-    pool = ProcessPoolExecutor(max_workers=workers) if own else executor
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=background.single_thread) if own else executor
     window = 4 * workers if own else IN_FLIGHT       # tasks in flight (bounds the memory they hold)
     bar = progress(total=len(todo), desc="decompose", unit="mesh")
 

@@ -15,11 +15,13 @@ from collections import OrderedDict
 
 import numpy as np
 
+from .. import background
 from ..arrays import unique_ints
 from ..checksums import sha256_hex
 from ..errors import InvalidMeshError, NotDiskError, SelectionError, TeemeshError
 from ..geometry.generic import ids_to_points
-from ..geometry.records import ExtrusionRecord, apply_extrusion, record_extrusion, records_checksum
+from ..geometry.records import (ExtrusionRecord, place_record, placed_result, prepare_placement, record_extrusion,
+                                records_checksum)
 from ..geometry.polygon import check_loop
 from ..mesh.extrude import CollapseResult, patch_boundary
 from ..mesh.halfedge import QuadMesh
@@ -126,6 +128,12 @@ class Synthesis:
         those of the rebuilt mesh taken back through the rail copies made since (extrusion
         only renumbers a cap's boundary vertices to their copies). Kept only for the extrusions
         of ``last`` and until the step ``last`` names (:func:`last_selections`).
+    ahead : dict
+        Extrusion -> the future of its remembered patch, computed in the background thread while
+        the step that made it placed its cap (patches of :data:`~teemesh.background.SMALL_FACES`
+        faces or more; the same bits as computing it from :attr:`states`). Kept for the next step
+        only (one patch at most, outside the held-patch budget): the next step usually selects on
+        the extrusion just made; a later first reading computes it from :attr:`states`.
     memory, index
         The remembered patches and their :class:`PatchIndex`, computed from :attr:`states` when
         read: at most :data:`HELD_PATCH_FACES` faces of them (:attr:`held_faces`), the least
@@ -154,6 +162,7 @@ class Synthesis:
         self.born = np.zeros(B.n_vertices, dtype=np.int64)
         self.copied = np.full(B.n_vertices, -1, dtype=np.int64)
         self.states: dict = {}
+        self.ahead: dict = {}           # extrusion -> Future of its remembered patch (computed meanwhile)
         self.memory: OrderedDict[int, _ex.Remembered] = OrderedDict()     # least recently used first
         self.index: dict[int, PatchIndex] = {}
         self.held_faces = 0
@@ -165,13 +174,16 @@ class Synthesis:
         self.prev_cap = None
         self.prev_ref = None
 
-    def keep_state(self, p: int, faces: np.ndarray, r: int) -> None:
+    def keep_state(self, p: int, faces: np.ndarray, r: int, ahead=None) -> None:
         """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference
-        vertex ``r``) if a later step may select on it."""
+        vertex ``r``) if a later step may select on it, and ``ahead``, the future of its
+        remembered patch being computed (read by the first :meth:`remembered`)."""
         if p not in self.last:
             return
         pos = self.B.V[unique_ints(self.B.F[faces])] if self.smap == "harmonic" else None
         self.states[p] = (faces, r, pos)
+        if ahead is not None:
+            self.ahead[p] = ahead
 
     def remembered(self, p: int) -> _ex.Remembered:
         """What the executor remembers of extrusion ``p`` (computed when first read, and again
@@ -180,13 +192,16 @@ class Synthesis:
             self.memory.move_to_end(p)
             return self.memory[p]
         faces, r, pos = self.states[p]
-        rows = self.B.F[faces]
-        late = self.born[rows] > p
-        while late.any():
-            rows = np.where(late, self.copied[rows], rows)
-            late = self.born[rows] > p
         try:
-            rem = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=self.smap)
+            if p in self.ahead:
+                rem = self.ahead.pop(p).result()
+            else:
+                rows = self.B.F[faces]
+                late = self.born[rows] > p
+                while late.any():
+                    rows = np.where(late, self.copied[rows], rows)
+                    late = self.born[rows] > p
+                rem = _ex.remember_rows(faces, rows, r, positions=pos, selection_map=self.smap)
         except TeemeshError as e:
             raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                      f"cannot be mapped): {error_message(e)}",
@@ -271,7 +286,8 @@ class Synthesis:
                 on_rebuilt: bool = False) -> tuple:
         """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it.
 
-        Returns ``(record, extrusion result, psi, phi, vertex error)``. With ``on_rebuilt`` the
+        Returns ``(record, extrusion result, psi, phi, vertex error, ahead)``, ``ahead`` the future of
+        the extrusion's remembered patch when it is computed meanwhile (else ``None``). With ``on_rebuilt`` the
         record is made with the base patch boundary (the kept rail) at its rebuilt positions, so
         that rounding errors of earlier steps do not compound along a chain of extrusions (the
         cap is placed relative to the base it is applied to)."""
@@ -290,9 +306,26 @@ class Synthesis:
             Va = col.after.V.copy()
             Va[col.vertex_map[kept]] = V[kept]
             collapsed = CollapseResult(col.after.copy_with(Va), col.vertex_map, col.face_map)
+        # the record (on the analysed mesh) is made in the background while the base patch of the
+        # rebuilt mesh is mapped for it; their errors are reported in that order
+        recording = background.submit(record_extrusion, D_rec, col.loop, cap_side=col.cap_side,
+                                      ref_vertex=int(kept[hit[0]]), known=(col.cap_faces, collapsed),
+                                      inline=len(base) < background.SMALL_FACES)
+        ahead = []
+
+        def extruded(res):
+            # a patch a later step selects on is remembered meanwhile too (TEE 1.1's map reads the
+            # connectivity alone); :meth:`remembered` takes it if this attempt is the one kept
+            if j in self.last and self.smap == "combinatorial" and len(base) >= background.SMALL_FACES:
+                ext = np.sort(np.concatenate([res.cap_faces, res.loop.faces]))
+                ahead.append(background.submit(_ex.remember_rows, ext, res.mesh.F[ext], ref_b))
+
         try:
-            rec, _, rbase, rref = record_extrusion(D_rec, col.loop, cap_side=col.cap_side,
-                                                   ref_vertex=int(kept[hit[0]]), known=(col.cap_faces, collapsed))
+            placement, failed = prepare_placement(B, base, ref_b, extruded=extruded), None
+        except TeemeshError as e:
+            placement, failed = None, e
+        try:
+            rec, _, rbase, rref = recording.result()
         except TeemeshError as e:
             raise DecompositionError(
                 f"extrusion {j} (loop faces {col.loop.faces.tolist()} of the mesh with {D_after.n_faces} "
@@ -302,7 +335,9 @@ class Synthesis:
             raise DecompositionError(f"extrusion {j}: re-recording gave another base patch or reference vertex",
                                      where={"extrusion": j})
         try:
-            res = apply_extrusion(B, base, rec, ref_b)
+            if failed is not None:
+                raise failed
+            res = placed_result(placement, place_record(placement, rec))
         except TeemeshError as e:
             raise DecompositionError(f"extrusion {j}: the record cannot be applied: {error_message(e)}",
                                      where={"extrusion": j}) from None
@@ -313,7 +348,7 @@ class Synthesis:
             raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
                                      where={"extrusion": j})
         err = float(np.linalg.norm(res.mesh.V[psi_n] - D_after.V, axis=1).max()) / self.diag
-        return rec, res, psi_n, phi_n, err
+        return rec, res, psi_n, phi_n, err, (ahead or [None])[0]
 
     def step(self, j: int, col: Stage) -> None:
         """Synthesise extrusion ``j`` (the reverse of collapse ``col``) and apply it to :attr:`B`."""
@@ -328,11 +363,11 @@ class Synthesis:
         best_err, tried = np.inf, 0
         for sel_nodes, sel_faces, ref_b, continuation in self.candidates(j, base):
             tried += 1
-            rec, res, psi_n, phi_n, step_err = self.attempt(j, col, base, inv_psi, ref_b)
+            rec, res, psi_n, phi_n, step_err, ahead = self.attempt(j, col, base, inv_psi, ref_b)
             if step_err > DRIFT:
                 fixed = self.attempt(j, col, base, inv_psi, ref_b, on_rebuilt=True)
-                if fixed[-1] < step_err:
-                    rec, res, psi_n, phi_n, step_err = fixed
+                if fixed[4] < step_err:
+                    rec, res, psi_n, phi_n, step_err, ahead = fixed
             if step_err <= TOL:
                 break
             best_err = min(best_err, step_err)
@@ -349,9 +384,12 @@ class Synthesis:
         self.prev_cap = np.sort(res.cap_faces)
         self.prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
-        self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b)
+        for p in [p for p in self.ahead if p != j]:        # not read by the step after it: lazily, as others
+            del self.ahead[p]
+        self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b, ahead)
         for p in self.retire.get(j, ()):              # no later step selects on these
             self.states.pop(p, None)
+            self.ahead.pop(p, None)
             self.forget(p)
 
     def take(self, j: int, res) -> None:

@@ -7,7 +7,9 @@ outward normal, i.e. the direction of the faces' own orientation).
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
+from concurrent.futures import Future
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -16,7 +18,7 @@ from scipy.sparse.linalg import splu
 from ..arrays import unique_ints
 from ..vectors import cross3, rows_times
 
-__all__ = ["submesh", "smooth_interior", "boundary_frames", "patch_scale"]
+__all__ = ["submesh", "smooth_interior", "clear_smoothing_memo", "boundary_frames", "patch_scale"]
 
 
 def submesh(V: np.ndarray, F: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,22 +71,39 @@ _SMOOTHING_MEMO = 2
 #: 10 ms; 31,661: 3.9 s against 0.13 s; 63,527: 53 s against 0.34 s), smaller ones keep MMD (and so
 #: their bits).
 _MMD_UNKNOWNS = 4096
-_systems: OrderedDict = OrderedDict()
+_systems: OrderedDict = OrderedDict()          # key -> Future of the system
+_systems_lock = threading.Lock()
+
+
+def clear_smoothing_memo() -> None:
+    """Let go of the smoothing systems :func:`smooth_interior` keeps (a benchmark times a first smoothing)."""
+    with _systems_lock:
+        _systems.clear()
 
 
 def _smoothing_system(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     """``(interior ids, SuperLU factors of L_II or None, L_IB)`` of the uniform smoothing system
-    (kept for the next calls with the same ``n``, ``F`` and ``boundary``)."""
+    (kept for the next calls with the same ``n``, ``F`` and ``boundary``; a call from another thread
+    for a system being factored waits for it)."""
     key = (n, F.tobytes(), boundary.tobytes())
-    hit = _systems.get(key)
-    if hit is not None:
-        _systems.move_to_end(key)
-        return hit
-    hit = _assemble_smoothing(n, F, boundary)
-    _systems[key] = hit
-    if len(_systems) > _SMOOTHING_MEMO:
-        _systems.popitem(last=False)
-    return hit
+    with _systems_lock:
+        hit = _systems.get(key)
+        mine = hit is None
+        if mine:
+            hit = _systems[key] = Future()
+            if len(_systems) > _SMOOTHING_MEMO:
+                _systems.popitem(last=False)
+        else:
+            _systems.move_to_end(key)
+    if mine:
+        try:
+            hit.set_result(_assemble_smoothing(n, F, boundary))
+        except BaseException as e:
+            hit.set_exception(e)
+            with _systems_lock:
+                if _systems.get(key) is hit:
+                    del _systems[key]
+    return hit.result()
 
 
 def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:

@@ -272,16 +272,26 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
     tree = centroid_tree(uv, triangles) if tree is None else tree      # (built once: the misses search it too)
     _, cand = tree.query(points, k=k)
     cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
-    lam = bary(cand, points[:, None, :])
-    score = lam.min(axis=2)
     eps = -1e-12
-    inside = score >= eps
-    found = inside.any(axis=1)
-    first = np.argmax(inside, axis=1)
-    best = np.where(found, first, np.argmax(score, axis=1))
-    tri = cand[np.arange(len(points)), best]
-    out = lam[np.arange(len(points)), best]
-    miss = np.flatnonzero(~found)
+    # the first candidate (in id order) holding the point: column by column, each column scored for
+    # the points not yet found only (the same arithmetic per entry as scoring them all at once)
+    tri = np.empty(len(points), dtype=np.int64)
+    out = np.empty((len(points), 3))
+    todo = np.arange(len(points))
+    for c in range(k):
+        t = cand[todo, c]
+        lam = bary(t, points[todo])
+        ok = lam.min(axis=1) >= eps
+        tri[todo[ok]], out[todo[ok]] = t[ok], lam[ok]
+        todo = todo[~ok]
+        if not len(todo):
+            break
+    # held by none: the candidate whose smallest coordinate is largest, then the search below
+    lam = bary(cand[todo], points[todo][:, None, :])
+    score = lam.min(axis=2)
+    best = np.argmax(score, axis=1)
+    tri[todo], out[todo] = cand[todo, best], lam[np.arange(len(todo)), best]
+    miss = todo
     if len(miss):
         # A triangle whose score reaches s (< 0) holds the point in its copy scaled by 1 + 3 |s| about
         # its centroid: only those within that reach of the point, in units of their own size (and
@@ -291,7 +301,7 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         G = (A + B + C) / 3.0
         size = np.sqrt(np.max([((X - G) ** 2).sum(axis=1) for X in (A, B, C)], axis=0))
         ill = np.flatnonzero(~(np.abs(det) >= 1e-6 * (2 * size) ** 2))
-        grow = (1 + 3 * (np.abs(score[miss].max(axis=1)) + 1e-6)) * (1 + 1e-9)
+        grow = (1 + 3 * (np.abs(score.max(axis=1)) + 1e-6)) * (1 + 1e-9)
         # every missed point's candidates at once: (row, triangle) pairs, sorted (as np.union1d sorts)
         n, k = len(triangles), len(miss)
         fin = np.isfinite(grow * float(size.max()))
@@ -387,13 +397,17 @@ class Placement:
     scale: float
 
 
-def prepare_placement(mesh: QuadMesh, faces, ref_vertex: int) -> Placement:
-    """Smooth, map and extrude the base patch ``faces`` of ``mesh`` (closed) with reference
-    ``ref_vertex`` (a boundary vertex, mapped to ``(1, 0)``), ready for :func:`place_record`."""
+def prepare_placement(mesh: QuadMesh, faces, ref_vertex: int, *, extruded=None) -> Placement:
+    """Extrude, smooth and map the base patch ``faces`` of ``mesh`` (closed) with reference
+    ``ref_vertex`` (a boundary vertex, mapped to ``(1, 0)``), ready for :func:`place_record`.
+    ``extruded(result)``, when given, is called with the extrusion (its connectivity is final,
+    the cap not yet placed) before the patch is smoothed and mapped."""
     faces, Vp, Fp, ids, bnd = _local_patch(mesh, faces, ref_vertex)
+    res = extrude(mesh, faces)
+    if extruded is not None:
+        extruded(res)
     Vs = smooth_interior(Vp, Fp, bnd)
     pm = parametrize_disk(Vs, Fp, bnd)
-    res = extrude(mesh, faces)
     target = ids.copy()
     copy_of = np.full(res.mesh.n_vertices, -1, dtype=np.int64)
     copy_of[res.outer_rail] = res.cap_rail

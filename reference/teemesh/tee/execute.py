@@ -31,6 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import background
 from ..arrays import unique_ints
 from ..checksums import sha256_hex, sha256_tag
 from ..errors import TeemeshError
@@ -328,6 +329,11 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
     return BuildResult(mesh, tuple(done))
 
 
+def _extended(res) -> np.ndarray:
+    """The extended base patch of an extrusion result: its cap and loop faces."""
+    return np.concatenate([res.cap_faces, res.loop.faces])
+
+
 def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
                 limits: Limits = DEFAULT_LIMITS, choose=None):
     """:func:`build` one step at a time: yields ``(seed mesh, None)``, then ``(mesh, ExtrusionResult)``
@@ -387,8 +393,15 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
         if step.base == "selection":
             patch, ref = select(mesh, memory, step.selections, step.pos)
         k = step.extrusion
+        remembering = []
+
+        def extruded(res, ref=ref, small=len(patch) < background.SMALL_FACES):
+            # TEE 1.1's map reads the connectivity alone: remembered while the cap is placed
+            if step.remember and smap == "combinatorial":
+                remembering.append(background.submit(remember, res.mesh, _extended(res), ref, inline=small))
+
         try:
-            placement = prepare_placement(mesh, patch, ref)
+            placement = prepare_placement(mesh, patch, ref, extruded=extruded)
             if choose is not None:
                 k = int(choose(i, placement))
             res = placed_result(placement, place_record(placement, codebook[k]))
@@ -400,8 +413,8 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
         mesh = res.mesh
         if step.remember:
             try:
-                memory[step.number] = remember(mesh, np.concatenate([res.cap_faces, res.loop.faces]), ref,
-                                                selection_map=smap)
+                memory[step.number] = (remembering[0].result() if remembering else
+                                       remember(mesh, _extended(res), ref, selection_map=smap))
             except TeemeshError as e:
                 raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
         for n in [n for n in memory if last_use.get(n, -1) <= i]:

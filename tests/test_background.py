@@ -1,0 +1,110 @@
+"""The background thread: where its jobs run, their errors, forks, and the same bytes with or without it."""
+
+import multiprocessing
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from teemesh import background
+from teemesh.decomposition import compare_meshes, decompose
+from teemesh.geometry.records import records_checksum
+from teemesh.mesh import catmull_clark, grow
+from teemesh.tee import execute as _ex
+
+two_cpus = pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the worker thread needs two CPUs")
+
+
+def _where() -> str:
+    return threading.current_thread().name
+
+
+@two_cpus
+def test_a_job_runs_in_the_worker_thread_and_returns_or_raises_there(monkeypatch):
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    assert background.enabled()
+    assert background.submit(_where).result(timeout=60).startswith("teemesh-background")
+    with pytest.raises(ZeroDivisionError):
+        background.submit(divmod, 1, 0).result(timeout=60)
+    # a job the worker submits runs at once there (one worker: waiting on the queue would hang)
+    nested = background.submit(lambda: background.submit(_where).result()).result(timeout=60)
+    assert nested.startswith("teemesh-background")
+
+
+@pytest.mark.parametrize("value", [None, "1", "0", "off"])
+def test_by_default_with_1_and_inline_the_job_runs_at_once_in_the_caller(value, monkeypatch):
+    if value is None:
+        monkeypatch.delenv("TEEMESH_THREADS", raising=False)
+    else:
+        monkeypatch.setenv("TEEMESH_THREADS", value)
+    assert not background.enabled()
+    assert background.submit(_where).result() == _where()
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    assert background.submit(_where, inline=True).result() == _where()
+    with pytest.raises(ZeroDivisionError):
+        background.submit(divmod, 1, 0, inline=True).result()
+
+
+def _child(q):
+    q.put(background.submit(_where).result(timeout=60))
+
+
+@two_cpus
+def test_a_forked_child_starts_its_own_worker(monkeypatch):
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    background.submit(_where).result(timeout=60)          # the parent's worker runs
+    ctx = multiprocessing.get_context("fork")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(q,))
+    p.start()
+    got = q.get(timeout=120)
+    p.join(timeout=60)
+    assert got.startswith("teemesh-background") and p.exitcode == 0
+
+
+def test_single_thread_turns_the_worker_off(monkeypatch):
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    background.single_thread()
+    assert os.environ["TEEMESH_THREADS"] == "1" and not background.enabled()
+
+
+def _round_trip(mesh):
+    dec = decompose(mesh, orders=2)
+    built = _ex.build(dec.program, dec.codebook, dec.seed).mesh
+    assert compare_meshes(mesh, built, dec.vertex_map, dec.face_map)["exact"]
+    return ([v.program for v in dec.variants], records_checksum(dec.codebook),
+            [np.asarray(v.vertex_map).tobytes() for v in dec.variants], built.V.tobytes(), built.F.tobytes())
+
+
+@two_cpus
+@pytest.mark.parametrize("budget", [None, 1])
+def test_the_worker_thread_gives_the_same_bytes(budget, monkeypatch):
+    """Every patch through the thread (records beside placements, remembered patches computed ahead,
+    the smoothing memo read from two threads), with the held-patch budget at one face too."""
+    from teemesh.decomposition import synthesize as syn
+    mesh = catmull_clark(grow(16, 2).mesh)
+    monkeypatch.setenv("TEEMESH_THREADS", "1")
+    want = _round_trip(mesh)
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    monkeypatch.setattr(background, "SMALL_FACES", 0)
+    if budget is not None:
+        monkeypatch.setattr(syn, "HELD_PATCH_FACES", budget)
+    ran = []
+    submit = background.submit
+
+    def counted(fn, *a, **k):
+        ran.append(fn.__name__)
+        return submit(fn, *a, **k)
+
+    monkeypatch.setattr(background, "submit", counted)
+    held, step = [], syn.Synthesis.step
+
+    def stepped(self, j, col):
+        step(self, j, col)
+        held.append(len(self.ahead))
+
+    monkeypatch.setattr(syn.Synthesis, "step", stepped)
+    assert _round_trip(mesh) == want
+    assert {"record_extrusion", "remember_rows", "remember"} <= set(ran)
+    assert max(held) == 1                          # a patch computed ahead waits for one step at most
