@@ -108,3 +108,19 @@ def test_the_worker_thread_gives_the_same_bytes(budget, monkeypatch):
     assert _round_trip(mesh) == want
     assert {"record_extrusion", "remember_rows", "remember"} <= set(ran)
     assert max(held) == 1                          # a patch computed ahead waits for one step at most
+
+
+def test_with_the_thread_off_no_patch_is_remembered_ahead(monkeypatch):
+    """Off (the default), a remembered patch is computed when first read, as before the thread."""
+    from teemesh.decomposition import synthesize as syn
+    monkeypatch.setenv("TEEMESH_THREADS", "1")
+    monkeypatch.setattr(background, "SMALL_FACES", 0)
+    held, step = [], syn.Synthesis.step
+
+    def stepped(self, j, col):
+        step(self, j, col)
+        held.append(len(self.ahead))
+
+    monkeypatch.setattr(syn.Synthesis, "step", stepped)
+    decompose(catmull_clark(grow(16, 2).mesh))
+    assert held and max(held) == 0

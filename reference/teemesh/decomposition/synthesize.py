@@ -316,7 +316,8 @@ class Synthesis:
         def extruded(res):
             # a patch a later step selects on is remembered meanwhile too (TEE 1.1's map reads the
             # connectivity alone); :meth:`remembered` takes it if this attempt is the one kept
-            if j in self.last and self.smap == "combinatorial" and len(base) >= background.SMALL_FACES:
+            if (background.enabled() and j in self.last and self.smap == "combinatorial"
+                    and len(base) >= background.SMALL_FACES):
                 ext = np.sort(np.concatenate([res.cap_faces, res.loop.faces]))
                 ahead.append(background.submit(_ex.remember_rows, ext, res.mesh.F[ext], ref_b))
 
