@@ -8,9 +8,9 @@ a result is the same bits whichever thread computes it, and the order of the err
 reports does not change.
 
 ``TEEMESH_THREADS=2`` turns it on (a process allowed one CPU keeps it off). It is off by default:
-it pays on patches of many thousand faces (``benchmarks/bench_threads.py``: 1.3x to 1.9x on one
-step of 10^4 to 6 x 10^4 faces), not below, and the process's peak RSS grows with it (two threads'
-allocations: Catmull-Clark 6 of ``grow(5, 1)`` peaked at 1,257 MB with it, 616 MB without).
+it pays on patches of many thousand faces (``benchmarks/bench_threads.py``: 1.6x on one step of
+62,500 faces), not below, and the process's peak RSS grows with it (two threads' allocations:
+Catmull-Clark 6 of ``grow(5, 1)`` peaked at 1,257 MB with it, 616 MB without; docs/benchmarks.md).
 
 One worker thread, started on first use (and again in a forked child, whose copy of the parent's
 thread does not run). A pool's worker processes run their jobs at once (:func:`single_thread`), as
