@@ -106,7 +106,7 @@ def test_the_worker_thread_gives_the_same_bytes(budget, monkeypatch):
 
     monkeypatch.setattr(syn.Synthesis, "step", stepped)
     assert _round_trip(mesh) == want
-    assert {"record_extrusion", "remember_rows", "remember"} <= set(ran)
+    assert {"record_extrusion", "remember"} <= set(ran)
     assert max(held) == 1                          # a patch computed ahead waits for one step at most
 
 

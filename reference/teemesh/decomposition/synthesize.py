@@ -12,6 +12,8 @@ the analysed mesh at each stage and the rebuilt one (see
 from __future__ import annotations
 
 from collections import OrderedDict
+from concurrent.futures import Future
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,7 +25,7 @@ from ..geometry.generic import ids_to_points
 from ..geometry.records import (ExtrusionRecord, place_record, placed_result, prepare_placement, record_extrusion,
                                 records_checksum)
 from ..geometry.polygon import check_loop
-from ..mesh.extrude import CollapseResult, patch_boundary
+from ..mesh.extrude import CollapseResult, ExtrusionResult, patch_boundary
 from ..mesh.halfedge import QuadMesh
 from ..progress import progress
 from ..tee import execute as _ex
@@ -35,7 +37,7 @@ from .compare import compare_meshes, step_correspondence
 from .encode import PatchIndex, encode_faces
 from .result import Decomposition, DecompositionError, Extrusion, error_message
 
-__all__ = ["DRIFT", "HELD_PATCH_FACES", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
+__all__ = ["DRIFT", "HELD_PATCH_FACES", "Attempt", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
 
 #: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
 DRIFT = 1e-10
@@ -97,6 +99,20 @@ def last_selections(chain: list) -> dict[int, int]:
         owner[col.cap_faces] = j
         owner[col.loop.faces] = j
     return last
+
+
+class Attempt(NamedTuple):
+    """One try of a step (:meth:`Synthesis.attempt`): the record, the extrusion result it gives on
+    the rebuilt mesh, the vertex and face correspondences after it, the vertex error (of the bbox
+    diagonal), and the future of the extrusion's remembered patch when it is computed meanwhile
+    (else ``None``)."""
+
+    record: ExtrusionRecord
+    result: ExtrusionResult
+    psi: np.ndarray
+    phi: np.ndarray
+    error: float
+    ahead: Future | None
 
 
 class Synthesis:
@@ -283,11 +299,10 @@ class Synthesis:
             yield rot, faces_l, ref_r, False
 
     def attempt(self, j: int, col: Stage, base: np.ndarray, inv_psi: np.ndarray, ref_b: int,
-                on_rebuilt: bool = False) -> tuple:
+                on_rebuilt: bool = False) -> Attempt:
         """Record extrusion j with reference vertex ``ref_b`` (rebuilt numbering) and apply it.
 
-        Returns ``(record, extrusion result, psi, phi, vertex error, ahead)``, ``ahead`` the future of
-        the extrusion's remembered patch when it is computed meanwhile (else ``None``). With ``on_rebuilt`` the
+        Returns an :class:`Attempt`. With ``on_rebuilt`` the
         record is made with the base patch boundary (the kept rail) at its rebuilt positions, so
         that rounding errors of earlier steps do not compound along a chain of extrusions (the
         cap is placed relative to the base it is applied to)."""
@@ -318,8 +333,7 @@ class Synthesis:
             # connectivity alone); :meth:`remembered` takes it if this attempt is the one kept
             if (background.enabled() and j in self.last and self.smap == "combinatorial"
                     and len(base) >= background.SMALL_FACES):
-                ext = np.sort(np.concatenate([res.cap_faces, res.loop.faces]))
-                ahead.append(background.submit(_ex.remember_rows, ext, res.mesh.F[ext], ref_b))
+                ahead.append(background.submit(_ex.remember, res.mesh, res.extended_faces, ref_b))
 
         try:
             placement, failed = prepare_placement(B, base, ref_b, extruded=extruded), None
@@ -349,7 +363,7 @@ class Synthesis:
             raise DecompositionError(f"extrusion {j}: the rebuilt connectivity differs from the analysed one",
                                      where={"extrusion": j})
         err = float(np.linalg.norm(res.mesh.V[psi_n] - D_after.V, axis=1).max()) / self.diag
-        return rec, res, psi_n, phi_n, err, (ahead or [None])[0]
+        return Attempt(rec, res, psi_n, phi_n, err, (ahead or [None])[0])
 
     def step(self, j: int, col: Stage) -> None:
         """Synthesise extrusion ``j`` (the reverse of collapse ``col``) and apply it to :attr:`B`."""
@@ -364,19 +378,20 @@ class Synthesis:
         best_err, tried = np.inf, 0
         for sel_nodes, sel_faces, ref_b, continuation in self.candidates(j, base):
             tried += 1
-            rec, res, psi_n, phi_n, step_err, ahead = self.attempt(j, col, base, inv_psi, ref_b)
-            if step_err > DRIFT:
+            got = self.attempt(j, col, base, inv_psi, ref_b)
+            if got.error > DRIFT:
                 fixed = self.attempt(j, col, base, inv_psi, ref_b, on_rebuilt=True)
-                if fixed[4] < step_err:
-                    rec, res, psi_n, phi_n, step_err, ahead = fixed
-            if step_err <= TOL:
+                if fixed.error < got.error:
+                    got = fixed
+            if got.error <= TOL:
                 break
-            best_err = min(best_err, step_err)
+            best_err = min(best_err, got.error)
         else:
             msg = (f"extrusion {j} (base faces {base.tolist()}) does not reproduce its cap with any of "
                    f"{tried} reference vertices: best vertex error {best_err:.3g} of the bbox diagonal "
                    f"(degenerate base patch geometry?)")
             raise DecompositionError(msg, where={"extrusion": j, "error": best_err})
+        rec, res, psi_n, phi_n, _, ahead = got
         self.records.append(rec)
         self.take(j, res)
         self.steps.append(sel_nodes)
@@ -387,7 +402,7 @@ class Synthesis:
         self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
         for p in [p for p in self.ahead if p != j]:        # not read by the step after it: lazily, as others
             del self.ahead[p]
-        self.keep_state(j, np.sort(np.concatenate([res.cap_faces, res.loop.faces])), ref_b, ahead)
+        self.keep_state(j, np.sort(res.extended_faces), ref_b, ahead)
         for p in self.retire.get(j, ()):              # no later step selects on these
             self.states.pop(p, None)
             self.ahead.pop(p, None)
@@ -396,7 +411,7 @@ class Synthesis:
     def take(self, j: int, res) -> None:
         """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
         face owners and kinds, and its new vertices to ``j`` in :attr:`born`."""
-        ext = np.concatenate([res.cap_faces, res.loop.faces])
+        ext = res.extended_faces
         self.owner = np.concatenate((self.owner, np.full(len(res.loop.faces), -1, dtype=np.int64)))
         self.owner[ext] = j
         cap = np.asarray(res.cap_faces)

@@ -17,7 +17,8 @@ __all__ = ["ExtrusionRails", "ExtrusionResult", "CollapseResult", "patch_boundar
 
 
 class ExtrusionRails:
-    """The rails of an extrusion's new face loop ``self.loop``: the outer one and its copy on the cap."""
+    """The rails of an extrusion's new face loop ``self.loop``: the outer one and its copy on the cap
+    (and, with ``self.cap_faces``, its extended base patch)."""
 
     @property
     def outer_rail(self) -> np.ndarray:
@@ -27,6 +28,12 @@ class ExtrusionRails:
     def cap_rail(self) -> np.ndarray:
         """``cap_rail[k]`` is the copy of ``outer_rail[k]``."""
         return self.loop.rail_b
+
+    @property
+    def extended_faces(self) -> np.ndarray:
+        """``(p + L,) int64``: the extended base patch, the cap faces then the loop's (the patch a
+        TEE program remembers)."""
+        return np.concatenate([self.cap_faces, self.loop.faces])
 
 
 @dataclass(frozen=True)

@@ -329,11 +329,6 @@ def build(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None =
     return BuildResult(mesh, tuple(done))
 
 
-def _extended(res) -> np.ndarray:
-    """The extended base patch of an extrusion result: its cap and loop faces."""
-    return np.concatenate([res.cap_faces, res.loop.faces])
-
-
 def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | None = None, *,
                 limits: Limits = DEFAULT_LIMITS, choose=None):
     """:func:`build` one step at a time: yields ``(seed mesh, None)``, then ``(mesh, ExtrusionResult)``
@@ -398,7 +393,7 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
         def extruded(res, ref=ref, small=len(patch) < background.SMALL_FACES):
             # TEE 1.1's map reads the connectivity alone: remembered while the cap is placed
             if step.remember and smap == "combinatorial":
-                remembering.append(background.submit(remember, res.mesh, _extended(res), ref, inline=small))
+                remembering.append(background.submit(remember, res.mesh, res.extended_faces, ref, inline=small))
 
         try:
             placement = prepare_placement(mesh, patch, ref, extruded=extruded)
@@ -414,7 +409,7 @@ def build_steps(program: Program, codebook: list[ExtrusionRecord], seed: Seed | 
         if step.remember:
             try:
                 memory[step.number] = (remembering[0].result() if remembering else
-                                       remember(mesh, _extended(res), ref, selection_map=smap))
+                                       remember(mesh, res.extended_faces, ref, selection_map=smap))
             except TeemeshError as e:
                 raise _fail("TEE-E092", f"extrusion {step.number} cannot be remembered: {e.message}", step.pos) from None
         for n in [n for n in memory if last_use.get(n, -1) <= i]:
