@@ -23,25 +23,20 @@ import hashlib
 import multiprocessing
 import os
 import statistics
-import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from teemesh import background  # noqa: E402
-from teemesh.decomposition import compare_meshes, decompose  # noqa: E402
-from teemesh.geometry import patches  # noqa: E402
-from teemesh.geometry.records import prepare_placement, record_extrusion, records_checksum  # noqa: E402
-from teemesh.mesh import catmull_clark, grow  # noqa: E402
-from teemesh.mesh.extrude import extrude, patch_boundary  # noqa: E402
-from teemesh.mesh.shapes import grid_box  # noqa: E402
-from teemesh.tee import execute as _ex  # noqa: E402
-from teemesh.tee.limits import Limits  # noqa: E402
-from teemesh.tee.writer import write  # noqa: E402
-
-BIG = Limits(max_build_work=10**13, max_output_faces=10**8)
+from bench_decompose import BIG                 # the huge cases' build limits (and the package path)
+from teemesh import background
+from teemesh.decomposition import compare_meshes, decompose
+from teemesh.geometry import patches
+from teemesh.geometry.records import prepare_placement, record_extrusion, records_checksum
+from teemesh.mesh import catmull_clark, grow
+from teemesh.mesh.extrude import extrude, patch_boundary
+from teemesh.mesh.shapes import grid_box
+from teemesh.tee import execute as _ex
+from teemesh.tee.writer import write
 
 
 def _top(n: int):
