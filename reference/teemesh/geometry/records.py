@@ -266,10 +266,13 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         a, b, c, dt = A[t], B[t], C[t], det[t]
         l1 = ((p[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (c[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1])) / dt
         l2 = ((b[..., 0] - a[..., 0]) * (p[..., 1] - a[..., 1]) - (p[..., 0] - a[..., 0]) * (b[..., 1] - a[..., 1])) / dt
-        return np.stack([1.0 - l1 - l2, l1, l2], axis=-1)
+        return 1.0 - l1 - l2, l1, l2
+
+    def least(lam):                       # the smallest coordinate (as lam.min(axis=-1) of the stack)
+        return np.minimum(np.minimum(lam[0], lam[1]), lam[2])
 
     k = min(16, len(triangles))
-    tree = centroid_tree(uv, triangles) if tree is None else tree      # (built once: the misses search it too)
+    tree = centroid_tree(uv, triangles) if tree is None else tree
     _, cand = tree.query(points, k=k)
     cand = np.sort(np.asarray(cand).reshape(len(points), k), axis=1)
     eps = -1e-12
@@ -281,16 +284,16 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
     for c in range(k):
         t = cand[todo, c]
         lam = bary(t, points[todo])
-        ok = lam.min(axis=1) >= eps
-        tri[todo[ok]], out[todo[ok]] = t[ok], lam[ok]
+        ok = least(lam) >= eps
+        tri[todo[ok]], out[todo[ok]] = t[ok], np.stack([x[ok] for x in lam], axis=1)
         todo = todo[~ok]
         if not len(todo):
             break
     # held by none: the candidate whose smallest coordinate is largest, then the search below
     lam = bary(cand[todo], points[todo][:, None, :])
-    score = lam.min(axis=2)
+    score = least(lam)
     best = np.argmax(score, axis=1)
-    tri[todo], out[todo] = cand[todo, best], lam[np.arange(len(todo)), best]
+    tri[todo], out[todo] = cand[todo, best], np.stack([x[np.arange(len(todo)), best] for x in lam], axis=1)
     miss = todo
     if len(miss):
         # A triangle whose score reaches s (< 0) holds the point in its copy scaled by 1 + 3 |s| about
@@ -306,9 +309,18 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         n, k = len(triangles), len(miss)
         fin = np.isfinite(grow * float(size.max()))
         rows, parts = [], []
-        for members in _size_classes(size):
-            sub = cKDTree(G[members])
-            balls = sub.query_ball_point(points[miss[fin]], grow[fin] * float(size[members].max()) + 1e-12)
+        q = points[miss[fin]]
+        q_norm, G_norm = np.sqrt((q ** 2).sum(axis=1)), np.sqrt((G ** 2).sum(axis=1))
+        for members in _size_classes(size) if len(q) else []:
+            reach = grow[fin] * float(size[members].max()) + 1e-12
+            # a ball about p meets only centroids with ||G| - |p|| <= its radius: the misses lie near
+            # the rim, so the tree is built over that annulus of the class only (the same balls)
+            lo, hi = float((q_norm - reach).min()), float((q_norm + reach).max())
+            slack = 1e-9 * (1.0 + abs(hi))
+            members = members[(G_norm[members] >= lo - slack) & (G_norm[members] <= hi + slack)]
+            if not len(members):
+                continue
+            balls = cKDTree(G[members]).query_ball_point(q, reach)
             got = np.array([len(b) for b in balls], dtype=np.int64)
             rows.append(np.repeat(np.flatnonzero(fin), got))
             parts.append(members[np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])] if got.sum()
@@ -321,8 +333,8 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
         key = unique_ints(row * n + cand)
         row, near = key // n, key % n
         lam_q = bary(near, points[miss][row])
-        t = _first_best(row, k, lam_q.min(axis=1), eps)
-        tri[miss], out[miss] = near[t], lam_q[t]
+        t = _first_best(row, k, least(lam_q), eps)
+        tri[miss], out[miss] = near[t], np.stack([x[t] for x in lam_q], axis=1)
     out = np.clip(out, 0.0, None)
     out /= out.sum(axis=1, keepdims=True)
     return tri.astype(np.int64), out
