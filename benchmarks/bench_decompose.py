@@ -78,6 +78,7 @@ from teemesh.decomposition import DecompositionError, compare_meshes, decompose 
 from teemesh.decomposition import core as _core  # noqa: E402
 from teemesh.decomposition import synthesize as _synth  # noqa: E402
 from teemesh.decomposition.analysis import search  # noqa: E402
+from teemesh.geometry import harmonic, patches  # noqa: E402
 from teemesh.mesh import catmull_clark, grow  # noqa: E402
 from teemesh.mesh.shapes import grid_box  # noqa: E402
 from teemesh.tee import execute as _ex  # noqa: E402
@@ -202,6 +203,13 @@ def _pygel(mesh) -> dict | None:
         return {"s": t, "kills": kills, "pillow": len(g.faces()) == 2}
 
 
+def forget() -> None:
+    """Let go of the maps and smoothing systems kept from earlier calls, so that a run is timed as in
+    a new process (a repeated decomposition, or the rebuild after it, would find its patches' maps)."""
+    harmonic.clear_combinatorial_memo()
+    patches.clear_smoothing_memo()
+
+
 def run_case(spec, repeat: int, peers: bool) -> dict:
     """Measure one case (in its own process)."""
     mesh = make(spec)
@@ -214,6 +222,7 @@ def run_case(spec, repeat: int, peers: bool) -> dict:
     times = []
     try:
         for i in range(repeat):
+            forget()
             t0 = time.perf_counter()
             if i == 0:
                 with _PhaseClock() as clock:
@@ -225,6 +234,7 @@ def run_case(spec, repeat: int, peers: bool) -> dict:
         return {"faces": F, "failed": e.message[:90], "td": time.perf_counter() - t0}
     td = statistics.median(times)
     ta = clock.t["analysis"] if ta is None else ta
+    forget()
     t0 = time.perf_counter()
     out = _ex.build(dec.program, dec.codebook, dec.seed, limits=BIG).mesh
     tb = time.perf_counter() - t0

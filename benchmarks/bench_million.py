@@ -16,7 +16,7 @@ import argparse
 import threading
 import time
 
-from bench_decompose import BIG                 # the huge cases' build limits (and the package path)
+from bench_decompose import BIG, forget         # the huge cases' build limits (and the package path)
 from teemesh import background
 from teemesh.decomposition import compare_meshes, decompose
 from teemesh.decomposition import synthesize as syn
@@ -63,6 +63,7 @@ def main(argv=None):
     td, peak_dec = time.perf_counter() - t0, peak[0]
     base = sum(len(e.base_faces) for e in dec.extrusions)
     print(f"decompose {td:.1f} s, {len(dec.extrusions)} extrusions, peak RSS {peak_dec:.2f} GB", flush=True)
+    forget()
     t0 = time.perf_counter()
     out = _ex.build(dec.program, dec.codebook, dec.seed, limits=BIG).mesh
     tb = time.perf_counter() - t0

@@ -27,10 +27,9 @@ import time
 
 import numpy as np
 
-from bench_decompose import BIG                 # the huge cases' build limits (and the package path)
+from bench_decompose import BIG, forget         # the huge cases' build limits (and the package path)
 from teemesh import background
 from teemesh.decomposition import compare_meshes, decompose
-from teemesh.geometry import patches
 from teemesh.geometry.records import prepare_placement, record_extrusion, records_checksum
 from teemesh.mesh import catmull_clark, grow
 from teemesh.mesh.extrude import extrude, patch_boundary
@@ -51,7 +50,7 @@ def _top(n: int):
 def _timed(fn, repeat: int) -> float:
     ts = []
     for _ in range(repeat):
-        patches.clear_smoothing_memo()
+        forget()
         t0 = time.perf_counter()
         fn()
         ts.append(time.perf_counter() - t0)
@@ -99,6 +98,7 @@ def round_trip(level: int) -> dict:
     t0 = time.perf_counter()
     dec = decompose(mesh)
     td = time.perf_counter() - t0
+    forget()
     t0 = time.perf_counter()
     out = _ex.build(dec.program, dec.codebook, dec.seed, limits=BIG).mesh
     tb = time.perf_counter() - t0

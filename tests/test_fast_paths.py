@@ -341,6 +341,22 @@ def test_memoised_combinatorial_map_is_the_computed_one(seed, m):
     assert np.array_equal(rem.patch.F, fresh.F) and not rem.patch.closed
 
 
+def test_combinatorial_memo_keeps_at_most_its_faces(monkeypatch):
+    monkeypatch.setattr(harmonic, "_memo", type(harmonic._memo)())
+    monkeypatch.setattr(harmonic, "_memo_faces", 0)
+    monkeypatch.setattr(harmonic, "_MEMO_HELD", 100)
+    disks = [_local_disk(seed, 60)[1] for seed in range(6)]
+    first = [combinatorial_map(Fp) for Fp in disks]
+    assert 0 < harmonic._memo_faces <= 100 or len(harmonic._memo) == 1
+    assert harmonic._memo_faces == sum(len(np.frombuffer(k[0], dtype=np.int64)) // 4 for k in harmonic._memo)
+    assert combinatorial_map(disks[-1]) is first[-1]                  # the most recent is kept
+    for Fp, got in zip(disks, first):                                   # a map let go is computed again: the same
+        again = combinatorial_map(Fp.copy())
+        assert again.uv.tobytes() == got.uv.tobytes() and again.uv_centres.tobytes() == got.uv_centres.tobytes()
+    monkeypatch.setattr(harmonic, "_MEMO_FACES", len(disks[0]) - 1)   # a larger patch is not memoised
+    assert combinatorial_map(disks[0]) is not combinatorial_map(disks[0])
+
+
 def test_memoised_combinatorial_map_still_checks_its_reference():
     _, Fp, bnd = _local_disk(3, 12)
     with pytest.raises(ValueError):

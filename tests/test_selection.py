@@ -120,6 +120,8 @@ def test_points_in_loop_matches_transcription(seed, L):
     pts = np.round(rng.uniform(-1.2, 1.2, (200, 2)), 1)
     got = points_in_loop(pts, loop)
     assert got.tolist() == [naive_inside(p, loop) for p in pts]
+    kept = np.argsort(pts[:, 1], kind="stable")                  # the caller's kept order: the same answer
+    assert np.array_equal(points_in_loop(pts, loop, kept), got)
 
 
 def test_points_in_loop_many_points():

@@ -45,8 +45,9 @@ the rule's outcome only for a triangle whose area is within rounding of
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -66,7 +67,7 @@ from .solver import SOLVERS, HarmonicSolver
 
 __all__ = [
     "WEIGHTS", "AREA_RTOL", "PatchMap", "circle_boundary", "signed_areas", "area_threshold", "laplacian",
-    "harmonic_map", "parametrize_patch", "parametrize_disk", "combinatorial_map", "combinatorial_patch",
+    "harmonic_map", "parametrize_patch", "parametrize_disk", "combinatorial_map", "combinatorial_patch", "clear_combinatorial_memo",
 ]
 
 #: Laplacian weights, in the order of the injectivity fallback.
@@ -513,19 +514,47 @@ def combinatorial_patch(F, ref=None, *, solver: str = "splu") -> tuple[PatchMap,
     if F.ndim != 2 or F.shape[1:] != (4,) or not np.issubdtype(F.dtype, np.integer) or F.size == 0:
         raise InvalidMeshError("bad_array", f"F must be a non-empty (m, 4) integer array, got shape {F.shape}")
     if len(F) <= _MEMO_FACES and (ref is None or (isinstance(ref, (int, np.integer)) and not isinstance(ref, bool))):
-        Fc = np.ascontiguousarray(F, dtype=np.int64)
-        return _memo_map(Fc.tobytes(), len(Fc), None if ref is None else int(ref), solver)
+        return _memo_map(np.ascontiguousarray(F, dtype=np.int64), None if ref is None else int(ref), solver)
     return _combinatorial_map(F, ref, solver)
 
 
-#: Patches of up to this many faces have their :func:`combinatorial_map` memoised (it depends on
-#: ``F``, ``ref`` and the solver alone; small patches are common, and their cost is overhead).
-_MEMO_FACES = 64
+#: Patches of up to this many faces have their :func:`combinatorial_map` memoised: it depends on
+#: ``F``, ``ref`` and the solver alone, and a shape's like parts give like patches (about a third of
+#: the faces a rebuild of Catmull-Clark 5 of ``grow(2, 1)`` or ``grow(12, 1)`` remembers repeat a
+#: patch remembered before, all in patches below this size).
+_MEMO_FACES = 4096
+#: At most this many faces of memoised maps are kept (the least recently used are let go; about
+#: 300 bytes a face).
+_MEMO_HELD = 1 << 17
+_memo: OrderedDict = OrderedDict()             # (rows, ref, solver) -> (PatchMap, QuadMesh)
+_memo_faces = 0                                # the faces of the patches in _memo
+_memo_lock = threading.Lock()                  # the executor's background thread remembers too
 
 
-@lru_cache(maxsize=1024)
-def _memo_map(rows: bytes, m: int, ref: int | None, solver: str) -> tuple[PatchMap, QuadMesh]:
-    return _combinatorial_map(np.frombuffer(rows, dtype=np.int64).reshape(m, 4), ref, solver)
+def clear_combinatorial_memo() -> None:
+    """Let go of the maps :func:`combinatorial_patch` keeps (a benchmark times a first remembering)."""
+    global _memo_faces
+    with _memo_lock:
+        _memo.clear()
+        _memo_faces = 0
+
+
+def _memo_map(F: np.ndarray, ref: int | None, solver: str) -> tuple[PatchMap, QuadMesh]:
+    global _memo_faces
+    key = (F.tobytes(), ref, solver)
+    with _memo_lock:
+        if key in _memo:
+            _memo.move_to_end(key)
+            return _memo[key]
+    got = _combinatorial_map(F, ref, solver)          # (outside the lock; an error is not kept)
+    with _memo_lock:
+        if key not in _memo:
+            _memo[key] = got
+            _memo_faces += len(F)
+        while _memo_faces > _MEMO_HELD and len(_memo) > 1:
+            _, (_, mesh) = _memo.popitem(last=False)
+            _memo_faces -= mesh.n_faces
+    return got
 
 
 def _combinatorial_map(F: np.ndarray, ref, solver: str) -> tuple[PatchMap, QuadMesh]:

@@ -77,7 +77,7 @@ def face_centres_uv(uv, F) -> np.ndarray:
 
 # -- the point-in-loop test ---------------------------------------------------------------
 
-def points_in_loop(points, loop_uv) -> np.ndarray:
+def points_in_loop(points, loop_uv, by_y=None) -> np.ndarray:
     """The normative point-in-loop test (TEE selection rule).
 
     Normative text. A point ``c = (x, y)`` is *inside* the closed polygon
@@ -103,6 +103,9 @@ def points_in_loop(points, loop_uv) -> np.ndarray:
     points : (q, 2) float
     loop_uv : (L, 2) float
         Implicitly closed; not validated here (see :func:`check_loop`).
+    by_y : (q,) int, optional
+        ``np.argsort(points[:, 1], kind="stable")``, when the caller keeps it (many loops, one set
+        of points).
 
     Returns
     -------
@@ -117,7 +120,7 @@ def points_in_loop(points, loop_uv) -> np.ndarray:
     dx, dy = hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]
     # an edge crosses the ray of exactly the points with lo.y <= y < hi.y: with the points sorted by
     # y those are one run per edge, so only those (point, edge) pairs are tested
-    by_y = np.argsort(pts[:, 1], kind="stable")
+    by_y = np.argsort(pts[:, 1], kind="stable") if by_y is None else np.asarray(by_y)
     ys = pts[by_y, 1]
     first = np.searchsorted(ys, lo[:, 1], side="left")
     n = np.searchsorted(ys, hi[:, 1], side="left") - first
@@ -143,7 +146,7 @@ def _require_disk(mesh: QuadMesh, faces: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
-                 regularise: bool = False, patch: QuadMesh | None = None) -> np.ndarray:
+                 regularise: bool = False, patch: QuadMesh | None = None, by_y=None) -> np.ndarray:
     """Select the faces whose centre lies strictly inside a closed loop (normative rule).
 
     A face is selected iff its centre (u, v) is inside ``loop_uv`` by
@@ -176,6 +179,8 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
     patch : QuadMesh, optional
         The open mesh of ``F`` when the caller keeps it (only its connectivity is read), so that
         many selections on one patch build it once.
+    by_y : (m,) int, optional
+        The centres' order by ``v`` as :func:`points_in_loop` takes it, when the caller keeps it.
 
     Returns
     -------
@@ -195,7 +200,7 @@ def select_faces(uv, F, loop_uv, *, uv_centres=None, validate: bool = True,
         uv, mesh = np.asarray(uv, dtype=np.float64), patch
     loop = check_loop(loop_uv) if validate else np.asarray(loop_uv, dtype=np.float64).reshape(-1, 2)
     centres = _centres(uv, mesh.F, uv_centres)
-    faces = np.flatnonzero(points_in_loop(centres, loop)).astype(np.int64)
+    faces = np.flatnonzero(points_in_loop(centres, loop, by_y)).astype(np.int64)
     if faces.size == 0:
         if not regularise:
             raise SelectionError("empty", "the loop encloses no face centre",

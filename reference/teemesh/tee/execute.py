@@ -150,6 +150,12 @@ class Remembered:
         V = np.c_[self.uv, np.zeros(len(self.uv))]
         return QuadMesh(V, self.F, closed=False) if self.mesh is None else self.mesh.copy_with(V)
 
+    @cached_property
+    def centres_by_y(self) -> np.ndarray:
+        """The face centres' order by ``v`` (:func:`~teemesh.geometry.selection.points_in_loop`'s
+        sort, kept: a patch is selected on by many steps)."""
+        return np.argsort(self.uv_centres[:, 1], kind="stable")
+
 
 def remember(mesh: QuadMesh, faces: np.ndarray, ref: int, *, selection_map: str = "combinatorial") -> Remembered:
     """Remember the patch ``faces`` of ``mesh``: its selection map with ``ref`` at ``(1, 0)``.
@@ -267,7 +273,7 @@ def select(mesh: QuadMesh, memory: dict, selections, pos: Pos | None = None) -> 
         rem = memory[sel.pref]
         try:
             local = select_faces(rem.uv, rem.F, zoom_points(sel.loops), uv_centres=rem.uv_centres,
-                                 validate=not sel.zoom, regularise=True, patch=rem.patch)
+                                 validate=not sel.zoom, regularise=True, patch=rem.patch, by_y=rem.centres_by_y)
         except TeemeshError as e:
             raise _fail("TEE-E090", f"gp P{sel.pref} sv ...: {e.message}", sel.pos or pos,
                         "the loop must enclose the centres of a disk of faces of that extrusion") from None
