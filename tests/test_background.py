@@ -124,3 +124,61 @@ def test_with_the_thread_off_no_patch_is_remembered_ahead(monkeypatch):
     monkeypatch.setattr(syn.Synthesis, "step", stepped)
     decompose(catmull_clark(grow(16, 2).mesh))
     assert held and max(held) == 0
+
+
+@two_cpus
+def test_a_factorisation_stays_in_the_thread_that_made_it(monkeypatch):
+    """SciPy's SuperLU frees a factorisation only in the thread that made it (scipy/scipy#15921):
+    each thread keeps its own smoothing systems, and clearing them clears the worker's in the worker."""
+    from teemesh.geometry import patches
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    _, Fp, bnd = _disk()
+    patches.clear_smoothing_memo()
+    V = np.random.default_rng(0).normal(size=(int(Fp.max()) + 1, 3))
+    there = background.submit(patches.smooth_interior, V, Fp, bnd).result(timeout=60)
+    assert len(patches._systems()) == 0                                         # not in this thread's
+    assert background.submit(lambda: len(patches._systems())).result(timeout=60) == 1
+    assert patches.smooth_interior(V, Fp, bnd).tobytes() == there.tobytes()    # made again here: the same bits
+    patches.clear_smoothing_memo()
+    assert len(patches._systems()) == 0
+    assert background.submit(lambda: len(patches._systems())).result(timeout=60) == 0
+
+
+def _disk():
+    from teemesh.geometry.patches import submesh
+    from teemesh.mesh.extrude import patch_boundary
+    from teemesh.mesh.shapes import random_disk_patch
+    whole = catmull_clark(grow(8, 3).mesh)
+    faces, bnd = patch_boundary(whole, random_disk_patch(whole, np.random.default_rng(3), max_faces=60))
+    Vp, Fp, ids = submesh(whole.V, whole.F, faces)
+    return Vp, Fp, np.searchsorted(ids, whole.tail(bnd))
+
+
+def _malloc_in_use() -> float:
+    import ctypes
+    import gc
+
+    class Info(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                    "fsmblks", "uordblks", "fordblks", "keepcost")]
+    info = ctypes.CDLL(None).mallinfo2
+    info.restype = Info
+    gc.collect()
+    m = info()
+    return (m.uordblks + m.hblkhd) / 2**20
+
+
+@two_cpus
+@pytest.mark.skipif(not hasattr(__import__("ctypes").CDLL(None), "mallinfo2"), reason="needs glibc's mallinfo2")
+def test_decompositions_with_the_worker_thread_leave_no_memory_behind(monkeypatch):
+    """Before each thread kept its own systems, every decomposition of this mesh with the thread on
+    left about 2.5 MB of SuperLU memory unfreed (Catmull-Clark 4: 11 MB): made in the worker,
+    let go in the main thread."""
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    monkeypatch.setattr(background, "SMALL_FACES", 0)
+    mesh = catmull_clark(grow(2, 1).mesh, 3)
+    decompose(mesh)
+    before = _malloc_in_use()
+    decompose(mesh)
+    decompose(mesh)
+    assert _malloc_in_use() - before < 1.0

@@ -23,7 +23,7 @@ import os
 import threading
 from concurrent.futures import Future, ThreadPoolExecutor
 
-__all__ = ["SMALL_FACES", "submit", "enabled", "single_thread"]
+__all__ = ["SMALL_FACES", "submit", "enabled", "in_worker", "single_thread"]
 
 #: Patches of fewer faces than this are computed at once: below it a map is mostly Python-level
 #: work, and two threads taking turns with the GIL cost more than the overlap saves.
@@ -41,6 +41,11 @@ def enabled() -> bool:
     except ValueError:
         wanted = 1
     return wanted >= 2 and len(os.sched_getaffinity(0)) >= 2
+
+
+def in_worker() -> bool:
+    """Whether the caller runs in the worker thread."""
+    return threading.current_thread().name.startswith("teemesh-background")
 
 
 def single_thread() -> None:
@@ -61,7 +66,7 @@ def _at_once(fn, args, kwargs) -> Future:
 def submit(fn, /, *args, inline: bool = False, **kwargs) -> Future:
     """``fn(*args, **kwargs)`` in the worker thread (at once in this one with ``inline``, when
     the thread is off, or from the worker itself); its :class:`~concurrent.futures.Future`."""
-    if inline or not enabled() or threading.current_thread().name.startswith("teemesh-background"):
+    if inline or not enabled() or in_worker():
         return _at_once(fn, args, kwargs)
     with _lock:
         if _state["pid"] != os.getpid():

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from concurrent.futures import Future
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import splu
 
+from .. import background
 from ..arrays import unique_ints
 from ..vectors import cross3, rows_times
 
@@ -47,8 +47,8 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     laid out in canonical CSC directly, and the right-hand side sums each
     interior vertex's boundary neighbours in increasing id order; SuperLU orders
     it by minimum degree, or by COLAMD above :data:`_MMD_UNKNOWNS` unknowns. The system
-    depends on ``F`` and ``boundary`` only: the last :data:`_SMOOTHING_MEMO`
-    factorisations are kept (a decomposition step smooths its base patch to
+    depends on ``F`` and ``boundary`` only: each thread keeps its last :data:`_SMOOTHING_MEMO`
+    factorisations (a decomposition step smooths its base patch to
     record the extrusion and again to apply the record, often with the same
     local connectivity), and a kept one gives the same bits.
 
@@ -71,39 +71,39 @@ _SMOOTHING_MEMO = 2
 #: 10 ms; 31,661: 3.9 s against 0.13 s; 63,527: 53 s against 0.34 s), smaller ones keep MMD (and so
 #: their bits).
 _MMD_UNKNOWNS = 4096
-_systems: OrderedDict = OrderedDict()          # key -> Future of the system
-_systems_lock = threading.Lock()
+#: Each thread keeps its own systems: SciPy's SuperLU frees a factorisation's memory only in the
+#: thread that made it (one made in the background thread and let go in the main thread is never
+#: freed: scipy/scipy#15921), so a factorisation must not change threads.
+_local = threading.local()
+
+
+def _systems() -> OrderedDict:
+    """This thread's kept systems: key -> ``(interior, factors, L_IB)``."""
+    if not hasattr(_local, "systems"):
+        _local.systems = OrderedDict()
+    return _local.systems
 
 
 def clear_smoothing_memo() -> None:
-    """Let go of the smoothing systems :func:`smooth_interior` keeps (a benchmark times a first smoothing)."""
-    with _systems_lock:
-        _systems.clear()
+    """Let go of the smoothing systems :func:`smooth_interior` keeps, in this thread and in the
+    background thread (a benchmark times a first smoothing)."""
+    _systems().clear()
+    if background.enabled() and not background.in_worker():
+        background.submit(clear_smoothing_memo).result()
 
 
 def _smoothing_system(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     """``(interior ids, SuperLU factors of L_II or None, L_IB)`` of the uniform smoothing system
-    (kept for the next calls with the same ``n``, ``F`` and ``boundary``; a call from another thread
-    for a system being factored waits for it)."""
+    (this thread keeps it for its next calls with the same ``n``, ``F`` and ``boundary``)."""
     key = (n, F.tobytes(), boundary.tobytes())
-    with _systems_lock:
-        hit = _systems.get(key)
-        mine = hit is None
-        if mine:
-            hit = _systems[key] = Future()
-            if len(_systems) > _SMOOTHING_MEMO:
-                _systems.popitem(last=False)
-        else:
-            _systems.move_to_end(key)
-    if mine:
-        try:
-            hit.set_result(_assemble_smoothing(n, F, boundary))
-        except BaseException as e:
-            hit.set_exception(e)
-            with _systems_lock:
-                if _systems.get(key) is hit:
-                    del _systems[key]
-    return hit.result()
+    kept = _systems()
+    if key in kept:
+        kept.move_to_end(key)
+        return kept[key]
+    got = kept[key] = _assemble_smoothing(n, F, boundary)
+    if len(kept) > _SMOOTHING_MEMO:
+        kept.popitem(last=False)
+    return got
 
 
 def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
