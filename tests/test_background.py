@@ -182,3 +182,23 @@ def test_decompositions_with_the_worker_thread_leave_no_memory_behind(monkeypatc
     decompose(mesh)
     decompose(mesh)
     assert _malloc_in_use() - before < 1.0
+
+
+def _fails_holding(x):
+    held = [x]
+    raise ValueError(f"failed holding {len(held)}")
+
+
+@two_cpus
+def test_a_failed_jobs_frames_let_go_of_their_locals_in_the_worker(monkeypatch):
+    """A worker's error reaches the caller with its message and its frames' locals cleared there
+    (a factorisation among them would otherwise be let go in the caller's thread)."""
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    err = background.submit(_fails_holding, 7).exception(timeout=60)
+    assert isinstance(err, ValueError) and str(err) == "failed holding 1"
+    tb, names = err.__traceback__, []
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name == "_fails_holding":
+            names.append(tb.tb_frame.f_locals)
+        tb = tb.tb_next
+    assert names == [{}]

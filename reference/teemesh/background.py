@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import threading
+import traceback
 from concurrent.futures import Future, ThreadPoolExecutor
 
 __all__ = ["SMALL_FACES", "submit", "enabled", "in_worker", "single_thread"]
@@ -73,4 +74,13 @@ def submit(fn, /, *args, inline: bool = False, **kwargs) -> Future:
             _state["pool"] = ThreadPoolExecutor(1, thread_name_prefix="teemesh-background")
             _state["pid"] = os.getpid()
         pool = _state["pool"]
-    return pool.submit(fn, *args, **kwargs)
+    return pool.submit(_in_worker, fn, args, kwargs)
+
+
+def _in_worker(fn, args, kwargs):
+    try:
+        return fn(*args, **kwargs)
+    except BaseException as e:
+        # the frames' locals (factorisations among them) are let go here, in the thread that made them
+        traceback.clear_frames(e.__traceback__)
+        raise
