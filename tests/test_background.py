@@ -202,3 +202,21 @@ def test_a_failed_jobs_frames_let_go_of_their_locals_in_the_worker(monkeypatch):
             names.append(tb.tb_frame.f_locals)
         tb = tb.tb_next
     assert names == [{}]
+
+
+@two_cpus
+def test_a_patch_computed_ahead_is_mapped_once(monkeypatch):
+    """A remembered patch computed ahead and not read by the next step joins the held patches: no
+    patch is mapped twice while the held-patch budget does not bind."""
+    from teemesh.decomposition import synthesize as syn
+    monkeypatch.setenv("TEEMESH_THREADS", "2")
+    monkeypatch.setattr(background, "SMALL_FACES", 0)
+    mapped, remember_rows = [], _ex.remember_rows
+
+    def counted(faces, rows, ref, **k):              # (remember, computing ahead, calls it too)
+        mapped.append(tuple(np.sort(faces).tolist()))
+        return remember_rows(faces, rows, ref, **k)
+
+    monkeypatch.setattr(_ex, "remember_rows", counted)
+    decompose(catmull_clark(grow(16, 2).mesh))
+    assert mapped and len(mapped) == len(set(mapped))

@@ -148,8 +148,8 @@ class Synthesis:
         Extrusion -> the future of its remembered patch, computed in the background thread while
         the step that made it placed its cap (patches of :data:`~teemesh.background.SMALL_FACES`
         faces or more; the same bits as computing it from :attr:`states`). Kept for the next step
-        only (one patch at most, outside the held-patch budget): the next step usually selects on
-        the extrusion just made; a later first reading computes it from :attr:`states`.
+        (one patch at most outside the held-patch budget), which usually selects on the extrusion
+        just made; not read by it, it joins :attr:`memory`.
     memory, index
         The remembered patches and their :class:`PatchIndex`, computed from :attr:`states` when
         read: at most :data:`HELD_PATCH_FACES` faces of them (:attr:`held_faces`), the least
@@ -222,11 +222,16 @@ class Synthesis:
             raise DecompositionError(f"extrusion {p} cannot be remembered (its extended base patch "
                                      f"cannot be mapped): {error_message(e)}",
                                      where={"extrusion": p, "faces": np.asarray(faces).tolist()}) from None
-        while self.memory and self.held_faces + len(faces) > HELD_PATCH_FACES:
+        self.hold(p, rem)
+        return rem
+
+    def hold(self, p: int, rem: _ex.Remembered) -> None:
+        """Keep ``rem``, extrusion ``p``'s remembered patch, within :data:`HELD_PATCH_FACES` (the least
+        recently read let go first)."""
+        while self.memory and self.held_faces + len(rem.faces) > HELD_PATCH_FACES:
             self.forget(next(iter(self.memory)))
         self.memory[p] = rem
-        self.held_faces += len(faces)
-        return rem
+        self.held_faces += len(rem.faces)
 
     def patch_index(self, p: int) -> PatchIndex:
         """The :class:`PatchIndex` of :meth:`remembered` ``(p)`` (built once while it is held)."""
@@ -400,8 +405,10 @@ class Synthesis:
         self.prev_cap = np.sort(res.cap_faces)
         self.prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
-        for p in [p for p in self.ahead if p != j]:        # not read by the step after it: lazily, as others
-            del self.ahead[p]
+        for p in [p for p in self.ahead if p != j]:        # not read by the step after it: held, as others
+            done = self.ahead.pop(p)
+            if done.exception() is None:                   # (a failure is met again, in order, when read)
+                self.hold(p, done.result())
         self.keep_state(j, np.sort(res.extended_faces), ref_b, ahead)
         for p in self.retire.get(j, ()):              # no later step selects on these
             self.states.pop(p, None)
