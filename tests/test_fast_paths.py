@@ -344,11 +344,12 @@ def test_memoised_combinatorial_map_is_the_computed_one(seed, m):
 def test_combinatorial_memo_keeps_at_most_its_faces(monkeypatch):
     monkeypatch.setattr(harmonic, "_memo", type(harmonic._memo)())
     monkeypatch.setattr(harmonic, "_memo_faces", 0)
-    monkeypatch.setattr(harmonic, "_MEMO_HELD", 100)
+    monkeypatch.setattr(harmonic, "_MEMO_HELD", 300)
     disks = [_local_disk(seed, 60)[1] for seed in range(6)]
     first = [combinatorial_map(Fp) for Fp in disks]
-    assert 0 < harmonic._memo_faces <= 100 or len(harmonic._memo) == 1
-    assert harmonic._memo_faces == sum(len(np.frombuffer(k[0], dtype=np.int64)) // 4 for k in harmonic._memo)
+    assert 0 < harmonic._memo_faces <= 300 or len(harmonic._memo) == 1
+    assert len(harmonic._memo) < len(disks)
+    assert harmonic._memo_faces == sum(len(np.frombuffer(k[0], dtype=np.int64)) // 4 + 64 for k in harmonic._memo)
     assert combinatorial_map(disks[-1]) is first[-1]                  # the most recent is kept
     for Fp, got in zip(disks, first):                                   # a map let go is computed again: the same
         again = combinatorial_map(Fp.copy())

@@ -523,11 +523,11 @@ def combinatorial_patch(F, ref=None, *, solver: str = "splu") -> tuple[PatchMap,
 #: the faces a rebuild of Catmull-Clark 5 of ``grow(2, 1)`` or ``grow(12, 1)`` remembers repeat a
 #: patch remembered before, all in patches below this size).
 _MEMO_FACES = 4096
-#: At most this many faces of memoised maps are kept (the least recently used are let go; about
-#: 300 bytes a face).
+#: At most this many faces of memoised maps are kept, each map counting 64 faces more for its
+#: objects (the least recently used are let go; about 300 bytes a face: 40 MB in all).
 _MEMO_HELD = 1 << 17
 _memo: OrderedDict = OrderedDict()             # (rows, ref, solver) -> (PatchMap, QuadMesh)
-_memo_faces = 0                                # the faces of the patches in _memo
+_memo_faces = 0                                # what _memo holds, counted so
 _memo_lock = threading.Lock()                  # the executor's background thread remembers too
 
 
@@ -550,10 +550,10 @@ def _memo_map(F: np.ndarray, ref: int | None, solver: str) -> tuple[PatchMap, Qu
     with _memo_lock:
         if key not in _memo:
             _memo[key] = got
-            _memo_faces += len(F)
+            _memo_faces += len(F) + 64
         while _memo_faces > _MEMO_HELD and len(_memo) > 1:
             _, (_, mesh) = _memo.popitem(last=False)
-            _memo_faces -= mesh.n_faces
+            _memo_faces -= mesh.n_faces + 64
     return got
 
 
