@@ -171,9 +171,8 @@ def _malloc_in_use() -> float:
 @two_cpus
 @pytest.mark.skipif(not hasattr(__import__("ctypes").CDLL(None), "mallinfo2"), reason="needs glibc's mallinfo2")
 def test_decompositions_with_the_worker_thread_leave_no_memory_behind(monkeypatch):
-    """Before each thread kept its own systems, every decomposition of this mesh with the thread on
-    left about 2.5 MB of SuperLU memory unfreed (Catmull-Clark 4: 11 MB): made in the worker,
-    let go in the main thread."""
+    """Before each thread kept its own systems, every decomposition with the thread on left SuperLU
+    memory unfreed (made in the worker, let go in the main thread): this failed then."""
     monkeypatch.setenv("TEEMESH_THREADS", "2")
     monkeypatch.setattr(background, "SMALL_FACES", 0)
     mesh = catmull_clark(grow(2, 1).mesh, 3)

@@ -8,9 +8,12 @@ a result is the same bits whichever thread computes it, and the order of the err
 reports does not change.
 
 ``TEEMESH_THREADS=2`` turns it on (a process allowed one CPU keeps it off). It is off by default:
-it pays on patches of many thousand faces (``benchmarks/bench_threads.py``: 1.6x on one step of
-62,500 faces), not below, and the process's peak RSS grows with it (two threads' allocations:
-Catmull-Clark 6 of ``grow(5, 1)`` peaked at 1,257 MB with it, 616 MB without; docs/benchmarks.md).
+it takes a second CPU for a gain on patches of many thousand faces only (``benchmarks/
+bench_threads.py``: 1.58x on the executor's step on 62,500 faces; on Catmull-Clark 6 of
+``grow(5, 1)``, 106,496 faces, decompose 1.05x and rebuild 1.19x; docs/benchmarks.md). A SuperLU
+factorisation must be let go in the thread that made it (SciPy frees its memory only there:
+scipy/scipy#15921), so each thread keeps its own smoothing systems and a failed job's frames are
+cleared in the worker; with that, the peak RSS is the same with the thread as without it.
 
 One worker thread, started on first use (and again in a forked child, whose copy of the parent's
 thread does not run). A pool's worker processes run their jobs at once (:func:`single_thread`), as
