@@ -519,9 +519,8 @@ def combinatorial_patch(F, ref=None, *, solver: str = "splu") -> tuple[PatchMap,
 
 
 #: Patches of up to this many faces have their :func:`combinatorial_map` memoised: it depends on
-#: ``F``, ``ref`` and the solver alone, and a shape's like parts give like patches (about a third of
-#: the faces a rebuild of Catmull-Clark 5 of ``grow(2, 1)`` or ``grow(12, 1)`` remembers repeat a
-#: patch remembered before, all in patches below this size).
+#: ``F``, ``ref`` and the solver alone, and a shape's like parts give like patches (in rebuilds of
+#: Catmull-Clark meshes of grown shapes, the repeats were all in patches below this size).
 _MEMO_FACES = 4096
 #: At most this many faces of memoised maps are kept, each map counting 64 faces more for its
 #: objects (the least recently used are let go; about 300 bytes a face: 40 MB in all).
