@@ -77,10 +77,10 @@ def submit(fn, /, *args, inline: bool = False, **kwargs) -> Future:
             _state["pool"] = ThreadPoolExecutor(1, thread_name_prefix="teemesh-background")
             _state["pid"] = os.getpid()
         pool = _state["pool"]
-    return pool.submit(_in_worker, fn, args, kwargs)
+    return pool.submit(_clearing_frames, fn, args, kwargs)
 
 
-def _in_worker(fn, args, kwargs):
+def _clearing_frames(fn, args, kwargs):
     try:
         return fn(*args, **kwargs)
     except BaseException as e:

@@ -85,7 +85,7 @@ class PatchIndex:
         self.mesh = rem.patch
         self.sizes = face_sizes_uv(rem.uv, rem.F)
         self._by_x = np.argsort(rem.uv_centres[:, 0], kind="stable")
-        self._by_y = np.argsort(rem.uv_centres[:, 1], kind="stable")
+        self._by_y = rem.centres_by_y
         self._ys_v = rem.uv_centres[self._by_y, 1]
         self._reach = float(self.sizes.max()) if len(self.sizes) else 0.0
         self._bands()
@@ -120,7 +120,7 @@ class PatchIndex:
 
     def in_box(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Local faces whose centre lies in the closed box ``[lo, hi]``, in order of v (then of id):
-        the order :func:`points_in_loop` sorts its points into, so its sort finds them sorted."""
+        the order :func:`points_in_loop` sorts its points into."""
         a, b = np.searchsorted(self._ys_v, lo[1], side="left"), np.searchsorted(self._ys_v, hi[1], side="right")
         cand = self._by_y[a:b]
         x = self.rem.uv_centres[cand, 0]
@@ -250,8 +250,8 @@ def _selects(pi: PatchIndex, pts: np.ndarray, need: np.ndarray, allowed: np.ndar
     """Local faces whose centre is inside the placed loop ``pts`` (sorted) if they include every
     ``need`` face (sorted local ids) and only ``allowed`` faces (a boolean mask), else ``None``."""
     c = pi.rem.uv_centres
-    box = pi.in_box(pts.min(axis=0), pts.max(axis=0))
-    got = np.sort(box[points_in_loop(c[box], pts)])
+    box = pi.in_box(pts.min(axis=0), pts.max(axis=0))            # (in points_in_loop's order)
+    got = np.sort(box[points_in_loop(c[box], pts, np.arange(len(box)))])
     if len(got) < len(need) or not allowed[got].all() or not np.isin(need, got, assume_unique=True).all():
         return None
     return got

@@ -229,13 +229,17 @@ def record_extrusion(mesh: QuadMesh, loop: FaceLoop, *, cap_side: str = "b", ref
     return rec, col, base_faces, ref_new
 
 
+#: KD-trees of centroids split each cell at its middle, not at the median (half the building time).
+_MIDDLE_SPLIT = {"balanced_tree": False, "compact_nodes": False}
+
+
 def centroid_tree(uv: np.ndarray, triangles: np.ndarray) -> cKDTree:
     """The KD-tree of the triangle centroids that :func:`locate` searches (build it once per record).
-    Split at the middle of each cell, not at the median: half the building time. The 16 nearest are
-    the same set either way but for exact ties at the 16th distance (none among the 13 fingerprinted
+    Split at cell middles (:data:`_MIDDLE_SPLIT`): the 16 nearest are the same set as a median split's
+    but for exact ties at the 16th distance (none among the 13 fingerprinted
     meshes' and Catmull-Clark 6 of ``grow(2, 1)``'s placements)."""
     A, B, C = (uv[triangles[:, i]] for i in range(3))
-    return cKDTree((A + B + C) / 3.0, balanced_tree=False, compact_nodes=False)
+    return cKDTree((A + B + C) / 3.0, **_MIDDLE_SPLIT)
 
 
 def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDTree | None = None
@@ -323,7 +327,7 @@ def locate(uv: np.ndarray, triangles: np.ndarray, points: np.ndarray, tree: cKDT
             members = members[(G_norm[members] >= lo - slack) & (G_norm[members] <= hi + slack)]
             if not len(members):
                 continue
-            balls = cKDTree(G[members], balanced_tree=False, compact_nodes=False).query_ball_point(q, reach)
+            balls = cKDTree(G[members], **_MIDDLE_SPLIT).query_ball_point(q, reach)
             got = np.array([len(b) for b in balls], dtype=np.int64)
             rows.append(np.repeat(np.flatnonzero(fin), got))
             parts.append(members[np.concatenate([np.asarray(b, dtype=np.int64) for b in balls])] if got.sum()
