@@ -60,20 +60,29 @@ def main(argv=None):
     threading.Thread(target=watch, daemon=True).start()
     print(f"Catmull-Clark {level} of grow(12, 1): {mesh.n_faces} faces", flush=True)
     t0 = time.perf_counter()
-    step = syn.Synthesis.step
+    step, remembered = syn.Synthesis.step, syn.Synthesis.remembered
+    mapped, again = set(), [0, 0]        # extrusions whose patch was mapped; patches mapped again, their faces
 
     def reported(self, j, col):
         step(self, j, col)
         done.append((time.perf_counter() - start, j))
         if j % a.every == 0:
             print(f"extrusion {j}: {time.perf_counter() - t0:.0f} s, RSS {rss_gb():.2f} GB (peak {peak[0]:.2f}), "
-                  f"{len(self.memory)} patches held", flush=True)
+                  f"{len(self.memory)} patches held, {again[0]} mapped again ({again[1]} faces)", flush=True)
 
-    syn.Synthesis.step = reported
+    def counted(self, p):
+        if p not in self.memory:
+            if p in mapped:
+                again[0] += 1
+                again[1] += len(self.states[p][0])
+            mapped.add(p)
+        return remembered(self, p)
+
+    syn.Synthesis.step, syn.Synthesis.remembered = reported, counted
     try:
         dec = decompose(mesh)
     finally:
-        syn.Synthesis.step = step
+        syn.Synthesis.step, syn.Synthesis.remembered = step, remembered
     td, peak_dec = time.perf_counter() - t0, peak[0]
     marks = [(time.perf_counter() - start, "decomposed")]
     base = sum(len(e.base_faces) for e in dec.extrusions)
@@ -87,7 +96,8 @@ def main(argv=None):
     print(f"rebuild {tb:.1f} s, exact {exact}, peak RSS {peak[0]:.2f} GB", flush=True)
     print(f"RESULT faces={mesh.n_faces} extrusions={len(dec.extrusions)} base_faces={base} decompose_s={td:.1f} "
           f"rebuild_s={tb:.1f} exact={int(exact)} peak_rss_decompose_gb={peak_dec:.2f} peak_rss_gb={peak[0]:.2f} "
-          f"tokens={len(dec.text.split())} us_per_base={1e6 * td / base:.0f} threads={2 if background.enabled() else 1}")
+          f"tokens={len(dec.text.split())} us_per_base={1e6 * td / base:.0f} mapped_again={again[0]} "
+          f"mapped_again_faces={again[1]} threads={2 if background.enabled() else 1}")
     if a.png:
         title = f"Catmull-Clark {level} of grow(12, 1), {mesh.n_faces:,} faces, {2 if background.enabled() else 1} thread(s)"
         write_png(a.png, _figure(samples, done, marks, title), overwrite=False)
