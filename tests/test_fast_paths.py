@@ -32,6 +32,7 @@ from teemesh.geometry import harmonic
 from teemesh.geometry.harmonic import combinatorial_map, parametrize_disk, parametrize_patch
 from teemesh.geometry.patches import smooth_interior, submesh
 from teemesh.geometry.selection import loop_clearance, points_in_loop, segment_clearances
+from teemesh.geometry.solver import OrderedLU
 from teemesh.errors import NotDiskError, SelectionError
 from teemesh.mesh import QuadMesh, catmull_clark, grow, patch_boundary
 from teemesh.errors import InvalidMeshError
@@ -399,7 +400,7 @@ def _smooth_by_slicing(V, F, boundary):
     interior = np.setdiff1d(np.arange(n), boundary)
     if len(interior):
         rhs = -(L[interior][:, boundary] @ Vs[boundary])
-        Vs[interior] = splu(L[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A").solve(rhs)
+        Vs[interior] = OrderedLU(L[interior][:, interior]).solve(rhs)
     return Vs
 
 
@@ -414,18 +415,48 @@ def test_smoothing_is_the_sliced_systems(seed, m):
 
 
 def test_large_smoothing_is_the_sliced_system_to_rounding():
-    """Above patches._MMD_UNKNOWNS the system is ordered by COLAMD: the same solution to rounding."""
-    from teemesh.geometry import patches
+    """A 4,761-unknown patch with scattered ids: the renumbered factorisation solves the sliced
+    system (factored by SuperLU in its own numbering, with COLAMD) to rounding."""
     k = 70                                                 # 69^2 = 4,761 interior vertices
-    idx = np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
+    idx = np.random.default_rng(1).permutation((k + 1) ** 2).reshape(k + 1, k + 1)
     F = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
-    y, x = np.divmod(np.arange((k + 1) ** 2), k + 1)
+    y, x = np.divmod(np.argsort(idx.ravel()), k + 1)
     rng = np.random.default_rng(0)
     V = np.stack([x, y, rng.normal(size=len(x))], axis=1).astype(np.float64)
     bnd = np.concatenate([idx[0, :-1], idx[:-1, -1], idx[-1, :0:-1], idx[:0:-1, 0]])
-    assert (k - 1) ** 2 > patches._MMD_UNKNOWNS
-    got, want = smooth_interior(V, F, bnd), _smooth_by_slicing(V, F, bnd)
-    assert np.allclose(got, want, rtol=0, atol=1e-12) and np.array_equal(got[bnd], V[bnd])
+    got = smooth_interior(V, F, bnd)
+    n = len(V)
+    a, b = F.ravel(), F[:, [1, 2, 3, 0]].ravel()
+    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
+    W = coo_matrix((np.ones(len(key)), (key // n, key % n)), shape=(n, n)).tocsr()
+    W = W + W.T
+    L = (coo_matrix((np.asarray(W.sum(axis=1)).ravel(), (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+    interior = np.setdiff1d(np.arange(n), bnd)
+    want = V.copy()
+    want[interior] = splu(L[interior][:, interior].tocsc(), permc_spec="COLAMD").solve(-(L[interior][:, bnd] @ V[bnd]))
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(V).max() and np.array_equal(got[bnd], V[bnd])
+    # every interior vertex is the mean of its edge neighbours
+    assert np.abs((L @ got)[interior]).max() < 1e-10
+
+
+@settings(max_examples=30, deadline=None)
+@given(seeds, st.integers(2, 40), st.booleans())
+def test_ordered_lu_solves_in_the_original_numbering(seed, m, trans):
+    """OrderedLU on a Laplacian-like M-matrix (grid structure, random weights, scattered ids,
+    non-symmetric values) solves ``A x = b`` or ``A^T x = b`` to rounding, in the caller's numbering."""
+    rng = np.random.default_rng(seed)
+    n = m * m
+    i = np.arange(n).reshape(m, m)
+    e = np.concatenate([np.stack([i[:, :-1].ravel(), i[:, 1:].ravel()], 1), np.stack([i[:-1].ravel(), i[1:].ravel()], 1)])
+    p = rng.permutation(n)
+    r, c = p[e[:, 0]], p[e[:, 1]]
+    w1, w2 = rng.uniform(0.1, 1.0, len(e)), rng.uniform(0.1, 1.0, len(e))
+    off = coo_matrix((np.concatenate([-w1, -w2]), (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n)).tocsr()
+    A = (off + coo_matrix((1.0 - np.asarray(off.sum(axis=1)).ravel(), (np.arange(n), np.arange(n))), shape=(n, n))).tocsc()
+    b = rng.normal(size=(n, 2))
+    x = OrderedLU(A).solve(b, trans="T" if trans else "N")
+    assert np.allclose((A.T if trans else A) @ x, b, rtol=0, atol=1e-9)
+    assert sorted(OrderedLU(A).q.tolist()) == list(range(n))
 
 
 @settings(max_examples=300, deadline=None)

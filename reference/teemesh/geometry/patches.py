@@ -12,11 +12,11 @@ from collections import OrderedDict
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.linalg import splu
 
 from .. import background
 from ..arrays import unique_ints
 from ..vectors import cross3, rows_times
+from .solver import OrderedLU
 
 __all__ = ["submesh", "smooth_interior", "clear_smoothing_memo", "boundary_frames", "patch_scale"]
 
@@ -45,8 +45,8 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
     the mean of its edge neighbours. One factorisation, three right-hand sides.
     The system (degrees on the diagonal, ``-1`` per edge: exact integers) is
     laid out in canonical CSC directly, and the right-hand side sums each
-    interior vertex's boundary neighbours in increasing id order; SuperLU orders
-    it by minimum degree, or by COLAMD above :data:`_MMD_UNKNOWNS` unknowns. The system
+    interior vertex's boundary neighbours in increasing id order; it is factored as
+    :class:`~teemesh.geometry.solver.OrderedLU` (positive definite: no pivoting). The system
     depends on ``F`` and ``boundary`` only: each thread keeps its last :data:`_SMOOTHING_MEMO`
     factorisations (a decomposition step smooths its base patch to
     record the extrusion and again to apply the record, often with the same
@@ -66,11 +66,6 @@ def smooth_interior(V: np.ndarray, F: np.ndarray, boundary: np.ndarray) -> np.nd
 
 #: How many smoothing systems :func:`smooth_interior` keeps (the most recently used).
 _SMOOTHING_MEMO = 2
-#: Smoothing systems of more unknowns than this are ordered by COLAMD, not SuperLU's multiple minimum
-#: degree: on these quad-edge graphs MMD's ordering time explodes (5,181 unknowns: 22 ms against
-#: 10 ms; 31,661: 3.9 s against 0.13 s; 63,527: 53 s against 0.34 s), smaller ones keep MMD (and so
-#: their bits).
-_MMD_UNKNOWNS = 4096
 #: Each thread keeps its own systems: SciPy's SuperLU frees a factorisation's memory only in the
 #: thread that made it (one made in the background thread and let go in the main thread is never
 #: freed: scipy/scipy#15921), so a factorisation must not change threads.
@@ -128,7 +123,7 @@ def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     inner = np.where(on_boundary[i[one]], j[one], i[one])
     outer = np.where(on_boundary[i[one]], i[one], j[one])
     L_IB = coo_matrix((-np.ones(len(inner)), (pos[inner], outer)), shape=(k, n)).tocsr()
-    return interior, splu(A, permc_spec="MMD_AT_PLUS_A" if k <= _MMD_UNKNOWNS else "COLAMD"), L_IB
+    return interior, OrderedLU(A), L_IB
 
 
 def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:

@@ -4,7 +4,9 @@ Solvers. ``"splu"`` is SuperLU (:func:`scipy.sparse.linalg.splu` with
 ``permc_spec="MMD_AT_PLUS_A"`` and ``diag_pivot_thresh=0``: the interior
 systems are symmetric positive definite or, for mean-value weights,
 diagonally dominant M-matrices, so no pivoting is needed; ~2x faster than the
-default COLAMD). ``"cholmod"`` is CHOLMOD from scikit-sparse, the optional
+default COLAMD) on the system renumbered in reverse Cuthill-McKee order
+(:class:`OrderedLU`: SuperLU's minimum-degree ordering takes time that explodes
+with a scattered numbering, as a mesh's patches have). ``"cholmod"`` is CHOLMOD from scikit-sparse, the optional
 accelerator (symmetric weights only; mean-value systems always use SuperLU).
 ``"auto"`` uses CHOLMOD when ``sksparse.cholmod`` imports and the system is
 symmetric, else SuperLU. The default is ``"splu"``, the reference: its
@@ -25,13 +27,13 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix, diags, issparse
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
 
 from ..errors import InvalidMeshError
 from ..arrays import as_ids, check_choice
 
-__all__ = ["SOLVERS", "HarmonicSolver", "cholmod_available"]
+__all__ = ["SOLVERS", "HarmonicSolver", "OrderedLU", "cholmod_available"]
 
 #: Linear solvers.
 SOLVERS = ("auto", "splu", "cholmod")
@@ -97,6 +99,34 @@ def _is_symmetric(L: csr_matrix) -> bool:
 
 
 # -- solver -------------------------------------------------------------------
+class OrderedLU:
+    """SuperLU factors of a square sparse matrix ``A`` renumbered in reverse Cuthill-McKee order
+    ``q`` (of ``A``'s structure made symmetric), then ordered by multiple minimum degree on
+    ``A + A^T``, without pivoting (``A`` positive definite or a diagonally dominant M-matrix).
+
+    SuperLU's minimum-degree ordering is slow on a scattered numbering: 16,129 unknowns of a grid
+    Laplacian in random order take 8.5 s against 42 ms in grid order, for about the same fill; the
+    renumbering (linear time) gives it a local one. ``solve`` takes and returns the original
+    numbering.
+
+    Raises
+    ------
+    RuntimeError
+        SuperLU's "Factor is exactly singular".
+    """
+
+    def __init__(self, A):
+        A = csc_matrix(A)
+        self.q = reverse_cuthill_mckee(A, symmetric_mode=False)
+        self._lu = splu(A[self.q][:, self.q].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
+
+    def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
+        """``x`` with ``A x = b`` (``A^T x = b`` with ``trans="T"``); ``b : (k,) or (k, c) float64``."""
+        x = np.empty_like(b, dtype=np.float64)
+        x[self.q] = self._lu.solve(np.ascontiguousarray(b[self.q], dtype=np.float64), trans=trans)
+        return x
+
+
 class HarmonicSolver:
     """Factor the interior block of a Laplacian once; solve for boundary values.
 
@@ -215,8 +245,7 @@ class HarmonicSolver:
         else:
             try:
                 # S^T as CSC without a conversion; solve with trans="T"
-                self._factor = splu(csc_matrix((data, indices, indptr), shape=shape),
-                                    permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
+                self._factor = OrderedLU(csc_matrix((data, indices, indptr), shape=shape))
             except RuntimeError:                # "Factor is exactly singular"
                 self._singular()
             self.backend = "splu"
