@@ -577,19 +577,20 @@ def test_a_chain_gives_each_level_whatever_the_order_of_reads(seed, held_faces):
 @settings(max_examples=12, deadline=None)
 @given(st.integers(5, 40), st.integers(0, 50), st.integers(0, 2))
 def test_remembered_patches_are_kept_exactly_until_their_last_selection(n, s, level):
-    from teemesh.decomposition.synthesize import last_selections
+    from teemesh.decomposition.synthesize import selection_steps
     mesh = grow(n, s).mesh
     for _ in range(level):
         mesh = catmull_clark(mesh)
     cols, stuck = search(mesh, 64)
     assume(stuck is None)
     dec = decompose(mesh)                          # it would fail on a patch dropped too early
-    last = last_selections(list(cols)[::-1])
+    uses = selection_steps(list(cols)[::-1])
+    last = {p: js[-1] for p, js in uses.items()}
     used: dict[int, int] = {}
     for e in dec.extrusions:
         for p, _ in e.selections:
             used[p] = max(used.get(p, 0), e.number)
-            assert last[p] >= e.number              # kept while selected on
+            assert last[p] >= e.number and e.number in uses[p]     # kept while selected on
     for p, j in last.items():                      # and the last step named does select on it,
         e = dec.extrusions[j - 1]                  # unless it continues the one before instead
         assert e.continuation or used.get(p) == j, (p, j)
@@ -621,12 +622,37 @@ def test_remembered_patches_let_go_are_remembered_again_with_the_same_bits(budge
 
     def counted(self, j, col):
         step(self, j, col)
-        held.append((self.held_faces, len(self.memory), sum(len(r.faces) for r in self.memory.values())))
+        held.append((self.held_faces, len(self.memory), sum(len(r.faces) for r in self.memory.values()),
+                     all(j + 1 in self.uses[p] for p in self.memory)))
 
     monkeypatch.setattr(syn, "HELD_PATCH_FACES", budget)
     monkeypatch.setattr(syn.Synthesis, "step", counted)
     got = decompose(mesh, orders=2)
     assert [v.program for v in got.variants] == [v.program for v in want.variants]
     assert records_checksum(got.codebook) == records_checksum(want.codebook)
-    assert all(f == total and (f <= budget or n == 1) for f, n, total in held)      # one patch may exceed it
-    assert max(n for _, n, _ in held) >= 1
+    # over the budget only with one patch, or with patches the next step may read
+    assert all(f == total and (f <= budget or n == 1 or mine) for f, n, total, mine in held)
+    assert max(n for _, n, _, _ in held) >= 1
+
+
+def test_held_patches_let_go_the_one_read_furthest_ahead_never_the_steps_own(monkeypatch):
+    from collections import OrderedDict
+    from types import SimpleNamespace
+    from teemesh.decomposition import synthesize as syn
+    S = syn.Synthesis
+    fake = SimpleNamespace(memory=OrderedDict(), index={}, held_faces=0, j=5,
+                           uses={1: [5, 9], 2: [6], 3: [2, 5, 7], 4: [8], 6: [5], 7: [5]})
+    fake.next_use = lambda p: S.next_use(fake, p)
+    fake.forget = lambda p: S.forget(fake, p)
+    fake.make_room = lambda faces: S.make_room(fake, faces)
+    monkeypatch.setattr(syn, "HELD_PATCH_FACES", 30)
+    for p in (1, 2, 3, 4):
+        S.hold(fake, p, SimpleNamespace(faces=np.zeros(10)))
+    assert list(fake.memory) == [1, 3, 4] and fake.held_faces == 30        # 2, next read at 6, let go
+    S.hold(fake, 6, SimpleNamespace(faces=np.zeros(10)))
+    assert list(fake.memory) == [1, 3, 6]                                  # 4 (at 8), not 1 or 3 (at 5)
+    S.hold(fake, 7, SimpleNamespace(faces=np.zeros(10)))
+    assert list(fake.memory) == [1, 3, 6, 7] and fake.held_faces == 40     # step 5's own: over the budget
+    fake.j = 6
+    S.hold(fake, 2, SimpleNamespace(faces=np.zeros(25)))
+    assert list(fake.memory) == [2] and fake.held_faces == 25     # 6 and 7 (never again), 1 (at 9), 3 (at 7)

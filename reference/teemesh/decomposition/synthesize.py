@@ -11,6 +11,8 @@ the analysed mesh at each stage and the rebuilt one (see
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_left
 from collections import OrderedDict
 from concurrent.futures import Future
 from typing import NamedTuple
@@ -37,15 +39,16 @@ from .compare import compare_meshes, step_correspondence
 from .encode import PatchIndex, encode_faces
 from .result import Decomposition, DecompositionError, Extrusion, error_message
 
-__all__ = ["DRIFT", "HELD_PATCH_FACES", "Attempt", "Synthesis", "synthesize", "seed_problem", "seed_from", "last_selections"]
+__all__ = ["DRIFT", "HELD_PATCH_FACES", "Attempt", "Synthesis", "synthesize", "seed_problem", "seed_from", "selection_steps"]
 
 #: Vertex error (over the bbox diagonal) above which a step is re-recorded on the rebuilt base patch.
 DRIFT = 1e-10
 #: Vertex error (over the bbox diagonal) at which a step's reference vertex is accepted.
 TOL = 1e-6
-#: Faces of the remembered patches (maps and indexes, about 300 bytes a face) that pass 2 holds:
-#: beyond them the least recently used are let go, and remembered again from their state when a
-#: later step selects on them (the same bits). Below 10^5 faces a decomposition never reaches it.
+#: Faces of the remembered patches (maps and indexes, about 300 bytes a face) that pass 2 holds
+#: (more while one step's own patches exceed it): beyond them the one next read furthest ahead is let
+#: go, and remembered again from its state when a later step selects on it (the same bits). Below
+#: 10^5 faces a decomposition never reaches it.
 HELD_PATCH_FACES = 2 * 10**6
 
 
@@ -81,24 +84,26 @@ def seed_from(mesh: QuadMesh, start: np.ndarray, ref: int, pillow: bool):
             np.arange(mesh.n_faces))
 
 
-def last_selections(chain: list) -> dict[int, int]:
-    """Extrusion ``p`` (0: the seed rest) -> the last extrusion whose base patch holds a face that
-    ``p``'s extended base patch was the last to take: the last step that may select on ``p``.
-    Extrusions absent are never selected on. Computed from the collapses alone (``chain``, build
-    order: ``chain[j - 1]`` is extrusion ``j``), in the analysed meshes' face numbering, which the
-    rebuilt mesh's follows (:class:`Synthesis` keeps the same owners in the rebuilt numbering)."""
+def selection_steps(chain: list) -> dict[int, list[int]]:
+    """Extrusion ``p`` (0: the seed rest) -> the extrusions, ascending, whose base patch holds a face
+    that ``p``'s extended base patch was the last to take: the steps that may select on ``p`` (the
+    last of them: the last step that may). Extrusions absent are never selected on. Computed from
+    the collapses alone (``chain``, build order: ``chain[j - 1]`` is extrusion ``j``), in the
+    analysed meshes' face numbering, which the rebuilt mesh's follows (:class:`Synthesis` keeps the
+    same owners in the rebuilt numbering)."""
     first = chain[0]
     owner = np.zeros(first.sizes[1] - len(first.loop.faces), dtype=np.int64)
     owner[first.base_faces] = -1                     # the start patch: extrusion 1's base, no parent
-    last: dict[int, int] = {}
+    steps: dict[int, list[int]] = {}
     for j, col in enumerate(chain, start=1):
         if j > 1:
-            last.update(dict.fromkeys(unique_ints(owner[col.base_faces]).tolist(), j))
+            for p in unique_ints(owner[col.base_faces]).tolist():
+                steps.setdefault(p, []).append(j)
         fmap = col.face_map                          # the mesh with extrusion j -> the one before it
         owner = owner[np.maximum(fmap, 0)]
         owner[col.cap_faces] = j
         owner[col.loop.faces] = j
-    return last
+    return steps
 
 
 class Attempt(NamedTuple):
@@ -143,7 +148,7 @@ class Synthesis:
         reference vertex, positions of its vertices for the harmonic map); its rows then are
         those of the rebuilt mesh taken back through the rail copies made since (extrusion
         only renumbers a cap's boundary vertices to their copies). Kept only for the extrusions
-        of ``last`` and until the step ``last`` names (:func:`last_selections`).
+        that a later step may select on and until the last of them (:attr:`uses`).
     ahead : dict
         Extrusion -> the future of its remembered patch, computed in the background thread while
         the step that made it placed its cap (patches of :data:`~teemesh.background.SMALL_FACES`
@@ -152,16 +157,24 @@ class Synthesis:
         just made; not read by it, it joins :attr:`memory`.
     memory, index
         The remembered patches and their :class:`PatchIndex`, computed from :attr:`states` when
-        read: at most :data:`HELD_PATCH_FACES` faces of them (:attr:`held_faces`), the least
-        recently read let go first.
+        read: at most :data:`HELD_PATCH_FACES` faces of them (:attr:`held_faces`), or more while
+        the patches of the step being synthesised alone exceed it (a step reads each of its
+        parents' patches twice: to encode its selections, then to run the executor's rule on all
+        of them at once; letting one go between would map it again). The one whose next step that
+        may select on it is furthest is let go first (Belady's rule: those steps are known from the
+        collapses; ties: the least recently read).
+    uses, last : dict
+        Extrusion -> the steps that may select on it (:func:`selection_steps`), and the last one.
     records, steps, extrusions : lists
         One ``ExtrusionRecord``, tuple of ``Selection`` and ``Extrusion`` per step so far.
     """
 
     def __init__(self, mesh: QuadMesh, seed: _ex.Seed, psi: np.ndarray, phi: np.ndarray, version: str,
-                 last: dict[int, int]):
+                 uses: dict[int, list[int]]):
         self.mesh, self.seed, self.psi, self.phi = mesh, seed, psi, phi
-        self.last = last
+        self.uses = uses
+        self.last = last = {p: js[-1] for p, js in uses.items()}
+        self.j = 0                      # the step being synthesised (after it: the next one)
         self.retire: dict[int, list[int]] = {}
         for p, j in last.items():
             self.retire.setdefault(j, []).append(p)
@@ -226,12 +239,28 @@ class Synthesis:
         return rem
 
     def hold(self, p: int, rem: _ex.Remembered) -> None:
-        """Keep ``rem``, extrusion ``p``'s remembered patch, within :data:`HELD_PATCH_FACES` (the least
-        recently read let go first)."""
-        while self.memory and self.held_faces + len(rem.faces) > HELD_PATCH_FACES:
-            self.forget(next(iter(self.memory)))
+        """Keep ``rem``, extrusion ``p``'s remembered patch, within :data:`HELD_PATCH_FACES` (the one
+        next read furthest ahead let go first, of equals the least recently read; none that the
+        step being synthesised may read)."""
+        self.make_room(len(rem.faces))
         self.memory[p] = rem
         self.held_faces += len(rem.faces)
+
+    def make_room(self, faces: int) -> None:
+        """Let held patches go until ``faces`` more fit in :data:`HELD_PATCH_FACES`, the one next read
+        furthest ahead first, none that the step :attr:`j` may read."""
+        while self.memory and self.held_faces + faces > HELD_PATCH_FACES:
+            furthest = max(self.memory, key=self.next_use)
+            if self.next_use(furthest) <= self.j:
+                break
+            self.forget(furthest)
+
+    def next_use(self, p: int) -> float:
+        """The first step from the current one (:attr:`j`) on that may select on extrusion ``p``
+        (``inf``: none)."""
+        js = self.uses[p]
+        i = bisect_left(js, self.j)
+        return js[i] if i < len(js) else math.inf
 
     def patch_index(self, p: int) -> PatchIndex:
         """The :class:`PatchIndex` of :meth:`remembered` ``(p)`` (built once while it is held)."""
@@ -372,6 +401,7 @@ class Synthesis:
 
     def step(self, j: int, col: Stage) -> None:
         """Synthesise extrusion ``j`` (the reverse of collapse ``col``) and apply it to :attr:`B`."""
+        self.j = j
         base = np.sort(self.phi[col.base_faces])
         if (base < 0).any():
             raise DecompositionError(f"extrusion {j}: lost track of base faces", where={"extrusion": j})
@@ -405,6 +435,7 @@ class Synthesis:
         self.prev_cap = np.sort(res.cap_faces)
         self.prev_ref = int(res.cap_rail[np.flatnonzero(res.outer_rail == ref_b)[0]])
         self.B, self.psi, self.phi = res.mesh, psi_n, phi_n
+        self.j = j + 1                                     # what is held now is held for the next steps
         for p in [p for p in self.ahead if p != j]:        # not read by the step after it: held, as others
             done = self.ahead.pop(p)
             if done.exception() is None:                   # (a failure is met again, in order, when read)
@@ -414,6 +445,7 @@ class Synthesis:
             self.states.pop(p, None)
             self.ahead.pop(p, None)
             self.forget(p)
+        self.make_room(0)                             # this step's patches beyond the budget
 
     def take(self, j: int, res) -> None:
         """Give extrusion ``j``'s cap and loop faces (``res``, an extrusion result) to ``j`` in the
@@ -466,7 +498,7 @@ def synthesize(mesh: QuadMesh, collapses: list, complete: bool, reason, verify: 
         _, bnd = patch_boundary(first.after, first.base_faces)
         ref0 = int(first.after.tail(bnd[0]))
     seed_obj, psi, phi = seed_from(first.after, first.base_faces, ref0, complete)
-    syn = Synthesis(mesh, seed_obj, psi, phi, version, last_selections(chain))
+    syn = Synthesis(mesh, seed_obj, psi, phi, version, selection_steps(chain))
     for j, col in enumerate(progress(chain, desc="extrusions", unit="ext"), start=1):
         syn.step(j, col.stage())                 # its meshes and maps, read once
 

@@ -100,14 +100,16 @@ def _is_symmetric(L: csr_matrix) -> bool:
 
 # -- solver -------------------------------------------------------------------
 class OrderedLU:
-    """SuperLU factors of a square sparse matrix ``A`` renumbered in reverse Cuthill-McKee order
-    ``q`` (of ``A``'s structure made symmetric), then ordered by multiple minimum degree on
-    ``A + A^T``, without pivoting (``A`` positive definite or a diagonally dominant M-matrix).
+    """SuperLU factors of a square sparse matrix ``A`` (structurally symmetric: a mesh Laplacian's
+    interior block) renumbered in reverse Cuthill-McKee order ``q``, then ordered by multiple
+    minimum degree on ``A + A^T``, without pivoting (``A`` positive definite or a diagonally dominant
+    M-matrix).
 
     SuperLU's minimum-degree ordering is slow on a scattered numbering: 16,129 unknowns of a grid
     Laplacian in random order take 8.5 s against 42 ms in grid order, for about the same fill; the
     renumbering (linear time) gives it a local one. ``solve`` takes and returns the original
-    numbering.
+    numbering. (A structure that is not symmetric is still factored, its order then being that of
+    the structure read by rows.)
 
     Raises
     ------
@@ -115,10 +117,20 @@ class OrderedLU:
         SuperLU's "Factor is exactly singular".
     """
 
-    def __init__(self, A):
-        A = csc_matrix(A)
-        self.q = reverse_cuthill_mckee(A, symmetric_mode=False)
-        self._lu = splu(A[self.q][:, self.q].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
+    def __init__(self, A: csc_matrix):
+        A = A if A.format == "csc" else csc_matrix(A)
+        n = A.shape[0]
+        self.q = q = reverse_cuthill_mckee(A, symmetric_mode=True).astype(np.int64)
+        inv = np.empty(n, dtype=np.int64)
+        inv[q] = np.arange(n)
+        # A[q][:, q] as CSC arrays: column k is A's column q[k], its rows renumbered (SuperLU's
+        # call sorts them)
+        count = np.diff(A.indptr)[q]
+        ptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(count, out=ptr[1:])
+        at = np.arange(ptr[-1], dtype=np.int64) + np.repeat(A.indptr[q] - ptr[:-1], count)
+        B = csc_matrix((A.data[at], inv[A.indices[at]], ptr), shape=(n, n))
+        self._lu = splu(B, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
 
     def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
         """``x`` with ``A x = b`` (``A^T x = b`` with ``trans="T"``); ``b : (k,) or (k, c) float64``."""
