@@ -132,6 +132,11 @@ class OrderedLU:
         B = csc_matrix((A.data[at], inv[A.indices[at]], ptr), shape=(n, n))
         self._lu = splu(B, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0)
 
+    @property
+    def fill(self) -> int:
+        """Entries of the factors, ``nnz(L) + nnz(U)``."""
+        return int(self._lu.L.nnz + self._lu.U.nnz)
+
     def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
         """``x`` with ``A x = b`` (``A^T x = b`` with ``trans="T"``); ``b : (k,) or (k, c) float64``."""
         x = np.empty_like(b, dtype=np.float64)
