@@ -105,9 +105,9 @@ class OrderedLU:
     minimum degree on ``A + A^T``, without pivoting (``A`` positive definite or a diagonally dominant
     M-matrix).
 
-    SuperLU's minimum-degree ordering is slow on a scattered numbering: 16,129 unknowns of a grid
-    Laplacian in random order take 8.5 s against 42 ms in grid order, for about the same fill; the
-    renumbering (linear time) gives it a local one. ``solve`` takes and returns the original
+    SuperLU's minimum-degree ordering is slow on a scattered numbering (``benchmarks/bench_ordering.py``:
+    a 128 x 128 grid's smoothing system numbered at random, 6.7 s against 25 ms row by row, for about
+    the same fill); the renumbering (linear time) gives it a local one. ``solve`` takes and returns the original
     numbering. (A structure that is not symmetric is still factored, its order then being that of
     the structure read by rows.)
 
