@@ -7,7 +7,8 @@
 The same calls as ``bench_decompose.py --huge --only "grow(12" --no-peers --repeat 1``
 (``decompose(mesh)``, ``execute.build`` of its program with the huge cases' limits,
 ``compare_meshes``) in this process, with its RSS sampled every half second and printed, with
-the time, every ``--every`` extrusions of pass 2. There is no peer: PyGEL3D's loop collapse is
+the time, the patches held and the patches mapped again (let go by the held-patch budget and read
+later), every ``--every`` extrusions of pass 2. There is no peer: PyGEL3D's loop collapse is
 infeasible at this size (``bench_decompose.py``). Ends with one ``RESULT key=value ...`` line.
 """
 

@@ -76,6 +76,7 @@ def mesh_disk(mesh, rings: int):
 
 
 def timed(fn, repeat: int):
+    """``(median seconds, last result)`` of ``repeat`` calls of ``fn()``."""
     ts, out = [], None
     for _ in range(repeat):
         t = time.perf_counter()
