@@ -1,6 +1,7 @@
 """The 10^6-face round trip with its memory over time: decompose, rebuild, compare.
 
-    python benchmarks/bench_million.py            # Catmull-Clark 7 of grow(12, 1): 1,015,808 faces (about 2 hours)
+    python benchmarks/bench_million.py            # Catmull-Clark 7 of grow(12, 1): 1,015,808 faces (about 45 minutes
+                                                  # with TEEMESH_THREADS=2)
     python benchmarks/bench_million.py --quick    # level 4: 15,872 faces (seconds)
     python benchmarks/bench_million.py --png million.png   # and the RSS and progress over time as a PNG
 
