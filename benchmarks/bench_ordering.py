@@ -25,34 +25,26 @@ import statistics
 import time
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.linalg import splu
 
 from bench_decompose import forget               # (the package path)
+from teemesh.geometry.patches import smoothing_system
 from teemesh.geometry.solver import OrderedLU
 from teemesh.mesh import catmull_clark, grow
+from teemesh.mesh.shapes import grid_patch_faces
 from teemesh.mesh.extrude import patch_boundary
 
 
-def smoothing_system(F: np.ndarray, boundary: np.ndarray, n: int):
-    """The interior block ``(k, k)`` CSC of the uniform quad-edge Laplacian, boundary removed."""
-    a, b = F.ravel(), F[:, [1, 2, 3, 0]].ravel()
-    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
-    W = coo_matrix((np.ones(len(key)), (key // n, key % n)), shape=(n, n)).tocsr()
-    W = W + W.T
-    L = csr_matrix(coo_matrix((np.asarray(W.sum(axis=1)).ravel(), (np.arange(n), np.arange(n))), shape=(n, n)) - W)
-    interior = np.setdiff1d(np.arange(n), boundary)
-    return L[interior][:, interior].tocsc()
-
-
 def grid(k: int, shuffle: bool):
-    """``(F, boundary, n)`` of a ``k x k`` quad grid, vertices row by row or at random (seed 0)."""
-    idx = np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
+    """``(F, boundary, n)`` of a ``k x k`` quad grid (``grid_patch_faces``), vertices row by row or
+    relabelled at random (seed 0); the boundary as a set (the smoothing system needs no more)."""
+    V, F = grid_patch_faces(k)
+    bnd = np.flatnonzero((V[:, 0] == 0) | (V[:, 0] == 1) | (V[:, 1] == 0) | (V[:, 1] == 1))
     if shuffle:
-        idx = np.random.default_rng(0).permutation((k + 1) ** 2).reshape(k + 1, k + 1)
-    F = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], axis=-1).reshape(-1, 4)
-    bnd = np.concatenate([idx[0, :-1], idx[:-1, -1], idx[-1, :0:-1], idx[:0:-1, 0]])
-    return F, bnd, (k + 1) ** 2
+        p = np.random.default_rng(0).permutation(len(V))
+        F, bnd = p[F], p[bnd]
+    return F, bnd, len(V)
 
 
 def mesh_disk(mesh, rings: int):
@@ -99,7 +91,7 @@ def main(argv=None):
     print(f"{'system':<34}{'unknowns':>9}{'MMD':>10}{'COLAMD':>10}{'Ordered':>10}{'fill MMD':>11}"
           f"{'fill Ord.':>11}{'ratio':>8}{'err':>10}")
     for name, (F, bnd, n) in cases:
-        A = smoothing_system(F, bnd, n)
+        _, A, _ = smoothing_system(n, F, bnd)
         b = np.random.default_rng(1).normal(size=A.shape[0])
         t_mmd, lu_mmd = timed(lambda: splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0), a.repeat)
         t_col, _ = timed(lambda: splu(A, permc_spec="COLAMD"), a.repeat)

@@ -387,15 +387,20 @@ def test_patch_with_every_vertex_on_its_boundary_is_the_solvers_map(seed, m):
     assert np.array_equal(np.vstack([got.uv, got.uv_centres]).view(np.int64), want.view(np.int64))
     assert np.array_equal(parametrize_patch(Vp, Fp, ref=int(bnd[0]), weights="cotan").uv, got.uv)
 
-def _smooth_by_slicing(V, F, boundary):
-    """The interior smoothing with SciPy's sums and slices (the general code)."""
-    n = len(V)
+def _sliced_laplacian(F, n):
+    """The uniform quad-edge Laplacian ``(n, n)`` CSR by SciPy's sums (the general code)."""
     a, b = F.ravel(), F[:, [1, 2, 3, 0]].ravel()
     key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
     W = coo_matrix((np.ones(len(key)), (key // n, key % n)), shape=(n, n)).tocsr()
     W = W + W.T
     deg = np.asarray(W.sum(axis=1)).ravel()
-    L = (coo_matrix((deg, (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+    return (coo_matrix((deg, (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+
+
+def _smooth_by_slicing(V, F, boundary):
+    """The interior smoothing with SciPy's sums and slices (the general code)."""
+    n = len(V)
+    L = _sliced_laplacian(F, n)
     Vs = np.array(V, dtype=np.float64)
     interior = np.setdiff1d(np.arange(n), boundary)
     if len(interior):
@@ -426,11 +431,7 @@ def test_large_smoothing_is_the_sliced_system_to_rounding():
     bnd = np.concatenate([idx[0, :-1], idx[:-1, -1], idx[-1, :0:-1], idx[:0:-1, 0]])
     got = smooth_interior(V, F, bnd)
     n = len(V)
-    a, b = F.ravel(), F[:, [1, 2, 3, 0]].ravel()
-    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
-    W = coo_matrix((np.ones(len(key)), (key // n, key % n)), shape=(n, n)).tocsr()
-    W = W + W.T
-    L = (coo_matrix((np.asarray(W.sum(axis=1)).ravel(), (np.arange(n), np.arange(n))), shape=(n, n)) - W).tocsr()
+    L = _sliced_laplacian(F, n)
     interior = np.setdiff1d(np.arange(n), bnd)
     want = V.copy()
     want[interior] = splu(L[interior][:, interior].tocsc(), permc_spec="COLAMD").solve(-(L[interior][:, bnd] @ V[bnd]))

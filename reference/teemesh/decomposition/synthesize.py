@@ -163,8 +163,8 @@ class Synthesis:
         of them at once; letting one go between would map it again). The one whose next step that
         may select on it is furthest is let go first (Belady's rule: those steps are known from the
         collapses; ties: the least recently read).
-    uses, last : dict
-        Extrusion -> the steps that may select on it (:func:`selection_steps`), and the last one.
+    uses : dict
+        Extrusion -> the steps that may select on it (:func:`selection_steps`).
     records, steps, extrusions : lists
         One ``ExtrusionRecord``, tuple of ``Selection`` and ``Extrusion`` per step so far.
     """
@@ -173,11 +173,10 @@ class Synthesis:
                  uses: dict[int, list[int]]):
         self.mesh, self.seed, self.psi, self.phi = mesh, seed, psi, phi
         self.uses = uses
-        self.last = last = {p: js[-1] for p, js in uses.items()}
         self.j = 0                      # the step being synthesised (after it: the next one)
         self.retire: dict[int, list[int]] = {}
-        for p, j in last.items():
-            self.retire.setdefault(j, []).append(p)
+        for p, js in uses.items():
+            self.retire.setdefault(js[-1], []).append(p)
         self.B = B = seed.mesh
         self.start, _ = patch_boundary(B, np.asarray(seed.faces, dtype=np.int64))
         rest = np.setdiff1d(np.arange(B.n_faces), self.start)
@@ -207,7 +206,7 @@ class Synthesis:
         """Keep what remembering extrusion ``p`` needs (its extended base patch ``faces``, reference
         vertex ``r``) if a later step may select on it, and ``ahead``, the future of its
         remembered patch being computed (read by the first :meth:`remembered`)."""
-        if p not in self.last:
+        if p not in self.uses:
             return
         pos = self.B.V[unique_ints(self.B.F[faces])] if self.smap == "harmonic" else None
         self.states[p] = (faces, r, pos)
@@ -365,7 +364,7 @@ class Synthesis:
         def extruded(res):
             # a patch a later step selects on is remembered meanwhile too (TEE 1.1's map reads the
             # connectivity alone); :meth:`remembered` takes it if this attempt is the one kept
-            if (background.enabled() and j in self.last and self.smap == "combinatorial"
+            if (background.enabled() and j in self.uses and self.smap == "combinatorial"
                     and len(base) >= background.SMALL_FACES):
                 ahead.append(background.submit(_ex.remember, res.mesh, res.extended_faces, ref_b))
 

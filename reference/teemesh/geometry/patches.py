@@ -18,7 +18,8 @@ from ..arrays import unique_ints
 from ..vectors import cross3, rows_times
 from .solver import OrderedLU
 
-__all__ = ["submesh", "smooth_interior", "clear_smoothing_memo", "boundary_frames", "patch_scale"]
+__all__ = ["submesh", "smooth_interior", "smoothing_system", "clear_smoothing_memo", "boundary_frames",
+           "patch_scale"]
 
 
 def submesh(V: np.ndarray, F: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -102,6 +103,14 @@ def _smoothing_system(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
 
 
 def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
+    interior, A, L_IB = smoothing_system(n, F, boundary)
+    return interior, (OrderedLU(A) if len(interior) else None), L_IB
+
+
+def smoothing_system(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
+    """The system :func:`smooth_interior` solves: ``(interior ids (k,) int64, L_II (k, k) CSC,
+    L_IB (k, n) CSR)`` of the uniform Laplacian over the quad edges of ``F (m, 4)`` on ``n``
+    vertices, the ``boundary`` ids fixed (``L_II`` and ``L_IB`` are ``None`` when ``k == 0``)."""
     on_boundary = np.zeros(n, dtype=bool)
     on_boundary[boundary] = True
     interior = np.flatnonzero(~on_boundary)
@@ -123,7 +132,7 @@ def _assemble_smoothing(n: int, F: np.ndarray, boundary: np.ndarray) -> tuple:
     inner = np.where(on_boundary[i[one]], j[one], i[one])
     outer = np.where(on_boundary[i[one]], i[one], j[one])
     L_IB = coo_matrix((-np.ones(len(inner)), (pos[inner], outer)), shape=(k, n)).tocsr()
-    return interior, OrderedLU(A), L_IB
+    return interior, A, L_IB
 
 
 def patch_scale(V: np.ndarray, boundary: np.ndarray) -> float:
